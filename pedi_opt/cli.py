@@ -1,0 +1,143 @@
+"""Command line: ``pedi-opt solve|validate ...``. No logic of its own: it calls the API.
+
+Exit codes: 0 success; 1 the solve ran but did not attain every goal / constraint
+(the result is written with ``status.success: false`` and a reason); 2 bad input
+(a one-line message on stderr, nothing written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+from .exceptions import PediOptError
+
+EXIT_OK, EXIT_UNSUCCESSFUL, EXIT_BAD_INPUT = 0, 1, 2
+
+
+def _parser() -> argparse.ArgumentParser:
+    from . import __version__
+
+    p = argparse.ArgumentParser(
+        prog="pedi-opt",
+        description="Plan a humanoid robot's impulsive kick of a ball to a 3D goal "
+        "(Cisneros, Yokoi, Yoshida: impulsive pedipulation). Units: SI and radians.",
+        epilog="Exit codes: 0 success, 1 solved without attaining every goal/constraint "
+        "(result written with status.success false), 2 bad input.",
+    )
+    p.add_argument("--version", action="version", version=f"pedi-opt {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    s = sub.add_parser(
+        "solve", help="solve a kick problem file and write solution.json and plots",
+        description="Solve a kick problem (YAML) through every stage: launch state, impulse and "
+        "impact point, and, when the problem names a robot, the robot side. Writes "
+        "OUTDIR/solution.json and PNG plots.",
+    )
+    s.add_argument("problem", metavar="PROBLEM.yaml", help="kick problem file (see docs/problem_format.md)")
+    s.add_argument("-o", "--output", metavar="OUTDIR", default=None,
+                   help="output directory, created if needed (default: out/<problem name>)")
+    s.add_argument("--method", choices=["nlp", "sequential"], default=None,
+                   help="override solver.method of the problem: 'nlp' (one IPOPT problem for the whole "
+                   "kick) or 'sequential' (the paper's pipeline)")
+    s.add_argument("--ball-only", action="store_true",
+                   help="stop after the ball side (launch, impulse, impact point) even if a robot is given")
+    s.add_argument("--warm-start", metavar="SOLUTION.json", default=None,
+                   help="start the NLP from a previous solution.json")
+    s.add_argument("--no-plots", action="store_true", help="write solution.json only, no PNG plots")
+    s.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+
+    v = sub.add_parser("validate", help="check a problem file and print what it asks for",
+                       description="Validate a kick problem file: exit 0 and a summary when valid, "
+                       "exit 2 with a one-line error naming the field otherwise.")
+    v.add_argument("problem", metavar="PROBLEM.yaml", help="kick problem file")
+    return p
+
+
+def _summary(sol) -> str:
+    d = sol.to_dict()
+    b, i, st = d["ball"], d["impact"], d["status"]
+    fmt = lambda v: "[" + ", ".join(f"{x:.5g}" for x in v) + "]"  # noqa: E731
+    lines = [
+        f"problem       {d['problem_name']}",
+        f"status        {'success' if st['success'] else 'NOT successful'} ({st['code']}): {st['message']}",
+        f"v0            {fmt(b['v0'])} m/s   |v0| = {b['speed']:.5g} m/s",
+        f"omega0        {fmt(b['omega0'])} rad/s",
+        f"launch angle  {b['launch_angle']:.5g} rad   heading {b['heading']:.5g} rad   flight {b['flight_time']:.5g} s",
+        f"impulse       {fmt(i['impulse'])} N s",
+        f"impact point  {fmt(i['point'])} m   phi0 = {i['phi0']:.5g} rad, theta0 = {i['theta0']:.5g} rad",
+        f"friction      |f_t|/f_n = {i['friction_ratio']:.4g}   gamma = {i['gamma']:.3g}",
+    ]
+    if "toe_velocity" in i:
+        lines.append(f"toe velocity  {fmt(i['toe_velocity'])} m/s")
+    if "robot" in d:
+        lines.append(f"robot         {d['robot']['name']}: effective mass {d['robot']['effective_mass']:.5g} kg")
+    for key, label, unit in [("max_joint_velocity", "max joint vel", "rad/s"), ("min_zmp_margin", "ZMP margin", "m"),
+                             ("landing_error", "landing error", "m")]:
+        if key in st:
+            lines.append(f"{label:<13} {st[key]:.5g} {unit}")
+    lines.append(f"solve time    {st['solve_time_s']:.3f} s ({st['iterations']} iterations, {st['method']})")
+    return "\n".join(lines)
+
+
+def _cmd_solve(args) -> int:
+    from .plots import plot_ball_trajectory
+    from .problem import load_problem
+    from .solution import read_solution_json, write_json_atomic
+    from .solve import solve_kick
+
+    problem = load_problem(args.problem)
+    if args.method:
+        problem = problem.with_updates({"solver.method": args.method})
+    warm = read_solution_json(args.warm_start) if args.warm_start else None
+    outdir = Path(args.output) if args.output else Path("out") / problem.name
+    if outdir.exists() and not outdir.is_dir():
+        raise PediOptError(f"{outdir}: output path exists and is not a directory")
+    sol = solve_kick(problem, warm_start=warm, ball_only=args.ball_only)
+    outdir.mkdir(parents=True, exist_ok=True)
+    # Plots go to a scratch folder first: a crash mid-way leaves no half set next to a solution.
+    with tempfile.TemporaryDirectory(dir=outdir, prefix=".plots-") as tmp:
+        written = []
+        if not args.no_plots:
+            written.append(plot_ball_trajectory(sol.ball, Path(tmp) / "ball_trajectory.png"))
+            if sol.trajectory is not None:
+                from .plots import plot_kick  # noqa: PLC0415
+
+                written += plot_kick(sol, Path(tmp))
+        for f in written:
+            shutil.move(str(f), outdir / Path(f).name)
+    write_json_atomic(outdir / "solution.json", sol.to_dict())
+    if not args.quiet:
+        print(_summary(sol))
+        print(f"wrote {outdir / 'solution.json'}" + (f" and {len(written)} plot(s)" if written else ""))
+    return EXIT_OK if sol.status.success else EXIT_UNSUCCESSFUL
+
+
+def _cmd_validate(args) -> int:
+    from .problem import load_problem
+
+    p = load_problem(args.problem)
+    robot = p.robot.name if p.robot else "none (ball side only)"
+    print(f"{args.problem}: valid problem '{p.name}': ball r = {p.ball.radius} m, m = {p.ball.mass} kg; "
+          f"goal {p.goal.position} m at {p.goal.approach_angle} rad; robot {robot}; method {p.solver.method}")
+    return EXIT_OK
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``pedi-opt``; returns the exit code."""
+    args = _parser().parse_args(argv)
+    try:
+        return {"solve": _cmd_solve, "validate": _cmd_validate}[args.command](args)
+    except PediOptError as err:
+        print(f"pedi-opt: error: {err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("pedi-opt: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

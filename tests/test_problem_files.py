@@ -1,0 +1,95 @@
+"""Problem files: every bundled file validates; malformed ones give one-line errors naming the field."""
+
+import copy
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from pedi_opt.cli import main
+from pedi_opt.problem import load_problem
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER = ROOT / "problems" / "gr001_paper.yaml"
+BASE = yaml.safe_load(PAPER.read_text())
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "problems").glob("*.yaml")), ids=lambda p: p.name)
+def test_bundled_problems_validate(path):
+    load_problem(path)
+
+
+def _set(d, path, value):
+    d = copy.deepcopy(d)
+    node = d
+    keys = path.split(".")
+    for k in keys[:-1]:
+        node = node[k]
+    if value is _DELETE:
+        del node[keys[-1]]
+    else:
+        node[keys[-1]] = value
+    return d
+
+
+_DELETE = object()
+
+# (id, change to the paper problem, text the one-line error must contain)
+BAD = [
+    ("unknown_top_key", lambda d: {**d, "gravitee": 9.81}, "gravitee: unknown field"),
+    ("unknown_nested_key", lambda d: _set(d, "ball.colour", "red"), "ball.colour: unknown field"),
+    ("missing_ball_mass", lambda d: _set(d, "ball.mass", _DELETE), "ball.mass: required field missing"),
+    ("missing_goal", lambda d: _set(d, "goal", _DELETE), "goal: required field missing"),
+    ("mass_wrong_type", lambda d: _set(d, "ball.mass", "heavy"), "ball.mass: Input should be a valid number"),
+    ("negative_mass", lambda d: _set(d, "ball.mass", -0.01), "ball.mass: Input should be greater than 0"),
+    ("negative_radius", lambda d: _set(d, "ball.radius", -1), "ball.radius: Input should be greater than 0"),
+    ("zero_radius", lambda d: _set(d, "ball.radius", 0), "ball.radius: Input should be greater than 0"),
+    ("negative_friction", lambda d: _set(d, "ball.friction", -0.1), "ball.friction: Input should be greater than or equal to 0"),
+    ("restitution_above_1", lambda d: _set(d, "ball.restitution", 1.2), "ball.restitution: Input should be less than or equal to 1"),
+    ("restitution_below_0", lambda d: _set(d, "ball.restitution", -0.1), "ball.restitution: Input should be greater than or equal to 0"),
+    ("position_two_values", lambda d: _set(d, "ball.position", [0.1, 0.2]), "ball.position: List should have at least 3 items"),
+    ("approach_above_sight", lambda d: _set(d, "goal.approach_angle", 0.3), "goal.approach_angle: 0.3 rad is not below the line of sight"),
+    ("approach_at_vertical", lambda d: _set(d, "goal.approach_angle", -1.6), "goal.approach_angle: Input should be greater than"),
+    ("goal_equals_ball", lambda d: _set(d, "goal.position", [0.09, -0.02, 0.0243]), "goal.position: equals ball.position"),
+    ("goal_above_ball", lambda d: _set(d, "goal.position", [0.09, -0.02, 0.5]), "goal.position: directly above or below"),
+    ("negative_gravity", lambda d: {**d, "gravity": -9.81}, "gravity: Input should be greater than 0"),
+    ("bad_method", lambda d: _set(d, "solver.method", "magic"), "solver.method: Input should be 'nlp' or 'sequential'"),
+    ("duration_min_above_max", lambda d: _set(d, "motion.kick_duration", {"min": 0.5, "max": 0.2}), "motion.kick_duration: min (0.5) must not exceed max (0.2)"),
+    ("rho_above_1", lambda d: _set(d, "ball.rho", 1.5), "ball.rho: Input should be less than or equal to 1"),
+    ("nan_mass", lambda d: _set(d, "ball.mass", float("nan")), "ball.mass: Input should be a finite number"),
+]
+
+
+@pytest.mark.parametrize("case, change, expected", BAD, ids=[b[0] for b in BAD])
+def test_bad_problem_one_line_error(tmp_path, capsys, case, change, expected):
+    path = tmp_path / f"{case}.yaml"
+    path.write_text(yaml.safe_dump(change(BASE)))
+    out = tmp_path / "out"
+    rc = main(["solve", str(path), "-o", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert err.count("\n") == 1, err
+    assert str(path) in err and expected in err, err
+    assert not (out / "solution.json").exists()
+
+
+@pytest.mark.parametrize(
+    "content, expected",
+    [("ball: [1, 2\n", "not valid YAML at line"), ("- 1\n- 2\n", "must hold a mapping"), ("", "must hold a mapping")],
+)
+def test_malformed_yaml(tmp_path, capsys, content, expected):
+    path = tmp_path / "p.yaml"
+    path.write_text(content)
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert expected in err and err.count("\n") == 1
+
+
+def test_missing_file_no_traceback(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "pedi_opt.cli", "solve", str(tmp_path / "nope.yaml")],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    assert proc.stderr.strip() == f"pedi-opt: error: {tmp_path / 'nope.yaml'}: no such problem file"
