@@ -40,9 +40,10 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("problem", metavar="PROBLEM.yaml", help="kick problem file (see docs/problem_format.md)")
     s.add_argument("-o", "--output", metavar="OUTDIR", default=None,
                    help="output directory, created if needed (default: out/<problem name>)")
-    s.add_argument("--method", choices=["nlp", "sequential"], default=None,
+    s.add_argument("--method", choices=["nlp", "sequential", "impact"], default=None,
                    help="override solver.method of the problem: 'nlp' (one IPOPT problem for the whole "
-                   "kick) or 'sequential' (the paper's pipeline)")
+                   "kick), 'sequential' (the paper's pipeline) or 'impact' (robot configuration and toe "
+                   "velocity at the impact only)")
     s.add_argument("--ball-only", action="store_true",
                    help="stop after the ball side (launch, impulse, impact point) even if a robot is given")
     s.add_argument("--warm-start", metavar="SOLUTION.json", default=None,

@@ -52,8 +52,11 @@ def euler_rates_from_omega(phi, theta, omega):
     (eq 12 for ZYX angles; independent of :math:`\psi`).
     """
     cf, sf, ct, st = ca.cos(phi), ca.sin(phi), ca.cos(theta), ca.sin(theta)
-    E = ca.horzcat(ca.vertcat(0, 0, 1), ca.vertcat(-sf, cf, 0), ca.vertcat(cf * ct, sf * ct, -st))
-    return ca.solve(E, ca.vertcat(omega[0], omega[1], omega[2]))
+    # closed-form inverse of E = [e_z, R_z e_y, R_z R_y e_x] (no linear solve: expandable to SX)
+    psi_dot = (cf * omega[0] + sf * omega[1]) / ct
+    theta_dot = -sf * omega[0] + cf * omega[1]
+    phi_dot = omega[2] + st * psi_dot
+    return ca.vertcat(phi_dot, theta_dot, psi_dot)
 
 
 def spin_residuals(phi, theta, impulse, omega0, mass, radius, rho):

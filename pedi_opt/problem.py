@@ -103,22 +103,34 @@ class Interval(_Strict):
         return self.initial if self.initial is not None else 0.5 * (self.min + self.max)
 
 
+class GoalWeights(_Strict):
+    """Goal-attain weights of the ball goals in the whole-kick NLP: error allowed per unit gamma."""
+
+    landing: PositiveFloat = Field(0.01, description="landing error allowed per unit gamma [m]")
+    approach_angle: PositiveFloat = Field(0.01, description="approach-angle error allowed per unit gamma [rad]")
+
+
 class MotionSpec(_Strict):
     """Whole-kick motion: phases, transcription and robot-side constraints."""
 
     kick_duration: Interval = Interval(min=0.1, max=0.6, initial=0.3)
     recovery_duration: Interval = Interval(min=0.1, max=0.8, initial=0.4)
     control_points: Annotated[int, Field(ge=4, le=200)] = Field(10, description="B-spline control points per phase")
-    samples_per_phase: Annotated[int, Field(ge=4, le=1000)] = Field(20, description="constraint samples per phase")
+    samples_per_phase: Annotated[int, Field(ge=4, le=1000)] = Field(12, description="constraint samples per phase")
     zmp_margin: Annotated[float, Field(ge=0)] = Field(0.002, description="ZMP margin inside the support sole [m]")
     velocity_limit_scale: Annotated[float, Field(gt=0, le=1)] = Field(1.0, description="fraction of joint speed limits")
     ball_clearance: Annotated[float, Field(ge=0)] = Field(0.0, description="toe clearance from the ball before impact [m]")
+    ground_friction: Annotated[float, Field(gt=0, allow_inf_nan=False)] = Field(
+        0.7, description="friction coefficient support foot - floor [-]")
+    goal_weights: GoalWeights = GoalWeights()
 
 
 class SolverSpec(_Strict):
     """How to solve: method and IPOPT options."""
 
-    method: Literal["nlp", "sequential"] = "nlp"
+    method: Literal["nlp", "sequential", "impact"] = Field(
+        "nlp", description="nlp: whole kick as one NLP; sequential: the paper's pipeline; "
+        "impact: robot configuration and toe velocity at the impact only (no motion)")
     ipopt: dict[str, Any] = Field(default_factory=dict, description="IPOPT options, e.g. {max_iter: 500, tol: 1e-8}")
     sequential_tolerance: PositiveFloat = Field(1e-4, description="waist convergence of the sequential loop [m]")
     sequential_max_iterations: Annotated[int, Field(ge=1, le=100)] = 10

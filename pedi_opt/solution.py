@@ -92,6 +92,7 @@ class KickSolution:
     impact_robot: dict = field(default_factory=dict)
     trajectory: Optional[dict] = None
     problem: Optional[dict] = None
+    nlp_state: Optional[dict] = None
 
     def to_dict(self) -> dict:
         """The nested plain-JSON form of solution.json."""
@@ -110,6 +111,8 @@ class KickSolution:
             out["trajectory"] = {k: _plain(v) for k, v in self.trajectory.items()}
         if self.problem is not None:
             out["problem"] = self.problem
+        if self.nlp_state is not None:
+            out["nlp_state"] = self.nlp_state
         return _plain(out)
 
 

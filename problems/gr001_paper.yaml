@@ -28,7 +28,7 @@ motion:
   kick_duration: {min: 0.15, max: 0.6, initial: 0.3}
   recovery_duration: {min: 0.15, max: 0.8, initial: 0.4}
   control_points: 10
-  samples_per_phase: 20
+  samples_per_phase: 12
   zmp_margin: 0.002
 solver:
   method: nlp

@@ -55,7 +55,7 @@ BAD = [
     ("goal_equals_ball", lambda d: _set(d, "goal.position", [0.09, -0.02, 0.0243]), "goal.position: equals ball.position"),
     ("goal_above_ball", lambda d: _set(d, "goal.position", [0.09, -0.02, 0.5]), "goal.position: directly above or below"),
     ("negative_gravity", lambda d: {**d, "gravity": -9.81}, "gravity: Input should be greater than 0"),
-    ("bad_method", lambda d: _set(d, "solver.method", "magic"), "solver.method: Input should be 'nlp' or 'sequential'"),
+    ("bad_method", lambda d: _set(d, "solver.method", "magic"), "solver.method: Input should be 'nlp', 'sequential' or 'impact'"),
     ("duration_min_above_max", lambda d: _set(d, "motion.kick_duration", {"min": 0.5, "max": 0.2}), "motion.kick_duration: min (0.5) must not exceed max (0.2)"),
     ("rho_above_1", lambda d: _set(d, "ball.rho", 1.5), "ball.rho: Input should be less than or equal to 1"),
     ("nan_mass", lambda d: _set(d, "ball.mass", float("nan")), "ball.mass: Input should be a finite number"),

@@ -1,0 +1,33 @@
+# Unitree G1 (29 actuated joints, g1_29dof_rev_1_0.urdf) from example-robot-data.
+# Schema: see gr001.yaml.  Kicking leg: right, support: left.
+name: g1
+example_robot_data: g1
+description: Unitree G1 29-DOF (example-robot-data g1_29dof_rev_1_0.urdf, free flyer).
+sources: >-
+  The URDF has no sole frames; they are added at the centre of the four foot contact spheres
+  of the collision model (spheres of radius 0.005 m at x = -0.05 / 0.12, y = +-0.025 / +-0.03,
+  z = -0.03 in *_ankle_roll_link, so the sole plane is z = -0.035 and the centre is x = 0.035).
+  Sole rectangle: the sphere centres (x +-0.085, y +-0.025).  Toe: front of the front spheres
+  at sole height, x = 0.125 in the ankle roll link = 0.09 ahead of the sole frame (the visual
+  mesh reaches x = 0.142, i.e. 0.107 ahead; use that if the ball collides with the mesh).
+  Standing posture: the Unitree default stance (unitree_rl_gym g1 config: hip pitch -0.1,
+  knee 0.3, ankle pitch -0.2 rad; sum 0 keeps the soles level).  Armature: none in the URDF
+  (example-robot-data leaves 0); not estimated here.
+waist_frame: pelvis
+support_foot_frame: l_sole
+kicking_foot_frame: r_sole
+toe_frame: r_toe
+extra_frames:
+  - {name: l_sole, parent_frame: left_ankle_roll_link, translation: [0.035, 0.0, -0.035], rpy: [0, 0, 0]}
+  - {name: r_sole, parent_frame: right_ankle_roll_link, translation: [0.035, 0.0, -0.035], rpy: [0, 0, 0]}
+  - {name: l_toe, parent_frame: l_sole, translation: [0.09, 0.0, 0.0], rpy: [0, 0, 0]}
+  - {name: r_toe, parent_frame: r_sole, translation: [0.09, 0.0, 0.0], rpy: [0, 0, 0]}
+sole: {x_min: -0.085, x_max: 0.085, y_min: -0.025, y_max: 0.025}
+kicking_sole: {x_min: -0.085, x_max: 0.085, y_min: -0.025, y_max: 0.025}
+standing_posture:
+  left_hip_pitch_joint: -0.1
+  left_knee_joint: 0.3
+  left_ankle_pitch_joint: -0.2
+  right_hip_pitch_joint: -0.1
+  right_knee_joint: 0.3
+  right_ankle_pitch_joint: -0.2

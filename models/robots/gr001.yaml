@@ -1,0 +1,77 @@
+# Robot description file for pedi_opt (one per robot in models/robots/NAME.yaml).
+# Adding a robot needs only such a file; `pedi_opt.robot.load_robot("NAME")` reads it.
+# Conventions: world z up, x forward (kick direction); the RIGHT leg kicks, the LEFT supports.
+# Units: m, rad, kg m^2.
+#
+# Required keys
+#   name:               robot name
+#   urdf:               URDF path, relative to this file            } exactly one of
+#   example_robot_data: name given to example_robot_data.load()     } these two
+#   waist_frame:        frame whose pose is the waist P_C of the paper (the free-flyer base)
+#   support_foot_frame: frame at the support sole centre, on the sole plane, z up, x forward
+#   kicking_foot_frame: same for the kicking foot
+#   toe_frame:          frame at the striking point ("toe") of the kicking foot; may be
+#                       created by extra_frames
+#   sole:               support sole rectangle {x_min, x_max, y_min, y_max} in the
+#                       support_foot_frame [m]; the frame origin must lie inside it
+#   standing_posture:   {joint_name: rad}; joints not listed are 0.  Must be within the joint
+#                       limits and put both soles flat on one plane (checked on load, 1e-6).
+# Optional keys
+#   kicking_sole:       same as sole for the kicking foot (default: same as sole)
+#   extra_frames:       list of {name, parent_frame, translation: [x, y, z] m, rpy: [r, p, y] rad}
+#                       frames rigidly attached to an existing frame, added on load
+#   armature:           {joint_name: kg m^2} reflected rotor inertia, sets model.armature
+#                       (joints not listed keep the model's value, 0 for plain URDFs)
+#   velocity_limit_scale: factor on every joint velocity limit (default 1)
+#   effort_limit_scale:   factor on every joint effort limit (default 1)
+#   joint_limits:       {joint_name: {lower, upper, velocity, effort}} overrides of the
+#                       URDF limits (any subset; applied before the scales)
+#   description:        free text
+#   sources:            free text: where the numbers come from
+name: gr001
+urdf: ../gr001/gr001.urdf
+description: >-
+  GR-001-class small humanoid (HPI Japan GR-001 / Kondo KHR-3 size), 20 DOF, 0.898 kg,
+  0.255 m tall with straight legs.  Approximate model, see models/gr001/README.md.
+sources: >-
+  Paper Section X (height, mass, DOF, servos, stance width, waist and toe positions);
+  Futaba RS303MR / RS304MD catalogue figures (torque, speed); the rest estimated,
+  see models/gr001/README.md.
+waist_frame: waist
+support_foot_frame: l_sole
+kicking_foot_frame: r_sole
+toe_frame: r_toe          # front edge of the right foot at sole height (URDF fixed frame)
+sole: {x_min: -0.03048, x_max: 0.03048, y_min: -0.017, y_max: 0.017}
+kicking_sole: {x_min: -0.03048, x_max: 0.03048, y_min: -0.017, y_max: 0.017}
+# Bent-knee stance: thigh and shin equal (0.056 m), hip -a, knee 2a, ankle -a keeps the sole
+# flat and the hip above the ankle; a = 0.42 rad gives a waist height of 0.1572 m.
+standing_posture:
+  l_hip_pitch_joint: -0.42
+  l_knee_joint: 0.84
+  l_ankle_pitch_joint: -0.42
+  r_hip_pitch_joint: -0.42
+  r_knee_joint: 0.84
+  r_ankle_pitch_joint: -0.42
+# Reflected rotor inertia J_rotor * N^2 (estimate, see models/gr001/README.md):
+# RS303MR (legs) 5e-5 kg m^2, RS304MD (waist, neck, arms) 1e-4 kg m^2.
+armature:
+  l_hip_yaw_joint: 5.0e-5
+  l_hip_roll_joint: 5.0e-5
+  l_hip_pitch_joint: 5.0e-5
+  l_knee_joint: 5.0e-5
+  l_ankle_pitch_joint: 5.0e-5
+  l_ankle_roll_joint: 5.0e-5
+  r_hip_yaw_joint: 5.0e-5
+  r_hip_roll_joint: 5.0e-5
+  r_hip_pitch_joint: 5.0e-5
+  r_knee_joint: 5.0e-5
+  r_ankle_pitch_joint: 5.0e-5
+  r_ankle_roll_joint: 5.0e-5
+  waist_yaw_joint: 1.0e-4
+  neck_yaw_joint: 1.0e-4
+  l_shoulder_pitch_joint: 1.0e-4
+  l_shoulder_roll_joint: 1.0e-4
+  l_elbow_joint: 1.0e-4
+  r_shoulder_pitch_joint: 1.0e-4
+  r_shoulder_roll_joint: 1.0e-4
+  r_elbow_joint: 1.0e-4

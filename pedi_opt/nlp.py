@@ -1,0 +1,577 @@
+r"""The whole kick as one nonlinear program (IPOPT, exact CasADi derivatives).
+
+What the paper solves in sequence, and then iterates by hand over the waist position,
+is here one NLP:
+
+* decision variables: cubic B-spline control points of the leg joints for the kick
+  phase and for the recovery phase (``C_kick``, ``C_rec``, shape (n_ctrl, nj)), the
+  phase durations ``T_kick``, ``T_rec`` [s] (free within the problem's bounds), the
+  launch velocity ``v0`` [m/s], the impact coordinates ``phi0``, ``theta0`` [rad], the
+  goal-attain slack ``gamma`` [-], and the impact's KKT unknowns ``Y`` (nv, 3) and
+  ``Lam`` (6, 3) that give :math:`N_R = J_{RP} Y` without a symbolic matrix inverse;
+* the floating base is *not* a decision variable: the support foot is held exactly at
+  its pose, so the base pose is the support leg's forward kinematics inverted, and the
+  base twist and acceleration follow by exact differentiation (``BaseFromSupport``);
+* constraints: toe at :math:`P_P` (eq 26) with velocity :math:`v_{RP}` (eqs 29-33) at the
+  impact, with :math:`N_R(q(t_{impact}))` symbolic; the ball-side spin equations (20)
+  and friction cone (22); landing error and approach-angle error relaxed by the
+  goal-attain slack; joint position and velocity limits everywhere through the B-spline
+  convex hull; torque limits, multibody ZMP inside the support sole with a margin
+  (RNEA base wrench), positive normal force and support friction at every sample; no
+  ground penetration of the kicking sole; the toe and the front of the kicking sole stay
+  out of the ball before the impact; rest in the standing posture at both ends; the
+  recovery starts from the post-impact velocity (eq 28).
+
+Why joint-space splines (not foot and waist splines tied to the joints by IK
+constraints): joint position and speed limits, the paper's binding constraints, become
+*linear* in the control points and hold for all t by the convex-hull property; the
+kinematics appear only in the few task constraints. See docs/nlp.md.
+
+Arms, head and waist joints are locked in the standing posture (Pinocchio's
+``buildReducedModel``); only the legs move. The locked joints count as rigid in the
+impact model too.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+
+from .ball_contact import ball_impact_functions, impact_normal
+from .impact_point import friction_cone, spin_residuals
+from .problem import KickProblem
+from .rbd import CasadiRobot, zmp_from_wrench
+from .robot import RobotModel
+from .splines import BSplineBasis
+
+__all__ = [
+    "BaseFromSupport",
+    "KickNLP",
+    "NLPResult",
+    "ball_goal_errors",
+    "rpy_matrix",
+    "zmp_constraints",
+]
+
+MIN_NORMAL_FORCE_RATIO = 0.1
+"""Support normal force must stay above this fraction of the robot's weight [-]."""
+GAMMA_COST = 1e4
+"""Weight of the goal-attain slack in the cost; the motion cost is normalised to O(1)."""
+GAMMA_SUCCESS = 1e-6
+"""gamma at or below this counts as every ball goal attained [-]."""
+
+
+def rpy_matrix(rpy) -> np.ndarray:
+    """Rotation from roll, pitch, yaw [rad] (R = Rz(yaw) Ry(pitch) Rx(roll))."""
+    return pin.rpy.rpyToMatrix(np.asarray(rpy, float))
+
+
+def _quat_from_rotation(R):
+    """Quaternion [x, y, z, w] of a rotation of less than 180 deg (base kept upright)."""
+    w = 0.5 * ca.sqrt(1 + R[0, 0] + R[1, 1] + R[2, 2])
+    return ca.vertcat((R[2, 1] - R[1, 2]) / (4 * w), (R[0, 2] - R[2, 0]) / (4 * w), (R[1, 0] - R[0, 1]) / (4 * w), w)
+
+
+def _sp(A: np.ndarray) -> ca.DM:
+    """Numeric matrix with its zeros structural, so Jacobians stay sparse."""
+    return ca.sparsify(ca.DM(A))
+
+
+def _unskew(S):
+    return ca.vertcat(S[2, 1], S[0, 2], S[1, 0])
+
+
+class BaseFromSupport:
+    """Full (q, v, a) of a floating-base model from its joints, the support foot held fixed.
+
+    The base pose is :math:`T_{WB} = T_{WS}\\, T_{BS}(q_j)^{-1}`; its twist and
+    acceleration are the exact time derivatives (CasADi ``jtimes``), so the support foot
+    has zero velocity and acceleration by construction.
+
+    Args:
+        crobot: Symbolic robot (free-flyer base).
+        support_frame: Name of the support sole frame.
+        R_ws: Support foot orientation in the world. Shape (3, 3).
+        p_ws: Support foot position in the world [m]. Shape (3,).
+    """
+
+    def __init__(self, crobot: CasadiRobot, support_frame: str, R_ws: np.ndarray, p_ws: np.ndarray):
+        nj = crobot.nv - 6
+        qj, dqj, ddqj = ca.SX.sym("qj", nj), ca.SX.sym("dqj", nj), ca.SX.sym("ddqj", nj)
+        q_id = ca.vertcat(0, 0, 0, 0, 0, 0, 1, qj)
+        R_bs, p_bs = crobot.frame_placement(support_frame)(q_id)
+        R_wb = ca.DM(R_ws) @ R_bs.T
+        p_wb = ca.DM(p_ws) - R_wb @ p_bs
+        q = ca.vertcat(p_wb, _quat_from_rotation(R_wb), qj)
+        p_dot = ca.jtimes(p_wb, qj, dqj)
+        R_dot = ca.reshape(ca.jtimes(ca.vec(R_wb), qj, dqj), 3, 3)
+        v = ca.vertcat(R_wb.T @ p_dot, R_wb.T @ _unskew(R_dot @ R_wb.T), dqj)
+        a = ca.jtimes(v, ca.vertcat(qj, dqj), ca.vertcat(dqj, ddqj))
+        self.nj = nj
+        self.function = ca.Function("base_from_support", [qj, dqj, ddqj], [q, v, a],
+                                    ["qj", "dqj", "ddqj"], ["q", "v", "a"])
+
+
+def zmp_constraints(zmp_xy, R_ws, p_ws, sole, margin: float):
+    r"""ZMP inside the support sole rectangle shrunk by ``margin`` [m], as ``g <= 0``. Shape (4,).
+
+    Args:
+        zmp_xy: ZMP on the ground plane, world frame [m]. Shape (2,).
+        R_ws, p_ws: Support foot pose in the world.
+        sole: Rectangle with ``x_min, x_max, y_min, y_max`` in the support foot frame [m].
+        margin: Required distance from every edge [m].
+    """
+    local = ca.DM(R_ws).T @ (ca.vertcat(zmp_xy[0], zmp_xy[1], p_ws[2]) - ca.DM(p_ws))
+    return ca.vertcat(sole.x_min + margin - local[0], local[0] - sole.x_max + margin,
+                      sole.y_min + margin - local[1], local[1] - sole.y_max + margin)
+
+
+def ball_goal_errors(v0, p_ball, p_goal, approach_angle: float, gravity: float):
+    r"""Landing error [m] (2-vector, on the goal's horizontal plane) and approach-angle error [rad].
+
+    The ball flies by eq (1) from ``p_ball`` with ``v0`` until its centre comes down to the
+    goal's height, :math:`T = (v_{0z} + \sqrt{v_{0z}^2 + 2 g (z_0 - z_G)})/g`.
+    """
+    dz = p_ball[2] - p_goal[2]
+    T = (v0[2] + ca.sqrt(v0[2] ** 2 + 2 * gravity * dz)) / gravity
+    land = ca.vertcat(p_ball[0] + v0[0] * T - p_goal[0], p_ball[1] + v0[1] * T - p_goal[1])
+    angle = ca.atan2(v0[2] - gravity * T, ca.sqrt(v0[0] ** 2 + v0[1] ** 2))
+    return land, angle - approach_angle, T
+
+
+@dataclass
+class NLPResult:
+    """Raw outcome of the NLP (numbers; :mod:`pedi_opt.robot_side` turns it into a KickSolution)."""
+
+    success: bool
+    return_status: str
+    iterations: int
+    solve_time_s: float
+    values: dict[str, np.ndarray]
+    x: np.ndarray
+    lam_g: np.ndarray
+    gamma: float
+    stats: dict = field(default_factory=dict)
+
+
+class KickNLP:
+    """Builder of the whole-kick NLP as a CasADi ``Opti`` with named variables.
+
+    Typical use as an optimisation backend::
+
+        nlp = KickNLP(problem, robot)
+        nlp.opti.subject_to(nlp.var["T_kick"] <= 0.25)     # your own constraint
+        nlp.opti.minimize(nlp.cost + 1e-3 * nlp.var["T_kick"])  # your own cost
+        result = nlp.solve()
+
+    Attributes:
+        opti: The ``casadi.Opti`` problem.
+        var: Decision variables by name (see module docstring).
+        expr: Useful expressions: ``toe_impact``, ``toe_velocity_impact``, ``v_RP``,
+            ``landing_error``, ``approach_error``, ``spin_residuals``, ``N_R`` ...
+        cost: The default cost expression (already passed to ``opti.minimize``).
+    """
+
+    def __init__(self, problem: KickProblem, robot: RobotModel, launch, impact, q_impact_guess: np.ndarray | None,
+                 warm_start: dict | None = None, q_rest_guess: np.ndarray | None = None):
+        t_build = time.perf_counter()
+        self.problem, self.robot = problem, robot
+        rs, mo, b = problem.robot, problem.motion, problem.ball
+        d = robot.description
+        # -- reduced model: legs only --------------------------------------------------------------
+        active = list(dict.fromkeys(robot.chain_joint_names(d.support_foot_frame)
+                                    + robot.chain_joint_names(d.toe_frame)
+                                    + robot.chain_joint_names(d.kicking_foot_frame)))
+        self.q_stand_full = robot.standing_configuration(rs.support_foot)
+        lock = [robot.joint_id(n) for n in robot.joint_names if n not in active]
+        self.model = pin.buildReducedModel(robot.model, lock, self.q_stand_full) if lock else robot.model.copy()
+        arm = np.zeros(self.model.nv)
+        for name in active:
+            arm[self.model.joints[self.model.getJointId(name)].idx_v] = robot.model.armature[robot.v_index(name)]
+        self.model.armature = arm
+        self.active = [self.model.names[j] for j in range(2, self.model.njoints)]
+        self.full_q_index = np.array([robot.q_index(n) for n in self.active])
+        self.full_v_index = np.array([robot.v_index(n) for n in self.active])
+        self.crobot = CasadiRobot(self.model, arm)
+        nj, nv = self.model.nv - 6, self.model.nv
+        self.nj = nj
+        qj_stand = self.q_stand_full[self.full_q_index]
+        self.qj_stand = qj_stand
+        lb = self.model.lowerPositionLimit[7:]
+        ub = self.model.upperPositionLimit[7:]
+        vmax = self.model.velocityLimit[6:] * mo.velocity_limit_scale
+        tau_max = self.model.effortLimit[6:]
+        self.R_ws = rpy_matrix([0.0, 0.0, rs.support_foot_yaw])
+        self.p_ws = np.asarray(rs.support_foot, float)
+        R_kick = rpy_matrix(rs.kicking_foot_rpy)
+        mass_total = sum(i.mass for i in self.model.inertias)
+        g = problem.gravity
+
+        self.base = BaseFromSupport(self.crobot, d.support_foot_frame, self.R_ws, self.p_ws)
+        self.sample_fn = self._sample_function(d, mass_total, g)
+        impact_fn = self._impact_function(d)
+
+        # -- decision variables ---------------------------------------------------------------------
+        n = mo.control_points
+        N = mo.samples_per_phase
+        basis = BSplineBasis.make(n, N)
+        self.basis = basis
+        # Constraint samples cluster at the phase ends (lift-off, impact, touch-down).
+        u = np.linspace(0.0, 1.0, N)
+        cos_grid = tuple(0.5 * (1.0 - np.cos(np.pi * u)))  # dense at lift-off, impact and touch-down
+        grids = {"kick": BSplineBasis.make_on(n, cos_grid), "rec": BSplineBasis.make_on(n, cos_grid)}
+        opti = ca.Opti()
+        var = {
+            "C_kick": opti.variable(n, nj), "C_rec": opti.variable(n, nj),
+            "T_kick": opti.variable(), "T_rec": opti.variable(),
+            "v0": opti.variable(3), "phi0": opti.variable(), "theta0": opti.variable(), "gamma": opti.variable(),
+            "Y": opti.variable(nv, 3), "Lam": opti.variable(6, 3),
+        }
+        Ck, Cr, T1, T2 = var["C_kick"], var["C_rec"], var["T_kick"], var["T_rec"]
+        v0, phi, theta, gamma = var["v0"], var["phi0"], var["theta0"], var["gamma"]
+        self.opti, self.var = opti, var
+        self.block_sizes: dict[str, int] = {}
+
+        self.blocks: list[tuple[str, ca.MX, str]] = []
+
+        def add(name, g_expr, kind="<=0"):
+            g_expr = ca.vec(g_expr)
+            self.block_sizes[name] = self.block_sizes.get(name, 0) + g_expr.shape[0]
+            self.blocks.append((name, g_expr, kind))
+            opti.subject_to(g_expr <= 0 if kind == "<=0" else g_expr == 0)
+
+        # durations
+        opti.subject_to(opti.bounded(mo.kick_duration.min, T1, mo.kick_duration.max))
+        opti.subject_to(opti.bounded(mo.recovery_duration.min, T2, mo.recovery_duration.max))
+        # Rest at both ends (zero velocity and acceleration), both soles flat where the standing
+        # posture puts them, the weight already over the support foot (the ZMP samples at t = 0
+        # and at the end keep it there): the start and end postures are free otherwise.
+        var["q_start"], var["q_end"] = opti.variable(nj), opti.variable(nj)
+        foot_fn = self._kicking_foot_pose_function(d)
+        foot_ref = np.array(foot_fn(self.q_stand_full[self.full_q_index])).ravel()
+        for C, qe, rows, nm in ((Ck, var["q_start"], range(0, 3), "rest_start"),
+                                (Cr, var["q_end"], range(n - 3, n), "rest_end")):
+            for i in rows:
+                add(nm, C[i, :].T - qe, "==0")
+            add(nm, foot_fn(qe) - foot_ref, "==0")
+        add("continuity", Cr[0, :] - Ck[n - 1, :], "==0")
+        # joint position and velocity limits everywhere (convex hull of the control polygon)
+        for C, T, ph in ((Ck, T1, "kick"), (Cr, T2, "rec")):
+            add("position_limits", ca.DM(np.tile(lb, (n, 1))) - C)
+            add("position_limits", C - ca.DM(np.tile(ub, (n, 1))))
+            # The recovery's first velocity control point is the post-impact velocity, a passive
+            # jump (eq 28) that no servo commands: it is reported, not bounded.
+            first = 1 if ph == "rec" else 0
+            dC = _sp(basis.D1[first:]) @ C
+            V = ca.DM(np.tile(vmax, (n - 1 - first, 1))) * T
+            add("velocity_limits", dC - V)
+            add("velocity_limits", -dC - V)
+
+        # -- impact ---------------------------------------------------------------------------------
+        qj_imp = Ck[n - 1, :].T
+        dqj_imp = (_sp(basis.D1[-1:, :]) @ Ck).T / T1
+        f = b.mass * v0  # eq (19)
+        n_hat = impact_normal(phi, theta)  # eq (23)
+        P_B = ca.DM(b.position)
+        q_B = ca.vertcat(P_B, phi, theta, 0)
+        N_B = ball_impact_functions()["N_B"](q_B, b.mass, b.radius, b.rho)
+        toe, toe_vel, kkt, N_R, dv_per_f, foot_lateral = impact_fn(qj_imp, dqj_imp, var["Y"], var["Lam"])
+        from .robot_impact import toe_velocity  # noqa: PLC0415
+
+        v_RP = toe_velocity(f, n_hat, N_R, N_B, b.restitution)
+        add("impact_toe_position", toe - (P_B - b.radius * n_hat), "==0")  # eq (26)
+        add("impact_toe_velocity", toe_vel - v_RP, "==0")  # eqs (29)-(33)
+        add("impact_kkt", kkt, "==0")
+        # the front edge of the kicking sole is tangent to the ball at the toe: its lateral axis is
+        # perpendicular to the normal, so no other point of the edge enters the ball first
+        add("impact_foot_alignment", ca.dot(foot_lateral, n_hat), "==0")
+        dv = -dv_per_f @ f  # eq (28)
+        add("post_impact_velocity", (_sp(basis.D1[0:1, :]) @ Cr).T / T2 - (dqj_imp + dv[6:]), "==0")
+        # ball side: spin (20), friction cone (22), landing and approach angle relaxed by gamma
+        wts = ca.DM(problem.impact.weights)
+        res = spin_residuals(phi, theta, f, ca.DM(problem.goal.angular_velocity), b.mass, b.radius, b.rho)
+        add("spin_goal", res - wts * gamma)
+        add("spin_goal", -res - wts * gamma)
+        add("friction_cone", friction_cone(phi, theta, f, b.friction))
+        land, ang_err, flight_T = ball_goal_errors(v0, b.position, problem.goal.position,
+                                                   problem.goal.approach_angle, g)
+        w_land, w_ang = mo.goal_weights.landing, mo.goal_weights.approach_angle
+        add("landing_goal", ca.sumsqr(land) - (w_land * gamma) ** 2)
+        add("approach_goal", ang_err - w_ang * gamma)
+        add("approach_goal", -ang_err - w_ang * gamma)
+        opti.subject_to(gamma >= 0)
+        opti.subject_to(opti.bounded(-np.pi / 2 + 0.05, theta, np.pi / 2 - 0.05))
+
+        # -- samples of both phases -----------------------------------------------------------------
+        mapped = self.sample_fn.map(N)
+        cost_terms = []
+        for C, T, ph in ((Ck, T1, "kick"), (Cr, T2, "rec")):
+            gb = grids[ph]
+            Q = (_sp(gb.B0) @ C).T
+            dQ = (_sp(gb.B1) @ C).T / T
+            ddQ = (_sp(gb.B2) @ C).T / T**2
+            ds = np.gradient(gb.s)  # quadrature weights of the acceleration cost
+            out = mapped(Q, dQ, ddQ)
+            zmp, fz, fric, tau, sole_z, toe_s, front = out
+            for k in range(N):
+                add("zmp", zmp_constraints(zmp[:, k], self.R_ws, self.p_ws, d.sole, mo.zmp_margin))
+            add("normal_force", MIN_NORMAL_FORCE_RATIO * mass_total * g - fz)
+            add("support_friction", fric - mo.ground_friction**2 * fz**2)
+            add("torque_limits", tau - ca.DM(np.tile(tau_max, (N, 1))).T)
+            add("torque_limits", -tau - ca.DM(np.tile(tau_max, (N, 1))).T)
+            swing = slice(1, N) if ph == "kick" else slice(0, N - 1)  # rest samples sit on the floor
+            add("ground_clearance", -sole_z[:, swing])
+            if ph == "kick":
+                r2 = (b.radius + mo.ball_clearance) ** 2
+                for pts, last in ((toe_s, N - 1), (front[0:3, :], N), (front[3:6, :], N)):
+                    # the toe touches the ball at the impact sample; the sole's front corners never
+                    dist2 = ca.sum1((pts[:, 0:last] - ca.repmat(P_B, 1, last)) ** 2)
+                    add("ball_clearance", r2 - dist2)
+            cost_terms.append(ca.sum2(ca.sum1(ddQ**2) * ca.DM(ds).T) * T)
+        self._motion_cost = cost_terms[0] + cost_terms[1]
+
+        self.expr = {
+            "toe_impact": toe, "toe_velocity_impact": toe_vel, "v_RP": v_RP, "N_R": N_R, "N_B": N_B,
+            "impulse": f, "normal": n_hat, "landing_error": land, "approach_error": ang_err,
+            "spin_residuals": res, "flight_time": flight_T, "dv_impact": dv, "qj_impact": qj_imp,
+            "dqj_impact": dqj_imp,
+        }
+
+        # -- initial guess --------------------------------------------------------------------------
+        self._initial_guess(launch, impact, q_impact_guess, warm_start, q_rest_guess)
+        scale = self._cost_scale()
+        self.cost = self._motion_cost / scale + GAMMA_COST * gamma
+        opti.minimize(self.cost)
+        self.build_time_s = time.perf_counter() - t_build
+
+    # -----------------------------------------------------------------------------------------------
+    def _sample_function(self, d, mass_total: float, g: float) -> ca.Function:
+        cr, nj = self.crobot, self.nj
+        qj, dqj, ddqj = ca.SX.sym("qj", nj), ca.SX.sym("dqj", nj), ca.SX.sym("ddqj", nj)
+        q, v, a = self.base.function(qj, dqj, ddqj)
+        tau = cr.rnea()(q, v, a)
+        Jc = cr.frame_jacobian(d.support_foot_frame)(q)
+        lam = ca.solve(Jc[:, 0:6].T, tau[0:6])  # support wrench, world-aligned at the sole
+        tau_j = tau[6:] - Jc[:, 6:].T @ lam
+        wrench = cr.base_wrench_world()(q, v, a)
+        zx, zy = zmp_from_wrench(wrench, float(self.p_ws[2]))
+        R_k, p_k = cr.frame_placement(d.kicking_foot_frame)(q)
+        corners = [p_k + R_k @ ca.DM([c[0], c[1], 0.0]) for c in d.kicking_sole.corners()]
+        sole_z = ca.vertcat(*[c[2] for c in corners])
+        xs = [c[0] for c in d.kicking_sole.corners()]
+        front = [cn for cn, c in zip(corners, d.kicking_sole.corners()) if c[0] >= max(xs) - 1e-12][:2]
+        toe = cr.frame_position(d.toe_frame)(q)
+        return ca.Function(
+            "kick_sample", [qj, dqj, ddqj],
+            [ca.vertcat(zx, zy), wrench[2], wrench[0] ** 2 + wrench[1] ** 2, tau_j, sole_z, toe, ca.vertcat(*front)],
+            ["qj", "dqj", "ddqj"], ["zmp", "fz", "f_tangential2", "tau", "kicking_sole_z", "toe", "front_corners"],
+        )
+
+    def _kicking_foot_pose_function(self, d) -> ca.Function:
+        """Kicking sole pose signature (position, tilt, yaw) [m, -]: zero change = same flat pose."""
+        qj = ca.SX.sym("qj", self.nj)
+        q, _, _ = self.base.function(qj, ca.DM.zeros(self.nj), ca.DM.zeros(self.nj))
+        R, p = self.crobot.frame_placement(d.kicking_foot_frame)(q)
+        return ca.Function("kicking_foot_pose", [qj], [ca.vertcat(p, R[0, 2], R[1, 2], R[1, 0])])
+
+    def _impact_function(self, d) -> ca.Function:
+        cr, nj, nv = self.crobot, self.nj, self.crobot.nv
+        qj, dqj = ca.SX.sym("qj", nj), ca.SX.sym("dqj", nj)
+        Y, Lam = ca.SX.sym("Y", nv, 3), ca.SX.sym("Lam", 6, 3)
+        q, v, _ = self.base.function(qj, dqj, ca.DM.zeros(nj))
+        J_toe = cr.frame_jacobian(d.toe_frame)(q)[0:3, :]
+        Jc = cr.frame_jacobian(d.support_foot_frame)(q)
+        M = cr.mass_matrix()(q)
+        kkt = ca.vertcat(M @ Y + Jc.T @ Lam - J_toe.T, Jc @ Y)
+        R_k, _ = cr.frame_placement(d.kicking_foot_frame)(q)
+        return ca.Function("kick_impact", [qj, dqj, Y, Lam],
+                           [cr.frame_position(d.toe_frame)(q), J_toe @ v, kkt, J_toe @ Y, Y, R_k[:, 1]],
+                           ["qj", "dqj", "Y", "Lam"],
+                           ["toe", "toe_velocity", "kkt", "N_R", "dv_per_impulse", "foot_lateral"])
+
+    def numeric_state(self, qj, dqj, ddqj):
+        """Reduced-model (q, v, a) as numpy from joint values, support foot fixed."""
+        q, v, a = self.base.function(qj, dqj, ddqj)
+        return np.array(q).ravel(), np.array(v).ravel(), np.array(a).ravel()
+
+    def _kkt_numeric(self, q):
+        d = self.robot.description
+        data = self.model.createData()
+        M = pin.crba(self.model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        pin.computeJointJacobians(self.model, data, q)
+        pin.framesForwardKinematics(self.model, data, q)
+        J_toe = pin.getFrameJacobian(self.model, data, self.model.getFrameId(d.toe_frame), pin.LOCAL_WORLD_ALIGNED)[:3]
+        Jc = pin.getFrameJacobian(self.model, data, self.model.getFrameId(d.support_foot_frame),
+                                  pin.LOCAL_WORLD_ALIGNED)
+        K = np.block([[M, Jc.T], [Jc, np.zeros((6, 6))]])
+        sol = np.linalg.solve(K, np.vstack([J_toe.T, np.zeros((6, 3))]))
+        return sol[: self.model.nv], sol[self.model.nv:], J_toe, Jc
+
+    def _initial_guess(self, launch, impact, q_impact_guess, warm_start, q_rest_guess=None):
+        opti, var, mo, basis = self.opti, self.var, self.problem.motion, self.basis
+        n = mo.control_points
+        if warm_start is not None and self._apply_warm_start(warm_start):
+            return
+        T1, T2 = mo.kick_duration.guess, mo.recovery_duration.guess
+        qj_imp = self.qj_stand.copy() if q_impact_guess is None else q_impact_guess[self.full_q_index]
+        q_imp, _, _ = self.numeric_state(qj_imp, np.zeros(self.nj), np.zeros(self.nj))
+        Y, Lam, J_toe, Jc = self._kkt_numeric(q_imp)
+        # joint velocity giving the paper's toe velocity with the support foot fixed
+        from .robot_impact import slaved_base_map, toe_velocity  # noqa: PLC0415
+
+        b = self.problem.ball
+        N_B = np.array(ball_impact_functions()["N_B"](np.r_[b.position, impact.phi0, impact.theta0, 0],
+                                                      b.mass, b.radius, b.rho))
+        v_RP = toe_velocity(impact.impulse, impact.normal, J_toe @ Y, N_B, b.restitution)
+        G = slaved_base_map(Jc)
+        dqj_imp = np.linalg.lstsq(J_toe @ G, v_RP, rcond=None)[0]
+        dqj_post = dqj_imp - (Y @ impact.impulse)[6:]
+        slope_end = basis.D1[-1, -1]  # d/ds of the last segment: slope * (c[n-1] - c[n-2])
+        q_rest = self.qj_stand if q_rest_guess is None else q_rest_guess[self.full_q_index]
+        Ck = np.zeros((n, self.nj))
+        Ck[0:3] = q_rest
+        Ck[n - 1] = qj_imp
+        Ck[n - 2] = qj_imp - dqj_imp * T1 / slope_end
+        for i in range(3, n - 2):
+            w = (i - 2) / (n - 4)
+            Ck[i] = (1 - w) * q_rest + w * Ck[n - 2]
+        Cr = np.zeros((n, self.nj))
+        Cr[n - 3:] = q_rest
+        Cr[0] = qj_imp
+        Cr[1] = qj_imp + dqj_post * T2 / slope_end
+        for i in range(2, n - 3):
+            w = (i - 1) / (n - 3)
+            Cr[i] = (1 - w) * Cr[1] + w * q_rest
+        lb, ub = self.model.lowerPositionLimit[7:], self.model.upperPositionLimit[7:]
+        Ck, Cr = np.clip(Ck, lb, ub), np.clip(Cr, lb, ub)
+        for name, val in (("C_kick", Ck), ("C_rec", Cr), ("T_kick", T1), ("T_rec", T2), ("v0", launch.v0),
+                          ("phi0", impact.phi0), ("theta0", impact.theta0), ("gamma", 1e-3), ("Y", Y),
+                          ("Lam", Lam), ("q_start", q_rest), ("q_end", q_rest)):
+            opti.set_initial(var[name], val)
+
+    def _apply_warm_start(self, ws: dict) -> bool:
+        state = ws.get("nlp_state") if isinstance(ws, dict) else None
+        if not state or state.get("layout") != self.layout():
+            return False
+        self.opti.set_initial(self.opti.x, np.asarray(state["x"], float))
+        if len(state.get("lam_g", [])) == self.opti.ng:
+            self.opti.set_initial(self.opti.lam_g, np.asarray(state["lam_g"], float))
+            self._warm = True
+        return True
+
+    def layout(self) -> dict:
+        """Shape signature of the decision vector, to check a warm start fits."""
+        return {"active_joints": list(self.active), "nx": int(self.opti.nx), "ng": int(self.opti.ng),
+                "control_points": self.problem.motion.control_points,
+                "samples_per_phase": self.problem.motion.samples_per_phase}
+
+    def _cost_scale(self) -> float:
+        f = ca.Function("c", [self.opti.x], [self._motion_cost])
+        val = float(f(self.opti.debug.value(self.opti.x, self.opti.initial())))
+        return max(val, 1e-6)
+
+    # -----------------------------------------------------------------------------------------------
+    def solve(self, ipopt_options: dict[str, Any] | None = None) -> NLPResult:
+        """Solve with IPOPT (MUMPS). Never raises on an infeasible problem: see ``success``."""
+        opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.max_iter": 500,
+                "ipopt.tol": 1e-8, "ipopt.constr_viol_tol": 1e-9, "ipopt.mu_strategy": "adaptive",
+                "ipopt.linear_solver": "mumps", "expand": False}
+        if getattr(self, "_warm", False):
+            opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
+                         "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_mult_bound_push": 1e-9})
+        for k, v in (ipopt_options or {}).items():
+            opts[k if "." in k or k in ("print_time", "expand") else f"ipopt.{k}"] = v
+        self.opti.solver("ipopt", opts)
+        t0 = time.perf_counter()
+        try:
+            sol = self.opti.solve()
+            value, ok = sol.value, True
+        except RuntimeError as err:
+            if "solved()" in str(err) or not self._has_iterated():
+                raise
+            value, ok = self.opti.debug.value, False
+        elapsed = time.perf_counter() - t0
+        stats = self.opti.stats()
+        values = {k: np.array(value(v), float) for k, v in self.var.items()}
+        values.update({k: np.array(value(e), float) for k, e in self.expr.items()})
+        gamma = float(values["gamma"])
+        return NLPResult(
+            success=ok and stats.get("success", False),
+            return_status=str(stats.get("return_status", "unknown")),
+            iterations=int(stats.get("iter_count", 0)),
+            solve_time_s=elapsed,
+            values=values,
+            x=np.array(value(self.opti.x), float).ravel(),
+            lam_g=np.array(value(self.opti.lam_g), float).ravel(),
+            gamma=gamma,
+            stats={k: stats.get(k) for k in ("return_status", "iter_count", "t_wall_total", "success")},
+        )
+
+    def violations(self, value=None) -> dict[str, float]:
+        """Worst violation of each named constraint block at the current (or given) point.
+
+        Units are those of each block (see the ``add`` calls in the constructor).
+        """
+        value = value or self.opti.debug.value
+        out: dict[str, float] = {}
+        for name, g, kind in self.blocks:
+            x = np.atleast_1d(np.array(value(g), float).ravel())
+            worst = float(np.max(np.abs(x))) if kind == "==0" else float(max(0.0, np.max(x)))
+            out[name] = max(out.get(name, 0.0), worst)
+        return out
+
+    def _has_iterated(self) -> bool:
+        try:
+            self.opti.stats()
+            return True
+        except RuntimeError:
+            return False
+
+    def trajectory(self, values: dict, samples_per_phase: int = 100) -> dict:
+        """Dense trajectory in the full model's Pinocchio convention.
+
+        ``q[impact_index]`` is the impact configuration with the pre-impact ``v``; the
+        recovery samples start after it; ``v_post_impact`` is the velocity just after the
+        impact (eq 28). Locked joints stay in the standing posture with zero velocity.
+        """
+        T1, T2 = float(values["T_kick"]), float(values["T_rec"])
+        b = self.basis
+        s = np.linspace(0, 1, samples_per_phase)
+        full_nq, full_nv = self.robot.nq, self.robot.nv
+        ts, qs, vs, as_ = [], [], [], []
+        v_post = None
+        for C, T, t0, ss in ((values["C_kick"], T1, 0.0, s), (values["C_rec"], T2, T1, s)):
+            Q = b.evaluate(C, ss, 0)
+            dQ = b.evaluate(C, ss, 1) / T
+            ddQ = b.evaluate(C, ss, 2) / T**2
+            first = 0
+            if t0 > 0:  # recovery: its s = 0 sample is the post-impact state, stored apart
+                _, vp, _ = self.numeric_state(Q[0], dQ[0], ddQ[0])
+                v_post = np.zeros(full_nv)
+                v_post[:6] = vp[:6]
+                v_post[self.full_v_index] = vp[6:]
+                first = 1
+            for k in range(first, len(ss)):
+                q, v, a = self.numeric_state(Q[k], dQ[k], ddQ[k])
+                qf = self.q_stand_full.copy()
+                qf[:7] = q[:7]
+                qf[self.full_q_index] = q[7:]
+                vf, af = np.zeros(full_nv), np.zeros(full_nv)
+                vf[:6], af[:6] = v[:6], a[:6]
+                vf[self.full_v_index], af[self.full_v_index] = v[6:], a[6:]
+                ts.append(t0 + T * s[k])
+                qs.append(qf)
+                vs.append(vf)
+                as_.append(af)
+        return {
+            "t": np.array(ts), "q": np.array(qs), "v": np.array(vs), "a": np.array(as_),
+            "joint_names": list(self.robot.joint_names), "active_joints": list(self.active),
+            "impact_index": samples_per_phase - 1, "impact_time": T1, "v_post_impact": v_post,
+            "base": np.array(qs)[:, :7],
+        }

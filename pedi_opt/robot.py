@@ -1,0 +1,785 @@
+"""Robot descriptions (``models/robots/NAME.yaml``) and the Pinocchio robot loader.
+
+A robot is described by one YAML file (see ``models/robots/gr001.yaml`` for the schema,
+documented in its header).  :func:`load_robot` turns it into a :class:`RobotModel`: a
+``pinocchio.Model`` with a free-flyer root, the extra frames of the description, the
+reflected rotor inertia (``model.armature``), checked frames and a checked standing
+posture.  Adding a robot needs a YAML file only, no code.
+
+Conventions: world frame z up, x forward (kick direction); the right leg kicks and the left
+leg supports.  Units: m, kg, rad, s, N.m.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+import yaml
+
+from .exceptions import FrameNotFound, RobotModelError
+
+__all__ = [
+    "ExtraFrame",
+    "JointLimitOverride",
+    "RobotDescription",
+    "RobotModel",
+    "SoleRectangle",
+    "default_models_dir",
+    "describe_frames",
+    "known_robots",
+    "load_robot",
+]
+
+#: Tolerance [m] / [rad] of the standing-posture checks (soles flat, on the ground).
+STANDING_TOLERANCE = 1e-6
+
+
+# --------------------------------------------------------------------------------------
+# Description (YAML) dataclasses
+# --------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SoleRectangle:
+    """Rectangle of a sole, expressed in the sole frame (on the sole plane, z up, x forward).
+
+    Attributes:
+        x_min: Rear edge [m].
+        x_max: Front edge [m].
+        y_min: Right edge [m].
+        y_max: Left edge [m].
+    """
+
+    x_min: float
+    x_max: float
+    y_min: float
+    y_max: float
+
+    @property
+    def length(self) -> float:
+        """Length along x [m]."""
+        return self.x_max - self.x_min
+
+    @property
+    def width(self) -> float:
+        """Width along y [m]."""
+        return self.y_max - self.y_min
+
+    def corners(self) -> np.ndarray:
+        """The four corners in the sole frame, shape (4, 3) [m], counter-clockwise from rear right."""
+        return np.array(
+            [
+                [self.x_min, self.y_min, 0.0],
+                [self.x_max, self.y_min, 0.0],
+                [self.x_max, self.y_max, 0.0],
+                [self.x_min, self.y_max, 0.0],
+            ]
+        )
+
+
+@dataclass(frozen=True)
+class ExtraFrame:
+    """A frame added to the model on load.
+
+    Attributes:
+        name: Name of the new frame (must not exist yet).
+        parent_frame: Existing frame the new one is rigidly attached to.
+        translation: Offset from the parent frame, in the parent frame [m], shape (3,).
+        rpy: Roll-pitch-yaw of the new frame relative to the parent frame [rad], shape (3,).
+    """
+
+    name: str
+    parent_frame: str
+    translation: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class JointLimitOverride:
+    """Replacement for some limits of one joint (``None`` keeps the model's value).
+
+    Attributes:
+        lower: Lower position limit [rad].
+        upper: Upper position limit [rad].
+        velocity: Velocity limit [rad/s] (before ``velocity_limit_scale``).
+        effort: Effort limit [N.m] (before ``effort_limit_scale``).
+    """
+
+    lower: float | None = None
+    upper: float | None = None
+    velocity: float | None = None
+    effort: float | None = None
+
+
+_REQUIRED = ("name", "waist_frame", "support_foot_frame", "kicking_foot_frame", "toe_frame", "sole", "standing_posture")
+_OPTIONAL = (
+    "urdf",
+    "example_robot_data",
+    "kicking_sole",
+    "extra_frames",
+    "armature",
+    "velocity_limit_scale",
+    "effort_limit_scale",
+    "joint_limits",
+    "description",
+    "sources",
+)
+
+
+@dataclass(frozen=True)
+class RobotDescription:
+    """Typed content of a robot description file ``models/robots/NAME.yaml``.
+
+    Mapping fields are plain dicts: the instance is immutable but not hashable.
+
+    Attributes:
+        name: Robot name.
+        yaml_path: Absolute path of the description file.
+        urdf: Absolute path of the URDF (``None`` when ``example_robot_data`` is used).
+        example_robot_data: Name passed to ``example_robot_data.load`` (or ``None``).
+        waist_frame: Frame whose pose is the waist P_C of the paper (the base).
+        support_foot_frame: Support sole frame (sole centre, on the sole plane, z up).
+        kicking_foot_frame: Kicking sole frame (same convention).
+        toe_frame: Frame at the striking point ("toe") of the kicking foot.
+        sole: Support sole rectangle, in ``support_foot_frame`` [m].
+        kicking_sole: Kicking sole rectangle, in ``kicking_foot_frame`` [m].
+        extra_frames: Frames added on load.
+        standing_posture: Joint name -> position [rad]; joints not listed are 0.
+        armature: Joint name -> reflected rotor inertia [kg m^2].
+        velocity_limit_scale: Factor applied to every joint velocity limit.
+        effort_limit_scale: Factor applied to every joint effort limit.
+        joint_limits: Joint name -> limit overrides.
+        text: Free-text description (``description`` key).
+        sources: Free-text provenance notes (``sources`` key).
+    """
+
+    name: str
+    yaml_path: Path
+    waist_frame: str
+    support_foot_frame: str
+    kicking_foot_frame: str
+    toe_frame: str
+    sole: SoleRectangle
+    kicking_sole: SoleRectangle
+    standing_posture: dict[str, float]
+    urdf: Path | None = None
+    example_robot_data: str | None = None
+    extra_frames: tuple[ExtraFrame, ...] = ()
+    armature: dict[str, float] = field(default_factory=dict)
+    velocity_limit_scale: float = 1.0
+    effort_limit_scale: float = 1.0
+    joint_limits: dict[str, JointLimitOverride] = field(default_factory=dict)
+    text: str = ""
+    sources: str = ""
+
+    @classmethod
+    def from_yaml(cls, path: str | os.PathLike) -> RobotDescription:
+        """Read and validate a robot description file.
+
+        Args:
+            path: Path of the YAML file.
+
+        Returns:
+            The description; ``urdf`` is resolved relative to the YAML file.
+
+        Raises:
+            RobotModelError: One line naming the file and the field, if the file is missing or
+                unreadable, a key is unknown, a required field is missing or has a wrong type,
+                or the URDF file does not exist.
+        """
+        path = Path(path).resolve()
+        if not path.is_file():
+            raise RobotModelError(f"{path}: robot description file not found")
+        try:
+            raw = yaml.safe_load(path.read_text())
+        except yaml.YAMLError as exc:
+            msg = " ".join(str(exc).split())
+            raise RobotModelError(f"{path}: invalid YAML: {msg}") from None
+        if not isinstance(raw, dict):
+            raise RobotModelError(f"{path}: expected a mapping of fields at top level, got {type(raw).__name__}")
+
+        def err(fld: str, msg: str) -> RobotModelError:
+            return RobotModelError(f"{path}: field '{fld}': {msg}")
+
+        unknown = sorted(set(raw) - set(_REQUIRED) - set(_OPTIONAL))
+        if unknown:
+            raise err(unknown[0], f"unknown key (allowed: {', '.join(_REQUIRED + _OPTIONAL)})")
+        for key in _REQUIRED:
+            if key not in raw:
+                raise err(key, "required field is missing")
+
+        def string(key: str) -> str:
+            val = raw[key]
+            if not isinstance(val, str) or not val:
+                raise err(key, f"expected a non-empty string, got {val!r}")
+            return val
+
+        def number(fld: str, val: Any) -> float:
+            if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val):
+                raise err(fld, f"expected a finite number, got {val!r}")
+            return float(val)
+
+        def vec3(fld: str, val: Any) -> tuple[float, float, float]:
+            if not isinstance(val, (list, tuple)) or len(val) != 3:
+                raise err(fld, f"expected a list of 3 numbers, got {val!r}")
+            return tuple(number(fld, v) for v in val)  # type: ignore[return-value]
+
+        def rectangle(key: str) -> SoleRectangle:
+            val = raw[key]
+            keys = ("x_min", "x_max", "y_min", "y_max")
+            if not isinstance(val, dict) or set(val) != set(keys):
+                raise err(key, f"expected a mapping with keys {', '.join(keys)}, got {val!r}")
+            rect = SoleRectangle(*(number(f"{key}.{k}", val[k]) for k in keys))
+            if not (rect.x_min < 0.0 < rect.x_max and rect.y_min < 0.0 < rect.y_max):
+                raise err(key, "the sole frame origin must lie strictly inside the rectangle")
+            return rect
+
+        def joint_map(key: str, positive: bool = False) -> dict[str, float]:
+            val = raw.get(key) or {}
+            if not isinstance(val, dict):
+                raise err(key, f"expected a mapping joint_name: value, got {val!r}")
+            out = {}
+            for jn, v in val.items():
+                if not isinstance(jn, str):
+                    raise err(key, f"joint names must be strings, got {jn!r}")
+                out[jn] = number(f"{key}.{jn}", v)
+                if positive and out[jn] < 0.0:
+                    raise err(f"{key}.{jn}", f"must be >= 0, got {v!r}")
+            return out
+
+        name = string("name")
+        has_urdf, has_erd = "urdf" in raw, "example_robot_data" in raw
+        if has_urdf == has_erd:
+            raise err("urdf", "exactly one of 'urdf' and 'example_robot_data' must be given")
+        urdf = None
+        erd_name = None
+        if has_urdf:
+            urdf = (path.parent / string("urdf")).resolve()
+            if not urdf.is_file():
+                raise err("urdf", f"URDF file not found: {urdf}")
+        else:
+            erd_name = string("example_robot_data")
+
+        extra = []
+        raw_extra = raw.get("extra_frames") or []
+        if not isinstance(raw_extra, list):
+            raise err("extra_frames", f"expected a list, got {raw_extra!r}")
+        for i, ef in enumerate(raw_extra):
+            fld = f"extra_frames[{i}]"
+            if not isinstance(ef, dict):
+                raise err(fld, f"expected a mapping, got {ef!r}")
+            bad = sorted(set(ef) - {"name", "parent_frame", "translation", "rpy"})
+            if bad:
+                raise err(f"{fld}.{bad[0]}", "unknown key (allowed: name, parent_frame, translation, rpy)")
+            for k in ("name", "parent_frame"):
+                if not isinstance(ef.get(k), str) or not ef.get(k):
+                    raise err(f"{fld}.{k}", f"expected a non-empty string, got {ef.get(k)!r}")
+            extra.append(
+                ExtraFrame(
+                    name=ef["name"],
+                    parent_frame=ef["parent_frame"],
+                    translation=vec3(f"{fld}.translation", ef.get("translation", [0, 0, 0])),
+                    rpy=vec3(f"{fld}.rpy", ef.get("rpy", [0, 0, 0])),
+                )
+            )
+
+        limits = {}
+        raw_limits = raw.get("joint_limits") or {}
+        if not isinstance(raw_limits, dict):
+            raise err("joint_limits", f"expected a mapping joint_name: {{lower, ...}}, got {raw_limits!r}")
+        for jn, lim in raw_limits.items():
+            fld = f"joint_limits.{jn}"
+            if not isinstance(lim, dict):
+                raise err(fld, f"expected a mapping with keys among lower, upper, velocity, effort, got {lim!r}")
+            bad = sorted(set(lim) - {"lower", "upper", "velocity", "effort"})
+            if bad:
+                raise err(f"{fld}.{bad[0]}", "unknown key (allowed: lower, upper, velocity, effort)")
+            limits[str(jn)] = JointLimitOverride(**{k: number(f"{fld}.{k}", v) for k, v in lim.items()})
+
+        scales = {}
+        for key in ("velocity_limit_scale", "effort_limit_scale"):
+            scales[key] = number(key, raw.get(key, 1.0))
+            if scales[key] <= 0.0:
+                raise err(key, f"must be > 0, got {raw[key]!r}")
+
+        for key in ("description", "sources"):
+            if key in raw and not isinstance(raw[key], str):
+                raise err(key, f"expected a string, got {raw[key]!r}")
+
+        sole = rectangle("sole")
+        kicking_sole = rectangle("kicking_sole") if "kicking_sole" in raw else sole
+        return cls(
+            name=name,
+            yaml_path=path,
+            urdf=urdf,
+            example_robot_data=erd_name,
+            waist_frame=string("waist_frame"),
+            support_foot_frame=string("support_foot_frame"),
+            kicking_foot_frame=string("kicking_foot_frame"),
+            toe_frame=string("toe_frame"),
+            sole=sole,
+            kicking_sole=kicking_sole,
+            extra_frames=tuple(extra),
+            standing_posture=joint_map("standing_posture"),
+            armature=joint_map("armature", positive=True),
+            velocity_limit_scale=scales["velocity_limit_scale"],
+            effort_limit_scale=scales["effort_limit_scale"],
+            joint_limits=limits,
+            text=raw.get("description", ""),
+            sources=raw.get("sources", ""),
+        )
+
+
+# --------------------------------------------------------------------------------------
+# Loaded model
+# --------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RobotModel:
+    """A loaded robot: Pinocchio model with a free-flyer root plus its description.
+
+    The configuration ``q`` is ``[base position (3) [m], base quaternion (x, y, z, w),
+    actuated joint positions [rad]]`` (Pinocchio free-flyer convention), ``v`` is
+    ``[base linear velocity (3) [m/s], base angular velocity (3) [rad/s] (both in the base
+    frame), joint velocities [rad/s]]``.
+
+    Attributes:
+        description: The robot description it was built from.
+        model: Pinocchio model (free-flyer root joint ``root_joint``).
+        data: A Pinocchio data for ``model`` (scratch space; not thread safe).
+        collision_model: Collision geometry, or ``None`` if it could not be built.
+        visual_model: Visual geometry, or ``None`` if it could not be built.
+        urdf_path: URDF the model comes from (``None`` if unknown).  For
+            ``talos_legs`` this is the full Talos URDF (the model is reduced in memory).
+    """
+
+    description: RobotDescription
+    model: pin.Model
+    data: pin.Data
+    collision_model: pin.GeometryModel | None = None
+    visual_model: pin.GeometryModel | None = None
+    urdf_path: Path | None = None
+
+    # ---- sizes and names ----
+    @property
+    def name(self) -> str:
+        """Robot name."""
+        return self.description.name
+
+    @property
+    def nq(self) -> int:
+        """Size of the configuration vector (7 free-flyer + actuated)."""
+        return self.model.nq
+
+    @property
+    def nv(self) -> int:
+        """Size of the velocity vector (6 free-flyer + actuated)."""
+        return self.model.nv
+
+    @property
+    def n_actuated(self) -> int:
+        """Number of actuated (1-DOF) joints."""
+        return self.model.nv - 6
+
+    @property
+    def joint_ids(self) -> tuple[int, ...]:
+        """Pinocchio joint ids of the actuated joints, in q order."""
+        return tuple(range(2, self.model.njoints))
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Names of the actuated joints, in q order (free flyer excluded)."""
+        return tuple(self.model.names[j] for j in self.joint_ids)
+
+    def joint_id(self, joint_name: str) -> int:
+        """Pinocchio joint id of an actuated joint.
+
+        Raises:
+            RobotModelError: If the joint does not exist.
+        """
+        if not self.model.existJointName(joint_name) or self.model.getJointId(joint_name) < 2:
+            raise RobotModelError(
+                f"robot '{self.name}': unknown joint '{joint_name}' (joints: {', '.join(self.joint_names)})"
+            )
+        return self.model.getJointId(joint_name)
+
+    def q_index(self, joint_name: str) -> int:
+        """Index of an actuated joint in the configuration vector q."""
+        return self.model.joints[self.joint_id(joint_name)].idx_q
+
+    def v_index(self, joint_name: str) -> int:
+        """Index of an actuated joint in the velocity vector v."""
+        return self.model.joints[self.joint_id(joint_name)].idx_v
+
+    # ---- limits ----
+    @property
+    def lower_position_limits(self) -> np.ndarray:
+        """Lower position limits of the actuated joints [rad], shape (nq - 7,)."""
+        return np.array(self.model.lowerPositionLimit[7:])
+
+    @property
+    def upper_position_limits(self) -> np.ndarray:
+        """Upper position limits of the actuated joints [rad], shape (nq - 7,)."""
+        return np.array(self.model.upperPositionLimit[7:])
+
+    @property
+    def velocity_limits(self) -> np.ndarray:
+        """Velocity limits of the actuated joints [rad/s], shape (nv - 6,)."""
+        return np.array(self.model.velocityLimit[6:])
+
+    @property
+    def effort_limits(self) -> np.ndarray:
+        """Effort limits of the actuated joints [N.m], shape (nv - 6,)."""
+        return np.array(self.model.effortLimit[6:])
+
+    @property
+    def armature(self) -> np.ndarray:
+        """Reflected rotor inertia of the actuated joints [kg m^2], shape (nv - 6,)."""
+        return np.array(self.model.armature[6:])
+
+    @property
+    def total_mass(self) -> float:
+        """Total mass of the model [kg]."""
+        return float(sum(inertia.mass for inertia in self.model.inertias))
+
+    # ---- frames ----
+    def frame_id(self, frame_name: str) -> int:
+        """Id of a frame.
+
+        Raises:
+            FrameNotFound: If the frame does not exist.
+        """
+        if not self.model.existFrame(frame_name):
+            raise FrameNotFound(frame_name, [f.name for f in self.model.frames])
+        return self.model.getFrameId(frame_name)
+
+    @property
+    def waist_frame_id(self) -> int:
+        """Id of the waist frame (P_C of the paper)."""
+        return self.frame_id(self.description.waist_frame)
+
+    @property
+    def support_foot_frame_id(self) -> int:
+        """Id of the support sole frame."""
+        return self.frame_id(self.description.support_foot_frame)
+
+    @property
+    def kicking_foot_frame_id(self) -> int:
+        """Id of the kicking sole frame."""
+        return self.frame_id(self.description.kicking_foot_frame)
+
+    @property
+    def toe_frame_id(self) -> int:
+        """Id of the toe (striking point) frame."""
+        return self.frame_id(self.description.toe_frame)
+
+    def chain_joint_names(self, frame_name: str) -> tuple[str, ...]:
+        """Actuated joints between the base and a frame (root to tip order).
+
+        Args:
+            frame_name: Any frame of the model.
+        """
+        parent = self.model.frames[self.frame_id(frame_name)].parentJoint
+        return tuple(self.model.names[j] for j in self.model.supports[parent] if j >= 2)
+
+    @property
+    def support_leg_joints(self) -> tuple[str, ...]:
+        """Actuated joints of the support leg (base to support sole)."""
+        return self.chain_joint_names(self.description.support_foot_frame)
+
+    @property
+    def kicking_leg_joints(self) -> tuple[str, ...]:
+        """Actuated joints of the kicking leg (base to toe)."""
+        return self.chain_joint_names(self.description.toe_frame)
+
+    def frame_placement(self, q: np.ndarray, frame_name: str) -> pin.SE3:
+        """World placement of a frame at configuration q (forward kinematics).
+
+        Args:
+            q: Configuration, shape (nq,).
+            frame_name: Frame name.
+        """
+        fid = self.frame_id(frame_name)
+        pin.forwardKinematics(self.model, self.data, np.asarray(q, dtype=float))
+        return pin.updateFramePlacement(self.model, self.data, fid).copy()
+
+    # ---- postures ----
+    @property
+    def standing_joint_positions(self) -> np.ndarray:
+        """Actuated joint positions of the standing posture [rad], shape (nq - 7,)."""
+        q = np.zeros(self.model.nq - 7)
+        for jn, val in self.description.standing_posture.items():
+            q[self.q_index(jn) - 7] = val
+        return q
+
+    def standing_configuration(self, support_foot_position=(0.0, 0.0, 0.0)) -> np.ndarray:
+        """Full configuration of the standing posture, placed in the world.
+
+        The base is placed such that the support sole frame is at ``support_foot_position``
+        with identity orientation (flat, yaw 0).  The posture itself (from the description)
+        puts both soles flat on the same plane.
+
+        Args:
+            support_foot_position: World position of the support sole frame [m], shape (3,).
+
+        Returns:
+            q, shape (nq,).
+        """
+        q = pin.neutral(self.model)
+        q[7:] = self.standing_joint_positions
+        oMs = self.frame_placement(q, self.description.support_foot_frame)  # base at identity
+        target = pin.SE3(np.eye(3), np.asarray(support_foot_position, dtype=float).reshape(3))
+        q[:7] = pin.SE3ToXYZQUAT(target * oMs.inverse())
+        return q
+
+    def neutral_configuration(self) -> np.ndarray:
+        """Pinocchio neutral configuration (base at the origin, joints at 0), shape (nq,)."""
+        return pin.neutral(self.model)
+
+    def clamp_to_limits(self, q: np.ndarray) -> np.ndarray:
+        """Copy of q with the actuated joints clamped into their position limits."""
+        q = np.array(q, dtype=float)
+        q[7:] = np.clip(q[7:], self.model.lowerPositionLimit[7:], self.model.upperPositionLimit[7:])
+        return q
+
+
+# --------------------------------------------------------------------------------------
+# Loader
+# --------------------------------------------------------------------------------------
+
+
+def default_models_dir() -> Path:
+    """The ``models/`` directory: ``$PEDI_OPT_MODELS`` if set, else the repository's ``models/``."""
+    env = os.environ.get("PEDI_OPT_MODELS")
+    if env:
+        return Path(env).expanduser().resolve()
+    return Path(__file__).resolve().parents[1] / "models"
+
+
+def known_robots(models_dir: str | os.PathLike | None = None) -> list[str]:
+    """Names of the robots described in ``models_dir/robots/*.yaml``, sorted."""
+    robots_dir = Path(models_dir) / "robots" if models_dir is not None else default_models_dir() / "robots"
+    return sorted(p.stem for p in robots_dir.glob("*.yaml"))
+
+
+@functools.lru_cache(maxsize=8)
+def _erd_robot(name: str):
+    """example_robot_data.load(name), cached (loading meshes takes ~1-2 s)."""
+    try:
+        import example_robot_data
+    except ImportError as exc:  # pragma: no cover - depends on the installation
+        raise RobotModelError(f"example_robot_data is not installed ({exc})") from None
+    try:
+        return example_robot_data.load(name)
+    except Exception as exc:  # erd raises ValueError or others for unknown names
+        msg = " ".join(str(exc).split())
+        raise RobotModelError(f"example_robot_data cannot load '{name}': {msg}") from None
+
+
+def _copy_geometry(geom: pin.GeometryModel | None, njoints: int) -> pin.GeometryModel | None:
+    if geom is None:
+        return None
+    out = pin.GeometryModel()
+    for obj in geom.geometryObjects:
+        if obj.parentJoint < njoints:  # talos_legs keeps the full-body collision model
+            out.addGeometryObject(obj.copy())
+    return out
+
+
+def _resolve_yaml(name_or_path: str | os.PathLike, models_dir) -> Path:
+    text = str(name_or_path)
+    p = Path(text)
+    if text.endswith((".yaml", ".yml")) or os.sep in text or p.is_file():
+        return p
+    mdir = Path(models_dir) if models_dir is not None else default_models_dir()
+    candidate = mdir / "robots" / f"{text}.yaml"
+    if not candidate.is_file():
+        known = ", ".join(known_robots(mdir)) or "none"
+        raise RobotModelError(f"unknown robot '{text}' (known: {known})")
+    return candidate
+
+
+def load_robot(name_or_path: str | os.PathLike, models_dir: str | os.PathLike | None = None) -> RobotModel:
+    """Load a robot by name (``models/robots/NAME.yaml``) or by path to a description file.
+
+    Args:
+        name_or_path: Robot name such as ``"gr001"``, or a path to a ``.yaml`` file.
+        models_dir: Directory containing ``robots/``; default :func:`default_models_dir`.
+
+    Returns:
+        The loaded robot, with a free-flyer root, extra frames, armature and limit overrides
+        applied.
+
+    Raises:
+        RobotModelError: Unknown robot name, invalid description, missing URDF, unknown joint,
+            standing posture outside the joint limits or not flat (one-line message naming the
+            file and field).
+        FrameNotFound: A frame named in the description does not exist (a RobotModelError).
+    """
+    yaml_path = _resolve_yaml(name_or_path, models_dir)
+    desc = RobotDescription.from_yaml(yaml_path)
+    where = str(desc.yaml_path)
+
+    def err(fld: str, msg: str) -> RobotModelError:
+        return RobotModelError(f"{where}: field '{fld}': {msg}")
+
+    collision = visual = None
+    if desc.urdf is not None:
+        urdf_path = desc.urdf
+        try:
+            model = pin.buildModelFromUrdf(str(urdf_path), pin.JointModelFreeFlyer())
+        except Exception as exc:
+            raise err("urdf", f"cannot parse {urdf_path}: {' '.join(str(exc).split())}") from None
+        for kind in ("COLLISION", "VISUAL"):
+            try:
+                geom = pin.buildGeomFromUrdf(
+                    model, str(urdf_path), getattr(pin.GeometryType, kind), None, [str(urdf_path.parent)]
+                )
+            except Exception:  # geometry is optional (meshes may be missing)
+                geom = None
+            if kind == "COLLISION":
+                collision = geom
+            else:
+                visual = geom
+    else:
+        erd = _erd_robot(desc.example_robot_data)
+        model = pin.Model(erd.model)  # copy: the cached model stays untouched
+        if model.njoints < 2 or model.joints[1].shortname() != "JointModelFreeFlyer":
+            raise err("example_robot_data", f"model '{desc.example_robot_data}' has no free-flyer root joint")
+        collision = _copy_geometry(getattr(erd, "collision_model", None), model.njoints)
+        visual = _copy_geometry(getattr(erd, "visual_model", None), model.njoints)
+        urdf = getattr(erd, "urdf", None)
+        urdf_path = Path(urdf).resolve() if urdf else None
+
+    # every actuated joint must be a 1-DOF joint (q index = v index + 1)
+    for j in range(2, model.njoints):
+        if model.joints[j].nq != 1 or model.joints[j].nv != 1:
+            raise RobotModelError(
+                f"{where}: joint '{model.names[j]}' is a {model.joints[j].shortname()}; only 1-DOF joints are supported"
+            )
+
+    # extra frames
+    for i, ef in enumerate(desc.extra_frames):
+        if model.existFrame(ef.name):
+            raise err(f"extra_frames[{i}].name", f"frame '{ef.name}' already exists in the model")
+        if not model.existFrame(ef.parent_frame):
+            exc = FrameNotFound(ef.parent_frame, [f.name for f in model.frames])
+            exc.args = (f"{where}: field 'extra_frames[{i}].parent_frame': {exc}",)
+            raise exc
+        pid = model.getFrameId(ef.parent_frame)
+        parent = model.frames[pid]
+        local = pin.SE3(pin.rpy.rpyToMatrix(np.array(ef.rpy)), np.array(ef.translation))
+        model.addFrame(pin.Frame(ef.name, parent.parentJoint, pid, parent.placement * local, pin.FrameType.OP_FRAME))
+
+    # named frames
+    for fld in ("waist_frame", "support_foot_frame", "kicking_foot_frame", "toe_frame"):
+        fname = getattr(desc, fld)
+        if not model.existFrame(fname):
+            exc = FrameNotFound(fname, [f.name for f in model.frames])
+            exc.args = (f"{where}: field '{fld}': {exc}",)
+            raise exc
+
+    def jid(fld: str, jn: str) -> int:
+        if not model.existJointName(jn) or model.getJointId(jn) < 2:
+            names = ", ".join(model.names[j] for j in range(2, model.njoints))
+            raise err(f"{fld}.{jn}", f"unknown joint '{jn}' (joints: {names})")
+        return model.getJointId(jn)
+
+    # armature, limit overrides, scales
+    armature = model.armature.copy()
+    for jn, val in desc.armature.items():
+        armature[model.joints[jid("armature", jn)].idx_v] = val
+    model.armature = armature
+    lower, upper = model.lowerPositionLimit.copy(), model.upperPositionLimit.copy()
+    vel, eff = model.velocityLimit.copy(), model.effortLimit.copy()
+    for jn, lim in desc.joint_limits.items():
+        j = model.joints[jid("joint_limits", jn)]
+        if lim.lower is not None:
+            lower[j.idx_q] = lim.lower
+        if lim.upper is not None:
+            upper[j.idx_q] = lim.upper
+        if lim.velocity is not None:
+            vel[j.idx_v] = lim.velocity
+        if lim.effort is not None:
+            eff[j.idx_v] = lim.effort
+    vel[6:] *= desc.velocity_limit_scale
+    eff[6:] *= desc.effort_limit_scale
+    for j in range(2, model.njoints):
+        iq = model.joints[j].idx_q
+        if not lower[iq] < upper[iq]:
+            raise RobotModelError(
+                f"{where}: joint '{model.names[j]}' has empty position limits [{lower[iq]:g}, {upper[iq]:g}] rad"
+            )
+    model.lowerPositionLimit, model.upperPositionLimit = lower, upper
+    model.velocityLimit, model.effortLimit = vel, eff
+
+    # standing posture: joints exist and within limits
+    for jn, val in desc.standing_posture.items():
+        iq = model.joints[jid("standing_posture", jn)].idx_q
+        if not lower[iq] - 1e-12 <= val <= upper[iq] + 1e-12:
+            raise err(
+                f"standing_posture.{jn}",
+                f"{val:g} rad is outside the joint limits [{lower[iq]:g}, {upper[iq]:g}] rad",
+            )
+    # also the unlisted joints (standing at 0) must be within limits
+    for j in range(2, model.njoints):
+        iq = model.joints[j].idx_q
+        if model.names[j] not in desc.standing_posture and not lower[iq] <= 0.0 <= upper[iq]:
+            raise err(
+                "standing_posture",
+                f"joint '{model.names[j]}' is not listed (so 0 rad) but 0 is outside its limits "
+                f"[{lower[iq]:g}, {upper[iq]:g}] rad",
+            )
+
+    robot = RobotModel(
+        description=desc,
+        model=model,
+        data=model.createData(),
+        collision_model=collision,
+        visual_model=visual,
+        urdf_path=urdf_path,
+    )
+
+    # standing posture: both soles flat on the ground plane
+    q = robot.standing_configuration()
+    kick = robot.frame_placement(q, desc.kicking_foot_frame)
+    height = float(kick.translation[2])
+    tilt = float(math.acos(np.clip(kick.rotation[2, 2], -1.0, 1.0)))
+    if abs(height) > STANDING_TOLERANCE or tilt > STANDING_TOLERANCE:
+        raise err(
+            "standing_posture",
+            f"the kicking sole '{desc.kicking_foot_frame}' is not flat on the support sole plane "
+            f"(height {height:.3g} m, tilt {tilt:.3g} rad)",
+        )
+    return robot
+
+
+def describe_frames(robot: RobotModel, names: Mapping[str, str] | None = None) -> str:
+    """Human-readable list of frame positions in the standing configuration (for debugging).
+
+    Args:
+        robot: The robot.
+        names: Optional label -> frame name; default the four named frames of the description.
+    """
+    d = robot.description
+    names = names or {
+        "waist": d.waist_frame,
+        "support": d.support_foot_frame,
+        "kicking": d.kicking_foot_frame,
+        "toe": d.toe_frame,
+    }
+    q = robot.standing_configuration()
+    lines = []
+    for label, fname in names.items():
+        p = robot.frame_placement(q, fname).translation
+        lines.append(f"{label:8s} {fname:24s} [{p[0]: .4f}, {p[1]: .4f}, {p[2]: .4f}] m")
+    return "\n".join(lines)

@@ -1,0 +1,158 @@
+r"""The robot's impulsive contact model and the toe velocity (paper Section VII, eqs 27-33).
+
+At the impact the ball pushes the toe with :math:`-\hat f_P`. Integrating the robot's
+dynamics (27) over the vanishing impact time gives its velocity jump (28). Two models
+of the support foot are offered; they are mathematically equal (a test checks it):
+
+``fixed_support`` (as the paper)
+    the support foot is rigidly fixed: the base velocity is slaved to the joints,
+    :math:`v = G \dot q_j` with :math:`G = [-J_{c,b}^{-1} J_{c,j};\ I]`, so
+    :math:`M_R = G^T M G`, :math:`J_{RP} = J G` and
+    :math:`N_R = J_{RP} M_R^{-1} J_{RP}^T`.
+
+``floating_base``
+    a free-floating base with the support foot as an impulsive bilateral contact
+    (:math:`J_c \Delta v = 0`), solved through the KKT system
+    :math:`\begin{bmatrix} M & J_c^T \\ J_c & 0 \end{bmatrix}
+    \begin{bmatrix} Y \\ \Lambda \end{bmatrix} = \begin{bmatrix} J^T \\ 0 \end{bmatrix}`,
+    :math:`N_R = J Y`, :math:`\Delta v = -Y \hat f_P`.
+
+The toe velocity follows from Newton's restitution law along :math:`\hat n` (29, 32)
+and from sticking in the tangent plane. Note on eq (33): the paper equates the toe's
+tangential velocity with the ball point's velocity jump :math:`N_B \hat f_P` only,
+leaving out the toe's own tangential velocity jump :math:`-N_R \hat f_P`. For the toe
+and the ball to stick (zero relative tangential velocity just after the impact) the
+tangential part must use :math:`N = N_R + N_B`:
+
+.. math::
+    v_{RP} = \hat n\, \frac{\hat n^T N \hat f_P}{1 + e} + (I - \hat n \hat n^T) N \hat f_P
+
+:func:`toe_velocity` implements this (``form="sticking"``, the default, checked by a
+forward collision resolution) and the paper's literal eq (33) (``form="paper"``). For a
+spin-free kick (:math:`\hat f_P \parallel \hat n`) the normal parts agree exactly.
+
+Each function works on numpy arrays and on CasADi expressions.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+__all__ = [
+    "effective_mass",
+    "inverse_inertia_fixed_support",
+    "inverse_inertia_floating_base",
+    "kkt_velocity_jump",
+    "toe_velocity",
+    "velocity_jump",
+]
+
+
+def _is_casadi(*xs) -> bool:
+    return any(isinstance(x, (ca.SX, ca.MX)) for x in xs)
+
+
+def _solve(A, B):
+    return ca.solve(A, B) if _is_casadi(A, B) else np.linalg.solve(A, B)
+
+
+def slaved_base_map(J_c, n_base: int = 6):
+    r""":math:`G` with :math:`v = G \dot q_j` for a rigidly fixed support foot. Shape (nv, nv - 6).
+
+    Args:
+        J_c: Support-foot 6D Jacobian (world-aligned). Shape (6, nv).
+        n_base: Number of base velocity coordinates (6 for a free flyer).
+    """
+    Jb, Jj = J_c[:, :n_base], J_c[:, n_base:]
+    nj = J_c.shape[1] - n_base
+    top = -_solve(Jb, Jj)
+    return ca.vertcat(top, ca.DM.eye(nj)) if _is_casadi(top) else np.vstack([top, np.eye(nj)])
+
+
+def inverse_inertia_fixed_support(M, J_toe, J_c):
+    r"""Eq (31) with the support foot rigidly fixed: :math:`N_R = J G (G^T M G)^{-1} G^T J^T`. Shape (3, 3).
+
+    Args:
+        M: Joint-space mass matrix with free-flyer base [kg, kg m, kg m^2]. Shape (nv, nv).
+        J_toe: Toe point Jacobian, linear rows, world-aligned. Shape (3, nv).
+        J_c: Support-foot 6D Jacobian, world-aligned. Shape (6, nv).
+    """
+    G = slaved_base_map(J_c)
+    JG = J_toe @ G
+    return JG @ _solve(G.T @ M @ G, JG.T)
+
+
+def _kkt(M, J_c):
+    nv = M.shape[0]
+    if _is_casadi(M, J_c):
+        return ca.vertcat(ca.horzcat(M, J_c.T), ca.horzcat(J_c, ca.DM.zeros(6, 6))), nv
+    return np.block([[M, J_c.T], [J_c, np.zeros((6, 6))]]), nv
+
+
+def inverse_inertia_floating_base(M, J_toe, J_c):
+    r"""Eq (31) for a floating base with a bilateral support contact: :math:`N_R = J Y`. Shape (3, 3).
+
+    Same arguments as :func:`inverse_inertia_fixed_support`.
+    """
+    K, nv = _kkt(M, J_c)
+    rhs = ca.vertcat(J_toe.T, ca.DM.zeros(6, 3)) if _is_casadi(K, J_toe) else np.vstack([J_toe.T, np.zeros((6, 3))])
+    Y = _solve(K, rhs)[:nv, :]
+    return J_toe @ Y
+
+
+def velocity_jump(M, J_toe, J_c, impulse):
+    r"""Eq (28) with the support contact: robot velocity jump :math:`\Delta v` [rad/s, m/s]. Shape (nv,).
+
+    The robot receives :math:`-\hat f_P` at the toe; the support foot does not move.
+    """
+    return kkt_velocity_jump(M, J_toe, J_c, impulse)[0]
+
+
+def kkt_velocity_jump(M, J_toe, J_c, impulse):
+    """Velocity jump and the support foot's impulsive wrench [N s, N m s] (KKT form)."""
+    K, nv = _kkt(M, J_c)
+    if _is_casadi(K, impulse):
+        x = ca.solve(K, ca.vertcat(-J_toe.T @ impulse, ca.DM.zeros(6)))
+    else:
+        x = np.linalg.solve(K, np.r_[-J_toe.T @ np.asarray(impulse), np.zeros(6)])
+    return x[:nv], -x[nv:]
+
+
+def toe_velocity(impulse, normal, N_R, N_B, restitution: float, form: str = "sticking"):
+    r"""Toe velocity before the impact :math:`v_{RP}` [m/s], world frame (eqs 32-33). Shape (3,).
+
+    Args:
+        impulse: :math:`\hat f_P` on the ball [N s]. Shape (3,).
+        normal: :math:`\hat n`, from the impact point to the ball centre. Shape (3,).
+        N_R: Robot inverse inertia at the toe [1/kg]. Shape (3, 3).
+        N_B: Ball inverse inertia at the impact point [1/kg]. Shape (3, 3).
+        restitution: e in [0, 1].
+        form: ``"sticking"`` (consistent with a forward collision resolution, default)
+            or ``"paper"`` (eq 33 as printed, tangential part from N_B only).
+    """
+    if _is_casadi(impulse, normal, N_R, N_B):
+        n = ca.vertcat(normal[0], normal[1], normal[2])
+        f = ca.vertcat(impulse[0], impulse[1], impulse[2])
+        P = ca.DM.eye(3) - n @ n.T
+        dot = ca.dot
+    else:
+        n, f = np.asarray(normal, float), np.asarray(impulse, float)
+        P = np.eye(3) - np.outer(n, n)
+        dot = np.dot
+    N = N_R + N_B
+    normal_speed = dot(n, N @ f) / (1.0 + restitution)  # eq (32)
+    if form == "sticking":
+        return n * normal_speed + P @ (N @ f)
+    if form == "paper":
+        return n * normal_speed + P @ (N_B @ f)  # eq (33) as printed
+    raise ValueError(f"form must be 'sticking' or 'paper', got {form!r}")
+
+
+def effective_mass(N_R, normal):
+    r"""The robot's effective mass along :math:`\hat n`, :math:`1 / (\hat n^T N_R \hat n)` [kg]."""
+    if _is_casadi(N_R, normal):
+        n = ca.vertcat(normal[0], normal[1], normal[2])
+        return 1.0 / ca.dot(n, N_R @ n)
+    n = np.asarray(normal, float)
+    return 1.0 / float(n @ N_R @ n)

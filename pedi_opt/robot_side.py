@@ -1,0 +1,226 @@
+"""The robot side of a kick: impact configuration, toe velocity, and the whole-kick motion.
+
+Stages (paper Sections VI-IX): load the robot -> IK at the impact (eq 26) -> the robot's
+impulsive contact model and the toe velocity (eqs 27-33) -> the motion, by the whole-kick
+NLP (``method: nlp``) or the paper's sequential pipeline (``method: sequential``) ->
+numeric re-check of the plan with Pinocchio (:mod:`pedi_opt.validation`).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pinocchio as pin
+
+from .ball_contact import ball_impact_functions
+from .ballistics import solve_launch
+from .exceptions import PediOptError
+from .impact_pose import solve_impact_configuration
+from .nlp import GAMMA_SUCCESS, KickNLP, rpy_matrix
+from .problem import KickProblem
+from .robot import RobotModel, load_robot
+from .robot_impact import (effective_mass, inverse_inertia_fixed_support, inverse_inertia_floating_base,
+                           toe_velocity, velocity_jump)
+from .solution import KickSolution, KickStatus, SolveStatus
+
+__all__ = ["impact_state", "rest_configuration", "solve_robot_side"]
+
+
+def _matrices(robot: RobotModel, q: np.ndarray):
+    model, data = robot.model, robot.model.createData()
+    M = pin.crba(model, data, q)
+    M = np.triu(M) + np.triu(M, 1).T
+    pin.computeJointJacobians(model, data, q)
+    pin.framesForwardKinematics(model, data, q)
+    d = robot.description
+    J_toe = pin.getFrameJacobian(model, data, robot.frame_id(d.toe_frame), pin.LOCAL_WORLD_ALIGNED)[:3]
+    J_c = pin.getFrameJacobian(model, data, robot.frame_id(d.support_foot_frame), pin.LOCAL_WORLD_ALIGNED)
+    return M, J_toe, J_c
+
+
+def impact_state(robot: RobotModel, q: np.ndarray, problem: KickProblem, impact, form: str | None = None) -> dict:
+    """Robot impact model at configuration ``q`` (eqs 27-33), numerically with Pinocchio.
+
+    Args:
+        robot: The robot (full model).
+        q: Configuration at the impact. Shape (nq,).
+        problem: The kick problem (ball e, mass, radius, rho; robot.impact_model).
+        impact: Ball-side :class:`~pedi_opt.impact_point.ImpactSolution` (impulse, normal, phi0, theta0).
+        form: ``"fixed_support"`` or ``"floating_base"`` (default: the problem's).
+
+    Returns:
+        dict with ``N_R`` (3x3) [1/kg], ``N_B``, ``toe_velocity`` v_RP [m/s], ``toe_velocity_paper_eq33``,
+        ``effective_mass`` [kg], ``velocity_jump`` (nv) [rad/s, m/s] and ``toe_velocity_after`` [m/s].
+    """
+    b = problem.ball
+    form = form or (problem.robot.impact_model if problem.robot else "fixed_support")
+    M, J_toe, J_c = _matrices(robot, q)
+    N_R = (inverse_inertia_fixed_support if form == "fixed_support" else inverse_inertia_floating_base)(M, J_toe, J_c)
+    N_B = np.array(ball_impact_functions()["N_B"](np.r_[b.position, impact.phi0, impact.theta0, 0.0],
+                                                  b.mass, b.radius, b.rho))
+    v_RP = toe_velocity(impact.impulse, impact.normal, N_R, N_B, b.restitution)
+    dv = velocity_jump(M, J_toe, J_c, impact.impulse)
+    return {
+        "N_R": N_R, "N_B": N_B, "toe_velocity": v_RP,
+        "toe_velocity_paper_eq33": toe_velocity(impact.impulse, impact.normal, N_R, N_B, b.restitution, "paper"),
+        "effective_mass": effective_mass(N_R, impact.normal),
+        "velocity_jump": dv, "toe_velocity_after": v_RP + J_toe @ dv,
+    }
+
+
+def rest_configuration(robot: RobotModel, problem: KickProblem) -> np.ndarray:
+    """Standing posture with the weight shifted over the support foot (initial guess of the rest pose)."""
+    rs = problem.robot
+    q = robot.standing_configuration(rs.support_foot)
+    pin.framesForwardKinematics(robot.model, robot.data, q)
+    d = robot.description
+    toe = robot.data.oMf[robot.frame_id(d.toe_frame)].translation.copy()
+    waist = robot.data.oMf[robot.frame_id(d.waist_frame)].translation.copy()
+    target = np.array([waist[0] - 0.2 * (d.sole.x_max - d.sole.x_min), rs.support_foot[1],
+                       waist[2] - 0.03 * waist[2]])
+    try:
+        return solve_impact_configuration(robot, (np.eye(3), np.asarray(rs.support_foot)), (np.eye(3), target),
+                                          toe, np.eye(3), q_init=q).q
+    except PediOptError:
+        return q
+
+
+def solve_robot_side(problem: KickProblem, sol: KickSolution, warm_start: dict | None = None) -> KickSolution:
+    """Add the robot side to a ball-side solution (see module docstring)."""
+    t0 = time.perf_counter()
+    rs = problem.robot
+    robot = load_robot(rs.name)
+    R_s = rpy_matrix([0.0, 0.0, rs.support_foot_yaw])
+    waist = None if rs.waist_at_impact is None else (rpy_matrix(rs.waist_rpy), np.asarray(rs.waist_at_impact))
+    ik = solve_impact_configuration(robot, (R_s, np.asarray(rs.support_foot)), waist, sol.impact.point,
+                                    rpy_matrix(rs.kicking_foot_rpy))
+    method = problem.solver.method
+    sol.robot = {"name": robot.name, "total_mass": robot.total_mass, "impact_model": rs.impact_model}
+    if method == "impact":
+        _set_impact_fields(sol, robot, ik.q, problem)
+        sol.status.method = "impact"
+        sol.status.solve_time_s = time.perf_counter() - t0
+        return sol
+    if method == "sequential":
+        return _sequential(problem, sol, robot, t0)
+    return _nlp(problem, sol, robot, ik.q, warm_start, t0)
+
+
+def _set_impact_fields(sol: KickSolution, robot: RobotModel, q: np.ndarray, problem: KickProblem) -> dict:
+    st = impact_state(robot, q, problem, sol.impact)
+    sol.impact_robot.update({
+        "toe_velocity": st["toe_velocity"],
+        "toe_velocity_paper_eq33": st["toe_velocity_paper_eq33"],
+        "toe_velocity_after": st["toe_velocity_after"],
+        "configuration": {"joint_names": list(robot.joint_names), "q": q[7:].tolist(), "base": q[:7].tolist()},
+    })
+    sol.robot["effective_mass"] = st["effective_mass"]
+    sol.robot["N_R"] = st["N_R"]
+    return st
+
+
+def _finish(sol: KickSolution, robot, problem, traj: dict, method: str, iterations: int, t0: float,
+            solver_ok: bool, solver_message: str, v0: np.ndarray, gamma: float) -> KickSolution:
+    from .validation import evaluate_trajectory  # noqa: PLC0415
+
+    report = evaluate_trajectory(robot, traj, problem, sol.impact, v0=v0)
+    sol.trajectory = traj
+    q_imp = traj["q"][traj["impact_index"]]
+    _set_impact_fields(sol, robot, q_imp, problem)
+    sol.impact_robot["time"] = traj["impact_time"]
+    violated = [c["name"] for c in report["constraints"] if not c["ok"]]
+    extra = {
+        "max_joint_velocity": report["max_joint_velocity"],
+        "max_joint_velocity_joint": report["max_joint_velocity_joint"],
+        "max_velocity_ratio": report["max_velocity_ratio"],
+        "post_impact_max_joint_velocity": report.get("post_impact_max_joint_velocity"),
+        "min_zmp_margin": report["min_zmp_margin"],
+        "max_joint_torque_ratio": report["max_joint_torque_ratio"],
+        "landing_error": report["landing_error"],
+        "toe_position_error": report["toe_position_error_at_impact"],
+        "toe_velocity_error": report["toe_velocity_error_at_impact"],
+        "support_foot_drift": report["support_foot_drift"],
+        "gamma": gamma,
+        "violated_constraints": violated,
+        "validation": [{k: c[k] for k in ("name", "value", "unit", "limit", "ok")} for c in report["constraints"]],
+    }
+    goals_ok = gamma <= GAMMA_SUCCESS
+    success = bool(solver_ok and goals_ok and not violated and sol.impact.success)
+    if success:
+        code, msg = KickStatus.OK, f"{method}: plan found; every constraint holds when re-checked with Pinocchio"
+    elif not solver_ok:
+        code = KickStatus.MAX_ITER if "Maximum" in solver_message else KickStatus.NLP_INFEASIBLE
+        msg = f"{method}: solver did not converge ({solver_message}); best compromise returned"
+        if violated:
+            msg += f"; violated: {', '.join(violated)}"
+    elif not goals_ok:
+        code, msg = KickStatus.NLP_INFEASIBLE, (f"{method}: ball goals relaxed (gamma = {gamma:.3g}, landing error "
+                                                f"{report['landing_error']:.4g} m): infeasible within the limits")
+    else:
+        code = KickStatus.NLP_INFEASIBLE
+        msg = f"{method}: plan violates {', '.join(violated)} when re-checked with Pinocchio"
+    sol.status = SolveStatus(success, code, msg, method, sol.status.iterations + iterations,
+                             time.perf_counter() - t0, extra)
+    return sol
+
+
+def _nlp(problem, sol, robot, q_ik, warm_start, t0) -> KickSolution:
+    nlp = KickNLP(problem, robot, sol.ball, sol.impact, q_ik, warm_start=warm_start,
+                  q_rest_guess=rest_configuration(robot, problem))
+    res = nlp.solve(problem.solver.ipopt)
+    v = res.values
+    traj = nlp.trajectory(v)
+    # the NLP may move the impact point and v0 within the goal-attain slack: report what it chose
+    b = problem.ball
+    from .impact_point import solve_impact_point  # noqa: PLC0415
+
+    sol.impact = solve_impact_point(v["v0"], problem.goal.angular_velocity, b.position, b.mass, b.radius, b.rho,
+                                    b.friction, problem.impact.weights, initial_guess=(float(v["phi0"]),
+                                                                                      float(v["theta0"])))
+    sol.ball = _launch_from_v0(sol.ball, v["v0"])
+    sol.nlp_state = {"layout": nlp.layout(), "x": res.x.tolist(), "lam_g": res.lam_g.tolist()}
+    out = _finish(sol, robot, problem, traj, "nlp", res.iterations, t0, res.success, res.return_status,
+                  v["v0"], res.gamma)
+    out.status.extra.update({"ipopt_status": res.return_status, "build_time_s": nlp.build_time_s,
+                             "nlp_violations": nlp.violations(lambda e: _value(nlp, res, e)),
+                             "kick_duration": float(v["T_kick"]), "recovery_duration": float(v["T_rec"])})
+    return out
+
+
+def _value(nlp, res, expr):
+    import casadi as ca  # noqa: PLC0415
+
+    f = ca.Function("v", [nlp.opti.x], [expr])
+    return np.array(f(res.x))
+
+
+def _launch_from_v0(launch, v0):
+    """The launch actually planned (v0 chosen by the NLP), flown to the goal height."""
+    from dataclasses import replace  # noqa: PLC0415
+
+    v0 = np.asarray(v0, float).ravel()
+    g = launch.gravity
+    dz = launch.start[2] - launch.goal[2]
+    T = (v0[2] + np.sqrt(v0[2] ** 2 + 2 * g * dz)) / g
+    return replace(launch, v0=v0, flight_time=float(T), speed=float(np.linalg.norm(v0)),
+                   launch_angle=float(np.arctan2(v0[2], np.hypot(v0[0], v0[1]))),
+                   heading=float(np.arctan2(v0[1], v0[0])))
+
+
+def _sequential(problem, sol, robot, t0) -> KickSolution:
+    from .sequential import solve_sequential  # noqa: PLC0415
+
+    out = solve_sequential(problem, robot, sol.ball, sol.impact)
+    traj = {k: out[k] for k in ("t", "q", "v", "a", "impact_index", "impact_time", "joint_names") if k in out}
+    if "v_post_impact" in out:
+        traj["v_post_impact"] = out["v_post_impact"]
+    res = _finish(sol, robot, problem, traj, "sequential", int(out.get("iterations", 0)), t0, True, "",
+                  sol.ball.v0, 0.0)
+    res.status.extra.update({"waist_iterations": out.get("iterations"), "waist_converged": out.get("converged"),
+                             "joints_over_limit": out.get("joints_over_limit"),
+                             "n_joints_over_15": out.get("n_joints_over_15")})
+    return res
+
+
+__all__ += ["solve_launch"]

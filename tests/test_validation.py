@@ -1,0 +1,270 @@
+"""pedi_opt.validation on synthetic GR-001 trajectories built here (no planner involved)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from pedi_opt.impact_pose import FrameTarget, solve_ik, solve_impact_configuration
+from pedi_opt.problem import load_problem
+from pedi_opt.robot import load_robot
+from pedi_opt.validation import (
+    evaluate_trajectory,
+    finite_differences,
+    format_status,
+    impact_data,
+    landing_error,
+    rectangle_signed_distance,
+    required_toe_velocity,
+    zmp_trajectory,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_robot("gr001")
+
+
+@pytest.fixture(scope="module")
+def problem():
+    return load_problem(ROOT / "problems" / "gr001_paper.yaml")
+
+
+def balanced_pose(robot, problem, com_offset=(0.0, 0.0)):
+    """Both soles flat at their rest poses, waist moved so that the CoM projection is at
+    the support-sole centre + com_offset (fixed point on the waist position)."""
+    model, data = robot.model, robot.model.createData()
+    d = robot.description
+    S = np.array(problem.robot.support_foot)
+    K = np.array(problem.robot.kicking_toe_start)
+    toe_in_sole = robot.frame_placement(robot.standing_configuration(), d.toe_frame).translation - \
+        robot.frame_placement(robot.standing_configuration(), d.kicking_foot_frame).translation
+    K_sole = K - toe_in_sole
+    target = S[:2] + np.asarray(com_offset)
+    q = robot.standing_configuration(S)
+    waist = q[:3].copy()
+    waist[2] -= 0.01
+    for _ in range(30):
+        q[:3] = waist
+        q = solve_ik(robot, [FrameTarget(d.support_foot_frame, S, np.eye(3)),
+                             FrameTarget(d.kicking_foot_frame, K_sole, np.eye(3))], q, free_base=False).q
+        com = pin.centerOfMass(model, data, q)
+        if np.linalg.norm(target - com[:2]) < 1e-10:
+            break
+        waist[:2] += target - com[:2]
+    return q
+
+
+def still_trajectory(robot, q, n=40, duration=0.5):
+    nv = robot.model.nv
+    return {
+        "t": np.linspace(0.0, duration, n),
+        "q": np.tile(q, (n, 1)),
+        "v": np.zeros((n, nv)),
+        "a": np.zeros((n, nv)),
+        "joint_names": list(robot.joint_names),
+    }
+
+
+def test_rectangle_signed_distance(robot):
+    rect = robot.description.sole
+    assert rectangle_signed_distance(0.0, 0.0, rect) == pytest.approx(min(rect.x_max, -rect.x_min, rect.y_max, -rect.y_min))
+    assert rectangle_signed_distance(rect.x_max - 0.001, 0.0, rect) == pytest.approx(0.001)
+    assert rectangle_signed_distance(rect.x_max + 0.003, 0.0, rect) == pytest.approx(-0.003)
+    assert rectangle_signed_distance(rect.x_max + 0.003, rect.y_max + 0.004, rect) == pytest.approx(-0.005)
+
+
+def test_standing_still_all_ok_and_zmp_margin_is_com_distance(robot, problem):
+    offset = (0.006, -0.004)
+    q = balanced_pose(robot, problem, offset)
+    rep = evaluate_trajectory(robot, still_trajectory(robot, q), problem, None)
+    # every applicable constraint holds; the impact checks do not apply (no impact_index)
+    assert rep["all_ok"], format_status(rep)
+    for row in rep["constraints"]:
+        assert row["ok"] in (True, None), row
+    assert rep["toe_position_error_at_impact"] is None and rep["landing_error"] is None
+    assert rep["max_joint_velocity"] == 0.0
+    assert rep["support_foot_drift"] < 1e-12
+    # ZMP margin = distance of the CoM projection to the nearest sole edge (sole frame)
+    com = pin.centerOfMass(robot.model, robot.model.createData(), q)
+    oMs = robot.frame_placement(q, robot.description.support_foot_frame)
+    local = oMs.rotation.T @ (np.array([com[0], com[1], oMs.translation[2]]) - oMs.translation)
+    s = robot.description.sole
+    expected = min(local[0] - s.x_min, s.x_max - local[0], local[1] - s.y_min, s.y_max - local[1])
+    assert expected == pytest.approx(min(s.x_max - 0.006, -0.004 - s.y_min), abs=1e-8)  # the pose is as built
+    assert rep["min_zmp_margin"] == pytest.approx(expected, abs=1e-9)
+    # static: the support carries the weight, no friction needed
+    assert rep["min_normal_force"] == pytest.approx(robot.total_mass * 9.81, rel=1e-9)
+    assert rep["max_support_friction_ratio"] < 1e-9
+    text = format_status(rep)
+    assert "all constraints OK" in text and "VIOLATED" not in text
+
+
+def test_static_zmp_is_com_projection(robot, problem):
+    rng = np.random.default_rng(0)
+    model, data = robot.model, robot.model.createData()
+    q0 = balanced_pose(robot, problem)
+    qs = []
+    for _ in range(5):
+        q = q0.copy()
+        q[7:] += rng.uniform(-0.2, 0.2, size=model.nq - 7)  # arms, head, legs: any static pose
+        q[:7] = pin.SE3ToXYZQUAT(pin.SE3(pin.rpy.rpyToMatrix(*rng.uniform(-0.1, 0.1, 3)), rng.uniform(-0.1, 0.1, 3)))
+        qs.append(q)
+    qs = np.array(qs)
+    zmp, _ = zmp_trajectory(robot, qs, np.zeros((5, model.nv)), np.zeros((5, model.nv)))
+    for q, z in zip(qs, zmp):
+        com = pin.centerOfMass(model, data, q)
+        np.testing.assert_allclose(z, com[:2], atol=1e-12)
+    # the same through evaluate_trajectory
+    rep = evaluate_trajectory(robot, still_trajectory(robot, q0, n=3), problem, None)
+    np.testing.assert_allclose(rep["zmp"][1], pin.centerOfMass(model, data, q0)[:2], atol=1e-12)
+
+
+@pytest.mark.parametrize("joint", ["r_shoulder_pitch_joint", "l_elbow_joint"])
+@pytest.mark.parametrize("with_derivatives", [True, False])
+def test_fast_joint_is_flagged_by_name(robot, problem, joint, with_derivatives):
+    q0 = balanced_pose(robot, problem)
+    n, duration = 201, 0.5
+    t = np.linspace(0.0, duration, n)
+    iq, iv = robot.q_index(joint), robot.v_index(joint)
+    limit = robot.model.velocityLimit[iv]
+    omega = 2 * np.pi / duration
+    amp = 1.3 * limit / omega  # peak speed 1.3 x the limit
+    traj = still_trajectory(robot, q0, n, duration)
+    traj["q"][:, iq] += amp * np.sin(omega * t)
+    if with_derivatives:
+        traj["v"][:, iv] = amp * omega * np.cos(omega * t)
+        traj["a"][:, iv] = -amp * omega**2 * np.sin(omega * t)
+    else:
+        del traj["v"], traj["a"]
+    rep = evaluate_trajectory(robot, traj, problem, None)
+    assert rep["max_joint_velocity_joint"] == joint
+    assert rep["max_velocity_ratio_joint"] == joint
+    assert rep["joints_over_velocity_limit"] == [joint]
+    assert rep["max_velocity_ratio"] == pytest.approx(1.3, rel=1e-3)
+    assert rep["max_joint_velocity"] == pytest.approx(1.3 * limit, rel=1e-3)
+    row = next(r for r in rep["constraints"] if r["name"] == "joint speed")
+    assert row["ok"] is False and joint in row["detail"]
+    assert not rep["all_ok"]
+    text = format_status(rep)
+    assert "VIOLATED" in text and joint in text
+
+
+def test_finite_differences_are_second_order_per_phase(robot):
+    model = robot.model
+    n = 41
+    t = np.linspace(0.0, 0.4, n)
+    q = np.tile(robot.standing_configuration(), (n, 1))
+    iv = robot.v_index("r_knee_joint")
+    iq = robot.q_index("r_knee_joint")
+    imp = 20
+    # a kink at the impact sample: slope 2 t_imp before, -2 after (quadratic pieces)
+    dt_after = t - t[imp]
+    q[:, iq] += np.where(np.arange(n) <= imp, t**2, t[imp] ** 2 - 2 * dt_after + dt_after**2)
+    q[:, 0] += 0.3 * t**2  # base moving along x (constant orientation)
+    v, a = finite_differences(model, t, q, imp)
+    np.testing.assert_allclose(v[: imp + 1, iv], 2 * t[: imp + 1], atol=1e-12)  # pre-impact at imp
+    np.testing.assert_allclose(v[imp + 1 :, iv], -2 + 2 * (t[imp + 1 :] - t[imp]), atol=1e-12)
+    np.testing.assert_allclose(a[:, iv], 2.0, atol=1e-9)
+    np.testing.assert_allclose(v[:, 0], 0.6 * t, atol=1e-12)
+
+
+def test_impact_checks_and_landing_on_a_consistent_impact(robot, problem):
+    """A trajectory whose toe hits P_P with exactly the required v_RP lands on the goal."""
+    imp = impact_data(problem, None)
+    S = (np.eye(3), problem.robot.support_foot)
+    C = (np.eye(3), problem.robot.waist_at_impact)
+    q_imp = solve_impact_configuration(robot, S, C, imp["point"], np.eye(3)).q
+    req = required_toe_velocity(robot, q_imp, problem, imp)
+    # joint velocity with the support sole still and the toe at v_RP (min norm)
+    A = np.vstack([req["J_c"], req["J_toe"]])
+    v_imp = np.linalg.lstsq(A, np.r_[np.zeros(6), req["v_RP"]], rcond=None)[0]
+    nv = robot.model.nv
+    traj = {
+        "t": np.array([0.0, 0.01, 0.02]),
+        "q": np.tile(q_imp, (3, 1)),
+        "v": np.vstack([np.zeros(nv), v_imp, np.zeros(nv)]),
+        "a": np.zeros((3, nv)),
+        "impact_index": 1,
+        "impact_time": 0.01,
+        "joint_names": list(robot.joint_names),
+    }
+    rep = evaluate_trajectory(robot, traj, problem, imp)
+    assert rep["toe_position_error_at_impact"] < 1e-9
+    assert rep["toe_velocity_error_at_impact"] < 1e-9
+    np.testing.assert_allclose(rep["ball_v0_from_toe"], imp["v0"], rtol=1e-8)
+    assert rep["landing_error"] < 1e-8
+    assert rep["landing_error_given_v0"] < 1e-9
+    # the flat sole's front edge (along y, through the toe) vs the ball: with phi0 != foot yaw
+    # the edge passes closer to the ball centre than the toe does, by sqrt(r^2 - dy^2)
+    r = problem.ball.radius
+    dy = r * imp["normal"][1]  # lateral offset of P_P from the ball centre (foot yaw 0)
+    expected = np.sqrt(r**2 - dy**2) - r
+    assert rep["ball_clearance_at_impact"] == pytest.approx(expected, abs=1e-9)
+    assert rep["min_ball_clearance_before_impact"] == pytest.approx(expected, abs=1e-9)  # same pose
+    # both impact models give the same v_RP
+    req2 = required_toe_velocity(robot, q_imp, problem, imp, model="floating_base")
+    np.testing.assert_allclose(req2["v_RP"], req["v_RP"], rtol=1e-9)
+    # a toe 10 % too slow is flagged, and the ball falls short
+    traj["v"][1] = 0.9 * v_imp
+    slow = evaluate_trajectory(robot, traj, problem, imp)
+    assert slow["toe_velocity_error_at_impact"] == pytest.approx(0.1, rel=1e-6)
+    row = next(r for r in slow["constraints"] if r["name"] == "toe velocity at impact")
+    assert row["ok"] is False
+    assert slow["landing_error"] > 0.01
+
+
+def test_landing_error_of_the_ballistic_launch(problem):
+    imp = impact_data(problem, None)
+    assert landing_error(problem, imp["v0"])["landing_error"] < 1e-12
+    up = landing_error(problem, [0.0, 0.0, 1.0])  # straight up: comes down where it started
+    assert up["flight_time"] == pytest.approx(2.0 / problem.gravity)
+    assert up["landing_error"] == pytest.approx(
+        np.linalg.norm(np.subtract(problem.goal.position, problem.ball.position)))
+    assert landing_error(problem, [1.0, 0.0, -1.0])["landing_error"] == np.inf  # never comes down through it
+
+
+def test_rejects_wrong_shapes(robot, problem):
+    from pedi_opt.exceptions import PediOptError
+
+    traj = still_trajectory(robot, robot.standing_configuration(), n=4)
+    traj["q"] = traj["q"][:, :-1]
+    with pytest.raises(PediOptError, match="shape"):
+        evaluate_trajectory(robot, traj, problem, None)
+    traj = still_trajectory(robot, robot.standing_configuration(), n=4)
+    traj["joint_names"] = list(reversed(traj["joint_names"]))
+    with pytest.raises(PediOptError, match="joint_names"):
+        evaluate_trajectory(robot, traj, problem, None)
+
+
+def test_dynamic_zmp_matches_the_support_wrench(robot, problem):
+    """ZMP of the RNEA base wrench == centre of pressure of the support wrench from J_c."""
+    model, data = robot.model, robot.model.createData()
+    q0 = balanced_pose(robot, problem)
+    n, duration = 51, 0.5
+    t = np.linspace(0.0, duration, n)
+    traj = still_trajectory(robot, q0, n, duration)
+    rng = np.random.default_rng(1)
+    for jn in ("r_hip_pitch_joint", "r_knee_joint", "l_shoulder_roll_joint", "waist_yaw_joint"):
+        amp, w = rng.uniform(0.05, 0.2), rng.uniform(5.0, 15.0)
+        traj["q"][:, robot.q_index(jn)] += amp * np.sin(w * t)
+        traj["v"][:, robot.v_index(jn)] = amp * w * np.cos(w * t)
+        traj["a"][:, robot.v_index(jn)] = -amp * w**2 * np.sin(w * t)
+    rep = evaluate_trajectory(robot, traj, problem, None)
+    fid = robot.support_foot_frame_id
+    for k in range(0, n, 7):
+        q, v, a = traj["q"][k], traj["v"][k], traj["a"][k]
+        tau = pin.rnea(model, data, q, v, a)
+        Jc = pin.computeFrameJacobian(model, data, q, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        lam = np.linalg.solve(Jc[:, :6].T, tau[:6])  # wrench at the sole origin, world axes
+        ps = data.oMf[fid].translation
+        cop = ps[:2] + np.array([-lam[4], lam[3]]) / lam[2]
+        np.testing.assert_allclose(rep["zmp"][k], cop, atol=1e-10)
+        # torques: the support wrench balances the unactuated rows
+        tau_j = tau[6:] - Jc[:, 6:].T @ lam
+        assert np.abs(tau_j).max() <= rep["max_joint_torque"] + 1e-12
