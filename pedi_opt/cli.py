@@ -105,9 +105,9 @@ def _cmd_solve(args) -> int:
         if not args.no_plots:
             written.append(plot_ball_trajectory(sol.ball, Path(tmp) / "ball_trajectory.png"))
             if sol.trajectory is not None:
-                from .plots import plot_kick  # noqa: PLC0415
+                from .kick_plots import plot_kick  # noqa: PLC0415
 
-                written += plot_kick(sol, Path(tmp))
+                written += plot_kick(sol.to_dict(), Path(tmp))
         for f in written:
             shutil.move(str(f), outdir / Path(f).name)
     write_json_atomic(outdir / "solution.json", sol.to_dict())

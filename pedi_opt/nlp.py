@@ -45,7 +45,7 @@ import pinocchio as pin
 from .ball_contact import ball_impact_functions, impact_normal
 from .impact_point import friction_cone, spin_residuals
 from .problem import KickProblem
-from .rbd import CasadiRobot, zmp_from_wrench
+from .rbd import CasadiRobot, quat_to_rot
 from .robot import RobotModel
 from .splines import BSplineBasis
 
@@ -178,9 +178,11 @@ class KickNLP:
     """
 
     def __init__(self, problem: KickProblem, robot: RobotModel, launch, impact, q_impact_guess: np.ndarray | None,
-                 warm_start: dict | None = None, q_rest_guess: np.ndarray | None = None):
+                 warm_start: dict | None = None, q_rest_guess: np.ndarray | None = None, expand: bool = False):
         t_build = time.perf_counter()
         self.problem, self.robot = problem, robot
+        self._last: NLPResult | None = None
+        self.expand = expand
         rs, mo, b = problem.robot, problem.motion, problem.ball
         d = robot.description
         # -- reduced model: legs only --------------------------------------------------------------
@@ -294,12 +296,14 @@ class KickNLP:
         add("post_impact_velocity", (_sp(basis.D1[0:1, :]) @ Cr).T / T2 - (dqj_imp + dv[6:]), "==0")
         # ball side: spin (20), friction cone (22), landing and approach angle relaxed by gamma
         wts = ca.DM(problem.impact.weights)
-        res = spin_residuals(phi, theta, f, ca.DM(problem.goal.angular_velocity), b.mass, b.radius, b.rho)
+        # the goal is a parameter: re-solving for a moved goal reuses the built solver (warm start)
+        self.par = {"goal": opti.parameter(3), "approach_angle": opti.parameter(), "omega_f": opti.parameter(3)}
+        self.set_goal(problem.goal.position, problem.goal.approach_angle, problem.goal.angular_velocity)
+        res = spin_residuals(phi, theta, f, self.par["omega_f"], b.mass, b.radius, b.rho)
         add("spin_goal", res - wts * gamma)
         add("spin_goal", -res - wts * gamma)
         add("friction_cone", friction_cone(phi, theta, f, b.friction))
-        land, ang_err, flight_T = ball_goal_errors(v0, b.position, problem.goal.position,
-                                                   problem.goal.approach_angle, g)
+        land, ang_err, flight_T = ball_goal_errors(v0, b.position, self.par["goal"], self.par["approach_angle"], g)
         w_land, w_ang = mo.goal_weights.landing, mo.goal_weights.approach_angle
         add("landing_goal", ca.sumsqr(land) - (w_land * gamma) ** 2)
         add("approach_goal", ang_err - w_ang * gamma)
@@ -310,14 +314,25 @@ class KickNLP:
         # -- samples of both phases -----------------------------------------------------------------
         mapped = self.sample_fn.map(N)
         cost_terms = []
+        self._lifts = []
         for C, T, ph in ((Ck, T1, "kick"), (Cr, T2, "rec")):
             gb = grids[ph]
-            Q = (_sp(gb.B0) @ C).T
-            dQ = (_sp(gb.B1) @ C).T / T
-            ddQ = (_sp(gb.B2) @ C).T / T**2
+            # Lifted samples: the nonlinear constraints see only their own sample's (q, dq, ddq),
+            # which keeps every Hessian block 3 nj x 3 nj instead of dense over all control points.
+            Q, dQ, ddQ = opti.variable(nj, N), opti.variable(nj, N), opti.variable(nj, N)
+            var[f"Q_{ph}"], var[f"dQ_{ph}"], var[f"ddQ_{ph}"] = Q, dQ, ddQ
+            self._lifts.append((Q, dQ, ddQ, gb, C, T, ph))
+            add("lifting", Q - (_sp(gb.B0) @ C).T, "==0")
+            add("lifting", dQ * T - (_sp(gb.B1) @ C).T, "==0")
+            add("lifting", ddQ * T**2 - (_sp(gb.B2) @ C).T, "==0")
             ds = np.gradient(gb.s)  # quadrature weights of the acceleration cost
-            out = mapped(Q, dQ, ddQ)
-            zmp, fz, fric, tau, sole_z, toe_s, front = out
+            L = opti.variable(6, N)
+            var[f"lam_{ph}"] = L
+            out = mapped(Q, dQ, ddQ, L)
+            zmp, fz, fric, tau, sole_z, toe_s, front, attitude, balance = out
+            add("base_balance", balance, "==0")
+            add("waist_attitude", np.cos(mo.max_waist_tilt) - attitude[0, :])
+            add("waist_attitude", attitude[1, :] ** 2 - np.sin(mo.max_waist_yaw) ** 2)
             for k in range(N):
                 add("zmp", zmp_constraints(zmp[:, k], self.R_ws, self.p_ws, d.sole, mo.zmp_margin))
             add("normal_force", MIN_NORMAL_FORCE_RATIO * mass_total * g - fz)
@@ -353,23 +368,34 @@ class KickNLP:
     def _sample_function(self, d, mass_total: float, g: float) -> ca.Function:
         cr, nj = self.crobot, self.nj
         qj, dqj, ddqj = ca.SX.sym("qj", nj), ca.SX.sym("dqj", nj), ca.SX.sym("ddqj", nj)
+        lam = ca.SX.sym("lam", 6)  # support wrench on the robot [N; N m], world axes, at the sole origin
         q, v, a = self.base.function(qj, dqj, ddqj)
         tau = cr.rnea()(q, v, a)
         Jc = cr.frame_jacobian(d.support_foot_frame)(q)
-        lam = ca.solve(Jc[:, 0:6].T, tau[0:6])  # support wrench, world-aligned at the sole
+        # M a + h = S^T tau + Jc^T lam: the base rows fix lam, the joint rows give the torques
+        balance = Jc[:, 0:6].T @ lam - tau[0:6]
         tau_j = tau[6:] - Jc[:, 6:].T @ lam
-        wrench = cr.base_wrench_world()(q, v, a)
-        zx, zy = zmp_from_wrench(wrench, float(self.p_ws[2]))
+        # multibody ZMP: where the support wrench has no horizontal moment, on the sole plane
+        zx = self.p_ws[0] - lam[4] / lam[2]
+        zy = self.p_ws[1] + lam[3] / lam[2]
+        wrench = lam
         R_k, p_k = cr.frame_placement(d.kicking_foot_frame)(q)
         corners = [p_k + R_k @ ca.DM([c[0], c[1], 0.0]) for c in d.kicking_sole.corners()]
         sole_z = ca.vertcat(*[c[2] for c in corners])
         xs = [c[0] for c in d.kicking_sole.corners()]
         front = [cn for cn, c in zip(corners, d.kicking_sole.corners()) if c[0] >= max(xs) - 1e-12][:2]
         toe = cr.frame_position(d.toe_frame)(q)
+        R_wb = quat_to_rot(q[3:7])
+        # waist attitude: cosine of its tilt from the vertical, and sine of its yaw relative to the support foot
+        R_rel = ca.DM(self.R_ws).T @ R_wb
+        attitude = ca.vertcat(R_wb[2, 2], R_rel[1, 0])
         return ca.Function(
-            "kick_sample", [qj, dqj, ddqj],
-            [ca.vertcat(zx, zy), wrench[2], wrench[0] ** 2 + wrench[1] ** 2, tau_j, sole_z, toe, ca.vertcat(*front)],
-            ["qj", "dqj", "ddqj"], ["zmp", "fz", "f_tangential2", "tau", "kicking_sole_z", "toe", "front_corners"],
+            "kick_sample", [qj, dqj, ddqj, lam],
+            [ca.vertcat(zx, zy), wrench[2], wrench[0] ** 2 + wrench[1] ** 2, tau_j, sole_z, toe, ca.vertcat(*front),
+             attitude, balance],
+            ["qj", "dqj", "ddqj", "lam"],
+            ["zmp", "fz", "f_tangential2", "tau", "kicking_sole_z", "toe", "front_corners", "waist_attitude",
+             "base_balance"],
         )
 
     def _kicking_foot_pose_function(self, d) -> ca.Function:
@@ -454,6 +480,14 @@ class KickNLP:
                           ("phi0", impact.phi0), ("theta0", impact.theta0), ("gamma", 1e-3), ("Y", Y),
                           ("Lam", Lam), ("q_start", q_rest), ("q_end", q_rest)):
             opti.set_initial(var[name], val)
+        weight = sum(i.mass for i in self.model.inertias) * self.problem.gravity
+        for (Q, dQ, ddQ, gb, _C, _T, ph), C, T in zip(self._lifts, (Ck, Cr), (T1, T2)):
+            opti.set_initial(Q, (gb.B0 @ C).T)
+            opti.set_initial(dQ, (gb.B1 @ C).T / T)
+            opti.set_initial(ddQ, (gb.B2 @ C).T / T**2)
+            lam0 = np.zeros((6, Q.shape[1]))
+            lam0[2] = weight
+            opti.set_initial(self.var[f"lam_{ph}"], lam0)
 
     def _apply_warm_start(self, ws: dict) -> bool:
         state = ws.get("nlp_state") if isinstance(ws, dict) else None
@@ -472,8 +506,7 @@ class KickNLP:
                 "samples_per_phase": self.problem.motion.samples_per_phase}
 
     def _cost_scale(self) -> float:
-        f = ca.Function("c", [self.opti.x], [self._motion_cost])
-        val = float(f(self.opti.debug.value(self.opti.x, self.opti.initial())))
+        val = float(self.opti.debug.value(self._motion_cost, self.opti.initial()))
         return max(val, 1e-6)
 
     # -----------------------------------------------------------------------------------------------
@@ -481,13 +514,17 @@ class KickNLP:
         """Solve with IPOPT (MUMPS). Never raises on an infeasible problem: see ``success``."""
         opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.max_iter": 500,
                 "ipopt.tol": 1e-8, "ipopt.constr_viol_tol": 1e-9, "ipopt.mu_strategy": "adaptive",
-                "ipopt.linear_solver": "mumps", "expand": False}
-        if getattr(self, "_warm", False):
-            opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
-                         "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_mult_bound_push": 1e-9})
+                "ipopt.linear_solver": "mumps", "expand": self.expand,
+                "ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-6,
+                "ipopt.warm_start_mult_bound_push": 1e-6}
+        # Warm starts set the primal (and dual) initial point only: the IPOPT options stay the
+        # same so the built solver, the expensive part, is reused across re-solves.
         for k, v in (ipopt_options or {}).items():
             opts[k if "." in k or k in ("print_time", "expand") else f"ipopt.{k}"] = v
-        self.opti.solver("ipopt", opts)
+        key = repr(sorted(opts.items()))
+        if key != getattr(self, "_solver_key", None):
+            self.opti.solver("ipopt", opts)
+            self._solver_key = key
         t0 = time.perf_counter()
         try:
             sol = self.opti.solve()
@@ -501,7 +538,7 @@ class KickNLP:
         values = {k: np.array(value(v), float) for k, v in self.var.items()}
         values.update({k: np.array(value(e), float) for k, e in self.expr.items()})
         gamma = float(values["gamma"])
-        return NLPResult(
+        self._last = NLPResult(
             success=ok and stats.get("success", False),
             return_status=str(stats.get("return_status", "unknown")),
             iterations=int(stats.get("iter_count", 0)),
@@ -512,6 +549,21 @@ class KickNLP:
             gamma=gamma,
             stats={k: stats.get(k) for k in ("return_status", "iter_count", "t_wall_total", "success")},
         )
+        return self._last
+
+    def set_goal(self, position, approach_angle: float, omega_f=(0.0, 0.0, 0.0)) -> None:
+        """Move the goal [m], approach angle [rad] and spin [rad/s] without rebuilding the NLP."""
+        self.opti.set_value(self.par["goal"], np.asarray(position, float))
+        self.opti.set_value(self.par["approach_angle"], float(approach_angle))
+        self.opti.set_value(self.par["omega_f"], np.asarray(omega_f, float))
+
+    def warm_start_from_last(self) -> None:
+        """Start the next :meth:`solve` from the last solution (primal and dual)."""
+        if self._last is None:
+            return
+        self.opti.set_initial(self.opti.x, self._last.x)
+        self.opti.set_initial(self.opti.lam_g, self._last.lam_g)
+        self._warm = True
 
     def violations(self, value=None) -> dict[str, float]:
         """Worst violation of each named constraint block at the current (or given) point.

@@ -123,6 +123,10 @@ class MotionSpec(_Strict):
     ground_friction: Annotated[float, Field(gt=0, allow_inf_nan=False)] = Field(
         0.7, description="friction coefficient support foot - floor [-]")
     goal_weights: GoalWeights = GoalWeights()
+    max_waist_tilt: Annotated[float, Field(gt=0, lt=1.5)] = Field(
+        0.2, description="largest tilt of the waist from the vertical over the motion [rad]")
+    max_waist_yaw: Annotated[float, Field(gt=0, lt=1.5)] = Field(
+        0.35, description="largest waist yaw relative to the support foot over the motion [rad]")
 
 
 class SolverSpec(_Strict):

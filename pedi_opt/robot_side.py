@@ -183,16 +183,9 @@ def _nlp(problem, sol, robot, q_ik, warm_start, t0) -> KickSolution:
     out = _finish(sol, robot, problem, traj, "nlp", res.iterations, t0, res.success, res.return_status,
                   v["v0"], res.gamma)
     out.status.extra.update({"ipopt_status": res.return_status, "build_time_s": nlp.build_time_s,
-                             "nlp_violations": nlp.violations(lambda e: _value(nlp, res, e)),
+                             "nlp_violations": nlp.violations(),
                              "kick_duration": float(v["T_kick"]), "recovery_duration": float(v["T_rec"])})
     return out
-
-
-def _value(nlp, res, expr):
-    import casadi as ca  # noqa: PLC0415
-
-    f = ca.Function("v", [nlp.opti.x], [expr])
-    return np.array(f(res.x))
 
 
 def _launch_from_v0(launch, v0):

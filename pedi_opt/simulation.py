@@ -659,6 +659,10 @@ def build_kick_model(
     integrator: str = "implicitfast",
     ball_floor_contact: bool = True,
     robot_floor_contact: bool = False,
+    armature=None,
+    sole_ball_contact: bool = True,
+    floor_solimp=None,
+    floor_torsion: float | None = None,
 ) -> KickModel:
     """Robot (from a URDF, floating base) + floor plane + free ball, with PD servos.
 
@@ -696,6 +700,17 @@ def build_kick_model(
         ball_floor_contact: False removes the ball-floor contact (a ball floating at
             rest, to isolate the wedging effect).
         robot_floor_contact: Also let the URDF collision geometry touch the floor.
+        armature: Reflected rotor inertia added to the joints [kg m^2] (scalar, array
+            per planned joint, or dict by joint name); URDFs carry none, so pass the
+            value the planner's model uses (``pinocchio.Model.armature``).
+        sole_ball_contact: False makes the sole boxes touch the floor only (use it when
+            the URDF collision geometry already contains the sole plates, so the ball
+            does not meet two coincident boxes).
+        floor_solimp: solimp of the floor and the sole boxes (None: MuJoCo's default
+            (0.9, 0.95, 0.001, 0.5, 2)).
+        floor_torsion: None: sole-floor contacts are condim 3 (no torsional friction:
+            a foot whose pressure sits on one corner spins freely about it). A length
+            [m]: condim 4 with this torsional friction (torque limit = it x normal force).
     """
     mujoco = _mujoco()
     ball = SimBall.from_any(ball)
@@ -731,9 +746,12 @@ def build_kick_model(
         robot_geom_names.append(g.name)
     floor = world.add_geom(
         name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[5, 5, 0.1],
-        friction=[floor_friction, 0.005, 0.0001], contype=0, conaffinity=1 | 4,
-        solref=list(floor_solref),
+        friction=[floor_friction, 0.005 if floor_torsion is None else float(floor_torsion), 0.0001],
+        contype=0, conaffinity=1 | 4, solref=list(floor_solref),
+        condim=3 if floor_torsion is None else 4,
     )
+    if floor_solimp is not None:
+        floor.solimp = list(floor_solimp)
     del floor
     soles = list(soles)
     for s in soles:
@@ -744,8 +762,11 @@ def build_kick_model(
             name=f"sole_{s.body}", type=mujoco.mjtGeom.mjGEOM_BOX,
             size=[s.length / 2, s.width / 2, s.thickness / 2],
             pos=[s.offset[0], s.offset[1], s.thickness / 2],
-            contype=4 | 2, conaffinity=0, mass=0, density=0, group=3,
+            contype=(4 | 2) if sole_ball_contact else 4, conaffinity=0, mass=0, density=0, group=3,
+            solref=list(floor_solref),
         )
+        if floor_solimp is not None:
+            spec.geom(f"sole_{s.body}").solimp = list(floor_solimp)
         robot_geom_names.append(f"sole_{s.body}")
     if toe_body is not None:
         if toe_body not in body_names:
@@ -792,6 +813,15 @@ def build_kick_model(
                     effort[servo_joints.index(n)] = float(val)
         else:
             effort[:nj] = np.broadcast_to(np.asarray(effort_limits, float), (nj,))
+    if armature is not None:
+        if isinstance(armature, dict):
+            arm = {str(n): float(val) for n, val in armature.items()}
+        else:
+            vals = np.broadcast_to(np.asarray(armature, float), (nj,))
+            arm = dict(zip(joint_names, (float(x) for x in vals)))
+        for j in spec.joints:
+            if j.name in arm:
+                j.armature = arm[j.name]
     for k, n in enumerate(servo_joints):
         act = spec.add_actuator(name=f"servo_{n}", target=n, trntype=mujoco.mjtTrn.mjTRN_JOINT)
         act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
@@ -956,6 +986,16 @@ def simulate_kick(
     ball_floor_contact: bool = True,
     package_dirs=(),
     gravity: float = GRAVITY,
+    armature=None,
+    sole_ball_contact: bool = True,
+    floor_solref=(0.004, 1.0),
+    floor_solimp=None,
+    floor_torsion: float | None = None,
+    floor_friction: float = 1.0,
+    stop_at_landing: bool = True,
+    impact_switch: bool = False,
+    switch_window: float = 0.01,
+    noslip_iterations: int = 0,
 ) -> dict:
     """Track a planned kick with PD servos in MuJoCo and measure what the ball does.
 
@@ -1003,6 +1043,26 @@ def simulate_kick(
         ball_floor_contact: False removes the ball-floor contact.
         package_dirs: Extra directories for ``package://`` mesh paths.
         gravity: g [m/s^2].
+        armature: Rotor inertia added to the joints [kg m^2] (see
+            :func:`build_kick_model`).
+        sole_ball_contact: False: the sole boxes touch the floor only.
+        floor_solref: solref of the robot-floor contacts.
+        floor_solimp: solimp of the robot-floor contacts (None: MuJoCo's default).
+        floor_torsion: Torsional friction of the sole-floor contacts [m] (None: none,
+            condim 3). See :func:`build_kick_model`.
+        floor_friction: Sliding friction of the sole-floor contacts.
+        stop_at_landing: End the run when the ball lands (False: run the whole plan
+            plus ``t_after``; physics is coarse again after the landing).
+        impact_switch: Switch the reference at the detected contact instead of at
+            ``impact_time`` ("reference spreading"): until the first foot-ball contact
+            (at most ``switch_window`` after ``impact_time``) the servos follow the
+            pre-impact reference extended at the pre-impact velocity; from the contact
+            on, the post-impact plan, shifted in time by (contact - impact_time). The
+            plan must then hold the pre-impact state at the last sample with
+            ``t <= impact_time`` and the post-impact state after it.
+        switch_window: Longest extension of the pre-impact reference [s].
+        noslip_iterations: MuJoCo's ``opt.noslip_iterations``: removes the slow creep
+            that soft friction allows (a foot under a sustained torsion slowly spins).
 
     Returns:
         Report dict (see :func:`format_report` and ``docs/simulation.md``); arrays of
@@ -1027,9 +1087,12 @@ def simulate_kick(
         urdf_path, joint_names, ball=ball, ball_position=ball_xyz, contact=contact, soles=soles,
         toe_body=toe_body, toe_offset=toe_offset, kp=kp, kd=kd, effort_limits=effort_limits,
         timestep=timestep, package_dirs=package_dirs, ball_floor_contact=ball_floor_contact,
+        armature=armature, sole_ball_contact=sole_ball_contact, floor_solref=floor_solref,
+        floor_solimp=floor_solimp, floor_torsion=floor_torsion, floor_friction=floor_friction,
     )
     m, d = km.model, km.data
     m.opt.gravity[:] = (0, 0, -gravity)
+    m.opt.noslip_iterations = int(noslip_iterations)
     nj = len(joint_names)
     bq, bv = km.ball_qpos_adr, km.ball_qvel_adr
     ball_geom, floor_geom = km.ball_geom, km.floor_geom
@@ -1071,7 +1134,7 @@ def simulate_kick(
     # ---- records
     rec_ball = {"t": [], "p": [], "v": [], "omega": []}
     rec_toe = {"t": [], "p": [], "v": []}
-    rec_rob = {k: [] for k in ("t", "base_pos", "tilt", "q", "dq", "tau", "cop", "zmp_margin", "ground_wrench", "q_ref")}
+    rec_rob = {k: [] for k in ("t", "base_pos", "base_quat", "tilt", "q", "dq", "tau", "cop", "zmp_margin", "ground_wrench", "q_ref")}
     toe_vel6 = np.zeros(6)
     episodes = []  # [t_start, t_end]
     in_contact = False
@@ -1098,14 +1161,30 @@ def simulate_kick(
         mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, km.toe_site, toe_vel6, 0)
         return d.site_xpos[km.toe_site].copy(), toe_vel6[3:].copy()
 
+    use_switch = bool(impact_switch) and impact_time is not None
+    t_imp_sim = float(impact_time - t[0]) if impact_time is not None else float("inf")
+    k_imp = max(int(np.searchsorted(t, impact_time + 1e-12, side="right")) - 1, 0) if use_switch else 0
+    shift, switched = 0.0, not use_switch
     while d.time <= t_stop + 1e-12:
         tc = float(d.time)
         # ---- control tick
         if tc >= next_ctrl - 1e-12:
-            qr, vr = interp(t[0] + tc)
-            if tau_ff is not None:
-                k = min(int(np.searchsorted(t - t[0], tc, side="right")) - 1, len(t) - 1)
-                ff = tau_ff[max(k, 0)]
+            if not switched:
+                if episodes:
+                    switched, shift = True, episodes[0][0] - t_imp_sim
+                elif tc - t_imp_sim > switch_window:
+                    switched, shift = True, float(switch_window)
+            if not switched and tc >= t_imp_sim:
+                # pre-impact reference extended at the pre-impact velocity
+                qr = q[k_imp, 7:] + v[k_imp, 6:] * (tc - t_imp_sim)
+                vr = v[k_imp, 6:].copy()
+                if tau_ff is not None:
+                    ff = tau_ff[k_imp]
+            else:
+                qr, vr = interp(t[0] + tc - shift)
+                if tau_ff is not None:
+                    k = min(int(np.searchsorted(t - t[0], tc - shift, side="right")) - 1, len(t) - 1)
+                    ff = tau_ff[max(k, 0)]
             u = np.empty(m.nu)
             u[:nj] = qr + (kd_all[:nj] * vr + ff) / kp_all[:nj]
             u[nj:] = hold_other
@@ -1119,12 +1198,14 @@ def simulate_kick(
                 rec_toe["v"].append(v_t)
         # ---- choose the timestep
         fine = True
-        if coarse_timestep is not None and launch is None and not in_contact:
+        if coarse_timestep is not None and (launch is None or landed is not None) and not in_contact:
             near_impact = impact_time is not None and abs(tc - (impact_time - t[0])) <= fine_window
             near_toe = False
             if km.toe_site >= 0:
                 near_toe = np.linalg.norm(d.site_xpos[km.toe_site] - d.qpos[bq : bq + 3]) - ball.radius < switch_distance
             fine = near_impact or near_toe or (impact_time is None and km.toe_site < 0)
+            if landed is not None:
+                fine = False
         if fine:
             m.opt.timestep = timestep
             m.geom_solref[ball_geom] = fine_solref
@@ -1180,7 +1261,8 @@ def simulate_kick(
             landed = {"time": tc + s, "p": p_prev + v_prev * s - 0.5 * g_vec * s**2}
             rec_ball["t"][-1] = tc + s
             rec_ball["p"][-1] = landed["p"]
-            break
+            if stop_at_landing:
+                break
     if in_contact and episodes:
         episodes[-1][1] = float(d.time)
 
@@ -1195,7 +1277,7 @@ def simulate_kick(
     )
     report.update(
         timestep=timestep, coarse_timestep=coarse_timestep, control_dt=control_dt,
-        physics_steps_fine=n_fine, physics_steps_coarse=n_coarse,
+        physics_steps_fine=n_fine, physics_steps_coarse=n_coarse, reference_shift=shift,
         wall_time=_time.perf_counter() - wall0,
         ball=ball_arr, toe=toe_arr, robot=rob_arr,
         plan={"t": t - t[0], "q": q, "v": v, "toe": None if planned_toe is None else np.asarray(planned_toe, float)},
@@ -1211,6 +1293,7 @@ def _record_robot(km, d, rec, tc, q_ref, ra, sole_by_geom, floor_geom, f6):
     rec["t"].append(tc)
     rec["base_pos"].append(d.qpos[ra : ra + 3].copy())
     rec["tilt"].append(_tilt(d.qpos[ra + 3 : ra + 7]))
+    rec["base_quat"].append(d.qpos[ra + 3 : ra + 7].copy())
     rec["q"].append(d.qpos[km.qpos_adr[:nj]].copy())
     rec["q_ref"].append(q_ref.copy())
     rec["dq"].append(d.qvel[km.qvel_adr[:nj]].copy())

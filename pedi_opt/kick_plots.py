@@ -1,0 +1,556 @@
+"""Plots of a whole-kick solution (paper Figs 8-10): toe path, joint speeds, ZMP, frames.
+
+:func:`plot_kick` takes a solution dict (the JSON written by the solver: keys ``trajectory``,
+``impact``, ``ball``, ``robot``, ``status``, ``problem``) and writes four PNG files:
+
+``toe_trajectory.png``   toe path in the XZ plane with the ball, the impact point and the
+                         toe velocity at impact, plus a +-5 mm zoom on the impact (Figs 9-10).
+``joint_velocities.png`` every active joint's velocity vs time with its +- limit, the
+                         impact time and the impact's velocity jump.
+``zmp.png``              ZMP path (coloured by time) and CoM ground projection inside the
+                         support sole and its margin-shrunk rectangle.
+``kick_frames.png``      stick-figure frames of the kick, side (XZ) and front (YZ) views.
+
+The trajectory follows :mod:`pedi_opt.validation`'s convention: ``q`` (N, nq) with the
+free-flyer base first, ``v``/``a`` (N, nv) in Pinocchio's convention, ``v[impact_index]``
+the PRE-impact velocity and ``v_post_impact`` the velocity just after the impact.
+
+Matplotlib Agg backend; units m, s, rad.  Run ``python -m pedi_opt.kick_plots
+SOLUTION.json OUTDIR`` to render a saved solution.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.lines  # noqa: E402
+import matplotlib.ticker  # noqa: E402
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pinocchio as pin  # noqa: E402
+from matplotlib.collections import LineCollection  # noqa: E402
+from matplotlib.patches import Circle, Polygon  # noqa: E402
+
+from .robot import RobotModel, load_robot  # noqa: E402
+from .validation import rectangle_signed_distance, zmp_trajectory  # noqa: E402
+
+__all__ = [
+    "KickTrajectory",
+    "kick_trajectory",
+    "plot_joint_velocities",
+    "plot_kick",
+    "plot_kick_frames",
+    "plot_toe_trajectory",
+    "plot_zmp",
+]
+
+DPI = 110
+#: Half width of the impact zoom window [m] (paper Fig. 10).
+ZOOM_HALF_WIDTH = 0.005
+
+
+# --------------------------------------------------------------------------------------
+# Solution access
+# --------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class KickTrajectory:
+    """Arrays of a solution's trajectory, joints in the robot model's order.
+
+    Attributes:
+        t: Sample times, shape (N,) [s].
+        q: Configurations, shape (N, nq) (free-flyer base, then joints [rad]).
+        v: Velocities, shape (N, nv) (Pinocchio convention) [m/s, rad/s].
+        a: Accelerations, shape (N, nv) [m/s^2, rad/s^2].
+        impact_index: Sample of the impact (``v[impact_index]`` is pre-impact).
+        v_post: Velocity just after the impact, shape (nv,).
+        active_joints: Names of the joints the planner moved.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    impact_index: int
+    v_post: np.ndarray
+    active_joints: tuple[str, ...]
+
+    @property
+    def impact_time(self) -> float:
+        """Time of the impact [s]."""
+        return float(self.t[self.impact_index])
+
+
+def _get(d: Any, *keys, default=None):
+    """Nested ``d[k1][k2]...`` or ``default`` when a level is missing."""
+    for k in keys:
+        if not isinstance(d, Mapping) or d.get(k) is None:
+            return default
+        d = d[k]
+    return d
+
+
+def _robot_name(solution: Mapping) -> str:
+    name = _get(solution, "robot", "name") or _get(solution, "problem", "robot", "name")
+    if not name:
+        raise ValueError("solution names no robot (neither solution['robot']['name'] nor problem['robot']['name'])")
+    return str(name)
+
+
+def _resolve_robot(solution: Mapping, robot: RobotModel | None) -> RobotModel:
+    return robot if robot is not None else load_robot(_robot_name(solution))
+
+
+def _reorder(x: np.ndarray, names, robot: RobotModel, offset: int) -> np.ndarray:
+    """Columns ``offset:`` of x from the order ``names`` to the model's joint order."""
+    if names is None or tuple(names) == robot.joint_names:
+        return x
+    out = x.copy()
+    for k, jn in enumerate(names):
+        out[:, robot.q_index(jn) - 7 + offset] = x[:, offset + k]
+    return out
+
+
+def _trajectory_dict(solution: Mapping) -> Mapping:
+    """``solution["trajectory"]``, or ValueError when there is none to plot."""
+    traj = solution.get("trajectory") if isinstance(solution, Mapping) else None
+    if not isinstance(traj, Mapping) or traj.get("q") is None or traj.get("t") is None:
+        status = _get(solution, "status", "message") or _get(solution, "status", "code") or "unknown"
+        raise ValueError(f"solution has no trajectory to plot (needs trajectory.t and trajectory.q; status: {status})")
+    return traj
+
+
+def kick_trajectory(solution: Mapping, robot: RobotModel) -> KickTrajectory:
+    """Check and extract the trajectory of a solution dict.
+
+    Args:
+        solution: Solution dict with a ``trajectory`` entry (``t``, ``q``, ``v``; ``a``,
+            ``impact_index``, ``v_post_impact``, ``active_joints``, ``joint_names`` optional).
+        robot: The robot of the solution.
+
+    Returns:
+        The trajectory with its joints in the model's order.  Missing ``a`` is taken as 0,
+        a missing impact index as the last sample, missing ``v_post_impact`` as the
+        pre-impact velocity, missing ``active_joints`` as every joint.
+
+    Raises:
+        ValueError: If the solution has no trajectory or its arrays have wrong shapes.
+    """
+    traj = _trajectory_dict(solution)
+    t = np.asarray(traj["t"], float).ravel()
+    q = np.atleast_2d(np.asarray(traj["q"], float))
+    n = len(t)
+    if n < 2 or q.shape != (n, robot.nq):
+        raise ValueError(f"trajectory.q has shape {q.shape}, expected ({n}, {robot.nq}) for robot '{robot.name}' "
+                         f"and {n} times (at least 2)")
+    v = np.atleast_2d(np.asarray(traj["v"], float)) if traj.get("v") is not None else None
+    if v is None or v.shape != (n, robot.nv):
+        raise ValueError(f"trajectory.v is missing or not of shape ({n}, {robot.nv})")
+    a = np.asarray(traj["a"], float) if traj.get("a") is not None else np.zeros_like(v)
+    if a.shape != v.shape:
+        raise ValueError(f"trajectory.a has shape {a.shape}, expected {v.shape}")
+    names = traj.get("joint_names")
+    q, v, a = _reorder(q, names, robot, 7), _reorder(v, names, robot, 6), _reorder(a, names, robot, 6)
+    k = int(traj.get("impact_index", n - 1))
+    if not 0 <= k < n:
+        raise ValueError(f"trajectory.impact_index {k} outside [0, {n})")
+    vp = traj.get("v_post_impact")
+    v_post = v[k].copy() if vp is None else _reorder(np.asarray(vp, float)[None], names, robot, 6)[0]
+    active = tuple(traj.get("active_joints") or robot.joint_names)
+    return KickTrajectory(t, q, v, a, k, v_post, active)
+
+
+def _ball(solution: Mapping) -> tuple[np.ndarray | None, float]:
+    """Ball rest position [m] (or None) and radius [m]."""
+    pos = _get(solution, "problem", "ball", "position") or _get(solution, "ball", "start")
+    radius = float(_get(solution, "problem", "ball", "radius", default=0.0))
+    return (None if pos is None else np.asarray(pos, float)), radius
+
+
+def _toe_states(robot: RobotModel, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """World toe positions (N, 3) [m] and linear velocities (N, 3) [m/s]."""
+    model, data, fid = robot.model, robot.model.createData(), robot.toe_frame_id
+    p, pd = np.zeros((len(q), 3)), np.zeros((len(q), 3))
+    for k in range(len(q)):
+        pin.forwardKinematics(model, data, q[k], v[k])
+        p[k] = pin.updateFramePlacement(model, data, fid).translation
+        pd[k] = pin.getFrameVelocity(model, data, fid, pin.LOCAL_WORLD_ALIGNED).linear
+    return p, pd
+
+
+def _hermite(t: np.ndarray, p: np.ndarray, v0: np.ndarray, v1: np.ndarray, m: int) -> np.ndarray:
+    """Cubic Hermite densification of samples p (N, d) with end velocities v0/v1 per segment."""
+    out = [p[:1]]
+    s = np.linspace(0.0, 1.0, m + 1)[1:, None]
+    h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
+    for k in range(len(p) - 1):
+        dt = t[k + 1] - t[k]
+        out.append(h00 * p[k] + h10 * dt * v0[k] + h01 * p[k + 1] + h11 * dt * v1[k])
+    return np.vstack(out)
+
+
+def _save(fig, path: Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return path
+
+
+# --------------------------------------------------------------------------------------
+# 1. Toe trajectory (Figs 9-10)
+# --------------------------------------------------------------------------------------
+
+
+def _toe_path(robot: RobotModel, tr: KickTrajectory) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Samples, pre-impact velocity and dense (Hermite) kick / recovery toe paths [m]."""
+    p, pd = _toe_states(robot, tr.q, tr.v)
+    k = tr.impact_index
+    _, pd_post = _toe_states(robot, tr.q[k:k + 1], tr.v_post[None])
+    start_vel = pd.copy()
+    start_vel[k] = pd_post[0]  # the recovery leaves the impact with the post-impact velocity
+    dense = _hermite(tr.t, p, start_vel[:-1], pd[1:], 12)
+    kick, recovery = dense[: 12 * k + 1], dense[12 * k:]
+    return p, pd[k], kick, recovery
+
+
+def plot_toe_trajectory(solution: Mapping, path: str | Path, robot: RobotModel | None = None) -> Path:
+    """Toe path in the XZ plane with the ball and the impact, and a +-5 mm zoom (Figs 9-10).
+
+    The path between samples is a cubic Hermite interpolation of the toe positions and
+    velocities (the recovery starts with the post-impact velocity).  The arrow is the
+    pre-impact toe velocity (length 0.05 s of motion in the main panel).
+
+    Args:
+        solution: Solution dict (see :func:`kick_trajectory`).
+        path: Output PNG path.
+        robot: The robot (loaded from the solution's robot name when ``None``).
+
+    Returns:
+        The written path.
+    """
+    robot = _resolve_robot(solution, robot)
+    tr = kick_trajectory(solution, robot)
+    samples, vel, kick, rec = _toe_path(robot, tr)
+    impact = np.asarray(_get(solution, "impact", "point", default=samples[tr.impact_index]), float)
+    ball, radius = _ball(solution)
+    fig, axes = plt.subplots(1, 2, figsize=(12, 5.2), gridspec_kw={"width_ratios": [1.5, 1]})
+    for ax, zoom in zip(axes, (False, True), strict=True):
+        ax.plot(kick[:, 0], kick[:, 2], "b-", lw=1.6, label="toe, kick phase")
+        ax.plot(rec[:, 0], rec[:, 2], "-", color="tab:orange", lw=1.6, label="toe, recovery phase")
+        ax.plot(samples[:, 0], samples[:, 2], "k.", ms=3 if not zoom else 6, alpha=0.5, label="samples")
+        if ball is not None and radius > 0:
+            ax.add_patch(Circle((ball[0], ball[2]), radius, fc="0.85", ec="k", lw=1.2,
+                                label=f"ball (r = {1e3 * radius:.1f} mm)"))
+            ax.plot(ball[0], ball[2], "k+", ms=8)
+        ax.plot(impact[0], impact[2], "r*", ms=14 if zoom else 11, zorder=5, label="impact point")
+        scale = 0.05 if not zoom else 0.4 * ZOOM_HALF_WIDTH / max(np.linalg.norm(vel[[0, 2]]), 1e-9)
+        ax.annotate("", xy=(impact[0] + scale * vel[0], impact[2] + scale * vel[2]), xytext=(impact[0], impact[2]),
+                    arrowprops=dict(arrowstyle="-|>", color="g", lw=2), zorder=6)
+        ax.plot([], [], "g-", lw=2, label=f"toe velocity at impact ({np.linalg.norm(vel):.3f} m/s)")
+        ax.axhline(0.0, color="0.4", lw=0.8)
+        ax.set_aspect("equal", adjustable="datalim" if not zoom else "box")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("z [m]")
+        ax.grid(True, alpha=0.3)
+    axes[0].set_title(f"Toe trajectory, XZ plane (impact at t = {tr.impact_time:.3f} s)")
+    axes[0].legend(fontsize=8, loc="best")
+    z = axes[1]
+    normal = _get(solution, "impact", "normal")
+    if normal is not None:
+        n = np.asarray(normal, float)
+        n = 0.8 * ZOOM_HALF_WIDTH * n / max(np.linalg.norm(n[[0, 2]]), 1e-9)
+        z.plot([impact[0] - n[0], impact[0] + n[0]], [impact[2] - n[2], impact[2] + n[2]], "m--", lw=1,
+               label="ball normal at impact")
+    handles = [h for h in z.get_lines() if h.get_label() in ("ball normal at impact", "samples")]
+    handles.append(matplotlib.lines.Line2D([], [], color="g", lw=2, label="toe velocity (direction)"))
+    z.legend(handles=handles, fontsize=8, loc="upper left")
+    z.set_xlim(impact[0] - ZOOM_HALF_WIDTH, impact[0] + ZOOM_HALF_WIDTH)
+    z.set_ylim(impact[2] - ZOOM_HALF_WIDTH, impact[2] + ZOOM_HALF_WIDTH)
+    err = np.linalg.norm(samples[tr.impact_index] - impact)
+    z.set_title(f"Impact zoom (+-{1e3 * ZOOM_HALF_WIDTH:.0f} mm), toe to impact point {1e3 * err:.2g} mm",
+                fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+# --------------------------------------------------------------------------------------
+# 2. Joint velocities
+# --------------------------------------------------------------------------------------
+
+
+def _joint_groups(robot: RobotModel, active: tuple[str, ...]) -> list[tuple[str, list[str]]]:
+    """Active joints split into kicking leg, support leg and other joints (non-empty groups)."""
+    kick, sup = set(robot.kicking_leg_joints), set(robot.support_leg_joints)
+    groups = [("kicking leg", [j for j in active if j in kick]), ("support leg", [j for j in active if j in sup]),
+              ("other joints", [j for j in active if j not in kick and j not in sup])]
+    return [g for g in groups if g[1]]
+
+
+def plot_joint_velocities(solution: Mapping, path: str | Path, robot: RobotModel | None = None) -> Path:
+    """Velocity of every active joint vs time with its +- limit, impact and velocity jump.
+
+    One panel per group (kicking leg, support leg, others).  At the impact time the
+    pre-impact velocity is a dot and the post-impact one (``v_post_impact``) a cross.
+
+    Args:
+        solution: Solution dict (see :func:`kick_trajectory`).
+        path: Output PNG path.
+        robot: The robot (loaded from the solution's robot name when ``None``).
+
+    Returns:
+        The written path.
+    """
+    robot = _resolve_robot(solution, robot)
+    tr = kick_trajectory(solution, robot)
+    groups = _joint_groups(robot, tr.active_joints)
+    limits = robot.velocity_limits
+    fig, axes = plt.subplots(len(groups), 1, figsize=(11, 3.3 * len(groups) + 0.6), sharex=True, squeeze=False)
+    peak, peak_joint = 0.0, ""
+    for ax, (title, joints) in zip(axes[:, 0], groups, strict=True):
+        for c, jn in enumerate(joints):
+            iv = robot.v_index(jn)
+            col = plt.cm.tab10(c % 10)
+            k = tr.impact_index
+            ax.plot(tr.t[: k + 1], tr.v[: k + 1, iv], color=col, lw=1.3, label=jn.removesuffix("_joint"))
+            ax.plot(tr.t[k:], np.r_[tr.v_post[iv], tr.v[k + 1:, iv]], color=col, lw=1.3)
+            ax.plot([tr.impact_time] * 2, [tr.v[k, iv], tr.v_post[iv]], color=col, lw=0.8, alpha=0.6)
+            ax.plot(tr.impact_time, tr.v[tr.impact_index, iv], "o", color=col, ms=5)
+            ax.plot(tr.impact_time, tr.v_post[iv], "x", color=col, ms=7, mew=2)
+            jmax = max(np.abs(tr.v[:, iv]).max(), abs(tr.v_post[iv]))
+            if jmax > peak:
+                peak, peak_joint = jmax, jn
+        for lim in sorted({float(limits[robot.v_index(j) - 6]) for j in joints}):
+            ax.axhline(lim, color="r", ls="--", lw=1)
+            ax.axhline(-lim, color="r", ls="--", lw=1)
+        ax.axvline(tr.impact_time, color="k", ls=":", lw=1)
+        ax.plot([], [], "r--", lw=1, label="+- velocity limit")
+        ax.plot([], [], "k:", lw=1, label="impact")
+        ax.plot([], [], "ko", ms=5, label="pre-impact")
+        ax.plot([], [], "kx", ms=7, mew=2, label="post-impact")
+        ax.set_ylabel("joint velocity [rad/s]")
+        ax.set_title(title, fontsize=9, loc="left")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
+    axes[-1, 0].set_xlabel("time [s]")
+    ratio = peak / float(limits[robot.v_index(peak_joint) - 6]) if peak_joint else 0.0
+    fig.suptitle(f"Joint velocities: peak |qdot| = {peak:.3f} rad/s at {peak_joint} ({100 * ratio:.0f}% of its limit)")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+# --------------------------------------------------------------------------------------
+# 3. ZMP
+# --------------------------------------------------------------------------------------
+
+
+def _world_rectangle(oMs: pin.SE3, x_min, x_max, y_min, y_max) -> np.ndarray:
+    """Closed XY polygon (5, 2) of a sole-frame rectangle placed in the world [m]."""
+    c = np.array([[x_min, y_min, 0], [x_max, y_min, 0], [x_max, y_max, 0], [x_min, y_max, 0], [x_min, y_min, 0]])
+    return (oMs.rotation @ c.T).T[:, :2] + oMs.translation[:2]
+
+
+def _com_trajectory(robot: RobotModel, q: np.ndarray) -> np.ndarray:
+    """Centre of mass positions (N, 3) [m]."""
+    data = robot.model.createData()
+    return np.array([pin.centerOfMass(robot.model, data, qk).copy() for qk in q])
+
+
+def plot_zmp(solution: Mapping, path: str | Path, robot: RobotModel | None = None) -> Path:
+    """ZMP path coloured by time and CoM ground projection inside the support sole.
+
+    The support sole rectangle is drawn at its first-sample placement, with the rectangle
+    shrunk by ``problem["motion"]["zmp_margin"]``.  The ZMP is
+    :func:`pedi_opt.validation.zmp_trajectory` (pre-impact acceleration at the impact sample).
+
+    Args:
+        solution: Solution dict (see :func:`kick_trajectory`).
+        path: Output PNG path.
+        robot: The robot (loaded from the solution's robot name when ``None``).
+
+    Returns:
+        The written path.
+    """
+    robot = _resolve_robot(solution, robot)
+    tr = kick_trajectory(solution, robot)
+    zmp, _ = zmp_trajectory(robot, tr.q, tr.v, tr.a)
+    com = _com_trajectory(robot, tr.q)
+    oMs = robot.frame_placement(tr.q[0], robot.description.support_foot_frame)
+    sole, margin = robot.description.sole, float(_get(solution, "problem", "motion", "zmp_margin", default=0.0))
+    local = (zmp - oMs.translation[:2]) @ oMs.rotation[:2, :2]
+    dist = np.array([rectangle_signed_distance(x, y, sole) for x, y in local])
+    kmin = int(np.argmin(dist))
+    fig, ax = plt.subplots(figsize=(9, 6.5), layout="constrained")
+    rect = _world_rectangle(oMs, sole.x_min, sole.x_max, sole.y_min, sole.y_max)
+    ax.add_patch(Polygon(rect, closed=True, fc="0.93", ec="k", lw=1.5,
+                         label=f"support sole ({robot.description.support_foot_frame})"))
+    if 0 < margin < min(sole.length, sole.width) / 2:
+        inner = _world_rectangle(oMs, sole.x_min + margin, sole.x_max - margin,
+                                 sole.y_min + margin, sole.y_max - margin)
+        ax.plot(inner[:, 0], inner[:, 1], "k--", lw=1, label=f"ZMP margin {1e3 * margin:.1f} mm")
+    seg = np.stack([zmp[:-1], zmp[1:]], axis=1)
+    lc = LineCollection(seg, cmap="viridis", lw=1.5, alpha=0.8)
+    lc.set_array(tr.t[:-1])
+    ax.add_collection(lc)
+    sc = ax.scatter(zmp[:, 0], zmp[:, 1], c=tr.t, cmap="viridis", s=14, zorder=3, label="ZMP")
+    ax.plot(com[:, 0], com[:, 1], "-", color="tab:red", lw=1.5, label="CoM ground projection")
+    ax.plot(com[0, 0], com[0, 1], "s", color="tab:red", ms=6, label="CoM at t = 0")
+    k = tr.impact_index
+    ax.plot(zmp[k, 0], zmp[k, 1], "k*", ms=13, zorder=4, label=f"ZMP at impact (t = {tr.impact_time:.3f} s)")
+    ax.plot(zmp[kmin, 0], zmp[kmin, 1], "o", mfc="none", mec="m", ms=12, mew=2, zorder=4,
+            label=f"closest to edge: {1e3 * dist[kmin]:.2f} mm (t = {tr.t[kmin]:.3f} s)")
+    fig.colorbar(sc, ax=ax, label="time [s]", shrink=0.7)
+    pts = np.vstack([rect, zmp, com[:, :2]])
+    pad = 0.15 * np.ptp(rect, axis=0).max()
+    ax.set_xlim(pts[:, 0].min() - pad, pts[:, 0].max() + pad)
+    ax.set_ylim(pts[:, 1].min() - pad, pts[:, 1].max() + pad)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(f"ZMP in the support sole: min distance to the edge {1e3 * dist.min():.2f} mm "
+                 f"(required margin {1e3 * margin:.1f} mm)")
+    ax.grid(True, alpha=0.3)
+    fig.legend(fontsize=8, loc="outside lower center", ncol=3)
+    return _save(fig, path)
+
+
+# --------------------------------------------------------------------------------------
+# 4. Stick-figure frames
+# --------------------------------------------------------------------------------------
+
+
+def _frame_indices(n: int, impact_index: int) -> list[int]:
+    """About 6 sample indices: 3 before the impact, the impact, 2 after."""
+    pre = np.linspace(0, impact_index, 4).round().astype(int)[:-1] if impact_index > 0 else []
+    post = np.linspace(impact_index, n - 1, 3).round().astype(int)[1:] if impact_index < n - 1 else []
+    return sorted({*map(int, pre), impact_index, *map(int, post)})
+
+
+def _skeleton(robot: RobotModel, q: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """Kinematic chains as (k, 3) point lists (joint placements, toe) and the two soles (5, 3)."""
+    model, data, desc = robot.model, robot.model.createData(), robot.description
+    pin.framesForwardKinematics(model, data, q)
+    pos = [data.oMi[i].translation.copy() for i in range(model.njoints)]
+    children = {i: [j for j in range(2, model.njoints) if model.parents[j] == i] for i in range(model.njoints)}
+    tips = {model.frames[robot.frame_id(f)].parentJoint: robot.frame_id(f)
+            for f in (desc.support_foot_frame, desc.toe_frame)}
+    chains = []
+    for leaf in (j for j in range(1, model.njoints) if not children[j]):
+        chain = [pos[j] for j in model.supports[leaf] if j >= 1]
+        if leaf in tips:
+            chain.append(data.oMf[tips[leaf]].translation.copy())
+        chains.append(np.array(chain))
+    soles = []
+    for frame, rect in ((desc.support_foot_frame, desc.sole), (desc.kicking_foot_frame, desc.kicking_sole)):
+        oMf = data.oMf[robot.frame_id(frame)]
+        c = rect.corners()[[0, 1, 2, 3, 0]]
+        soles.append((oMf.rotation @ c.T).T + oMf.translation)
+    return chains, soles
+
+
+def plot_kick_frames(solution: Mapping, path: str | Path, robot: RobotModel | None = None) -> Path:
+    """Stick-figure frames of the kick in side (XZ) and front (YZ) views, impact in red.
+
+    Each kinematic chain is a line through the joint placements (``data.oMi`` following
+    ``model.parents``), ending at the sole / toe frames; soles are their rectangles.  Frames
+    are drawn with increasing opacity over time; the ball is at its rest position.
+
+    Args:
+        solution: Solution dict (see :func:`kick_trajectory`).
+        path: Output PNG path.
+        robot: The robot (loaded from the solution's robot name when ``None``).
+
+    Returns:
+        The written path.
+    """
+    robot = _resolve_robot(solution, robot)
+    tr = kick_trajectory(solution, robot)
+    idx = _frame_indices(len(tr.t), tr.impact_index)
+    toe, _ = _toe_states(robot, tr.q, tr.v)
+    ball, radius = _ball(solution)
+    fig, axes = plt.subplots(1, 2, figsize=(12, 6))
+    views = ((0, 2, "x [m]", "side view (XZ)"), (1, 2, "y [m]", "front view (YZ)"))
+    for ax, (h, vert, xlabel, title) in zip(axes, views, strict=True):
+        ax.plot(toe[:, h], toe[:, vert], ":", color="tab:green", lw=1, label="toe path")
+        for n, k in enumerate(idx):
+            chains, soles = _skeleton(robot, tr.q[k])
+            hit = k == tr.impact_index
+            frac = n / max(len(idx) - 1, 1)
+            col, alpha, lw = ("tab:red", 1.0, 2.2) if hit else (plt.cm.viridis(0.85 * frac), 0.35 + 0.65 * frac, 1.3)
+            for c in chains:
+                ax.plot(c[:, h], c[:, vert], "-o", color=col, alpha=alpha, lw=lw, ms=2.5, zorder=4 if hit else 2)
+            for s in soles:
+                ax.plot(s[:, h], s[:, vert], "-", color="k" if hit else col, alpha=alpha, lw=lw, zorder=4 if hit else 2)
+            ax.plot([], [], "-", color=col, alpha=alpha, lw=lw,
+                    label=f"t = {tr.t[k]:.3f} s" + (" (impact)" if hit else ""))
+        if ball is not None and radius > 0:
+            ax.add_patch(Circle((ball[h], ball[vert]), radius, fc="0.8", ec="k", alpha=0.8, label="ball"))
+        ax.axhline(0.0, color="0.4", lw=0.8)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel("z [m]")
+        ax.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(6))
+        ax.set_title(title, fontsize=10)
+        ax.grid(True, alpha=0.3)
+    axes[1].legend(fontsize=8, loc="center left", bbox_to_anchor=(1.01, 0.5))
+    fig.suptitle(f"Kick of {robot.name}: {len(idx)} frames over {tr.t[-1]:.3f} s (impact frame in red)")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+# --------------------------------------------------------------------------------------
+# All plots
+# --------------------------------------------------------------------------------------
+
+
+def plot_kick(solution: Mapping, outdir: str | Path, robot: RobotModel | None = None) -> list[Path]:
+    """Write the four plots of a whole-kick solution into ``outdir``.
+
+    Args:
+        solution: Solution dict with a ``trajectory`` (see :func:`kick_trajectory`),
+            ``impact``, ``ball`` and ``problem`` entries.
+        outdir: Output directory (created if needed).
+        robot: The robot (loaded from the solution's robot name when ``None``).
+
+    Returns:
+        Paths of ``toe_trajectory.png``, ``joint_velocities.png``, ``zmp.png``,
+        ``kick_frames.png``.
+
+    Raises:
+        ValueError: If the solution has no (valid) trajectory.
+    """
+    _trajectory_dict(solution)  # fail before loading the robot or writing anything
+    robot = _resolve_robot(solution, robot)
+    kick_trajectory(solution, robot)
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    return [
+        plot_toe_trajectory(solution, outdir / "toe_trajectory.png", robot),
+        plot_joint_velocities(solution, outdir / "joint_velocities.png", robot),
+        plot_zmp(solution, outdir / "zmp.png", robot),
+        plot_kick_frames(solution, outdir / "kick_frames.png", robot),
+    ]
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m pedi_opt.kick_plots SOLUTION.json OUTDIR``: render a saved solution."""
+    argv = sys.argv[1:] if argv is None else argv
+    if len(argv) != 2:
+        print("usage: python -m pedi_opt.kick_plots SOLUTION.json OUTDIR", file=sys.stderr)
+        return 2
+    for p in plot_kick(json.loads(Path(argv[0]).read_text()), Path(argv[1])):
+        print(p)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,563 @@
+"""Simulate a planned kick (``solution.json``) in MuJoCo: ``pedi-opt simulate``.
+
+:func:`simulate_solution` reads a solution written by ``pedi-opt solve`` (whole-kick NLP or
+sequential method), builds the MuJoCo model of the robot it names (URDF, soles from the
+robot description, the ball of the problem with a contact calibrated to the problem's
+``e``), tracks the planned whole-body trajectory with PD servos plus feed-forward
+torques from inverse dynamics, and measures the kick as the paper's OpenHRP3 validation
+does (Section X): landing point, apex, launch velocity, toe velocity at the first contact.
+It writes ``OUTDIR/simulation.json`` and two comparison plots. See ``docs/simulation.md``.
+
+Feed-forward torques. For each plan sample, :math:`\\tau = \\mathrm{RNEA}(q, v, a)` (the
+Pinocchio model, with the robot's armature) is the generalised force of the whole
+motion, base rows included. Only the support sole touches the floor, so the base rows
+are produced by the support contact wrench alone, :math:`\\tau_b = J_{c,b}^T\\lambda`
+(:math:`J_c` the 6D ``LOCAL_WORLD_ALIGNED`` Jacobian of the support sole frame); solving
+for :math:`\\lambda` and removing it gives the joint torques
+:math:`\\tau_j = \\tau_{j,\\mathrm{RNEA}} - J_{c,j}^T \\lambda`.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import asdict, is_dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .exceptions import PediOptError, ProblemFileError
+
+__all__ = ["DEFAULT_GAINS", "format_simulation_report", "simulate_solution", "solution_feedforward"]
+
+#: Default servo gains per robot name: (kp [N m/rad], kd [N m s/rad], coarse timestep [s]).
+#: GR-001's servos give at most 0.637 N m, so the paper's 8000/500 would only switch
+#: the torque between its limits; kp = 8 N m/rad (0.637 N m for a 4.6 degree error) with
+#: the feed-forward torques tracks the plan within ~1 mrad (docs/simulation.md).
+DEFAULT_GAINS = {
+    "gr001": (8.0, 0.05, 2e-4),
+    "talos": (8000.0, 500.0, 5e-4),
+    "talos_legs": (8000.0, 500.0, 5e-4),
+}
+#: Gains for robots not in DEFAULT_GAINS: the paper's (Section X).
+PAPER_GAINS = (8000.0, 500.0, 5e-4)
+
+#: The paper's OpenHRP3 figures (Section X), for the report.
+PAPER_FIGURES = {"landing_error_pct": 0.52, "apex_ratio": 0.888, "toe_velocity_error_pct": 1.17}
+
+
+def _say(progress, msg):
+    if progress:
+        print(f"[simulate] {msg}", file=sys.stderr, flush=True)
+
+
+# --------------------------------------------------------------------------- loading
+def _load_solution(solution) -> tuple[dict, str]:
+    from .solution import read_solution_json  # noqa: PLC0415
+
+    if isinstance(solution, dict):
+        return solution, "<solution dict>"
+    if hasattr(solution, "to_dict") and not isinstance(solution, (str, Path)):
+        return solution.to_dict(), "<KickSolution>"
+    path = Path(solution)
+    if path.is_dir():
+        path = path / "solution.json"
+    return read_solution_json(path), str(path)
+
+
+def _arr(traj, key, src, ndim):
+    if key not in traj or traj[key] is None:
+        raise ProblemFileError(f"{src}: trajectory has no '{key}'")
+    try:
+        a = np.asarray(traj[key], dtype=float)
+    except (TypeError, ValueError):
+        raise ProblemFileError(f"{src}: trajectory '{key}' is not a numeric array") from None
+    if a.ndim != ndim or not np.all(np.isfinite(a)):
+        raise ProblemFileError(f"{src}: trajectory '{key}' must be a finite {ndim}-D array (got shape {a.shape})")
+    return a
+
+
+def _check(sol: dict, src: str):
+    """The robot and the arrays of a solution, checked (one-line errors)."""
+    from .exceptions import RobotModelError  # noqa: PLC0415
+    from .robot import load_robot  # noqa: PLC0415
+
+    traj = sol.get("trajectory")
+    if not isinstance(traj, dict) or not traj:
+        raise ProblemFileError(
+            f"{src}: the solution has no trajectory (a ball-only or impact-only solve); "
+            "solve it with method 'nlp' or 'sequential' first"
+        )
+    problem = sol.get("problem")
+    if not isinstance(problem, dict) or not isinstance(problem.get("ball"), dict) or not isinstance(problem.get("goal"), dict):
+        raise ProblemFileError(f"{src}: the solution has no 'problem' with 'ball' and 'goal'")
+    names = []
+    for where in (sol.get("robot"), problem.get("robot")):
+        if isinstance(where, dict) and where.get("name"):
+            names.append(str(where["name"]))
+    if not names:
+        raise ProblemFileError(f"{src}: the solution names no robot (robot.name)")
+    if len(set(names)) > 1:
+        raise ProblemFileError(f"{src}: robot.name '{names[0]}' differs from problem.robot.name '{names[1]}'")
+    try:
+        robot = load_robot(names[0])
+    except RobotModelError as err:
+        raise ProblemFileError(f"{src}: cannot load robot '{names[0]}': {err}") from None
+    joint_names = [str(n) for n in traj.get("joint_names", [])]
+    model_names = list(robot.joint_names)
+    if sorted(joint_names) != sorted(model_names):
+        unknown = [n for n in joint_names if n not in model_names]
+        missing = [n for n in model_names if n not in joint_names]
+        detail = []
+        if unknown:
+            detail.append(f"not in the model: {', '.join(unknown[:4])}" + (" ..." if len(unknown) > 4 else ""))
+        if missing:
+            detail.append(f"missing: {', '.join(missing[:4])}" + (" ..." if len(missing) > 4 else ""))
+        raise ProblemFileError(
+            f"{src}: trajectory joint_names do not match robot '{robot.name}' "
+            f"({len(joint_names)} vs {len(model_names)} joints; {'; '.join(detail) or 'duplicates'})"
+        )
+    t = _arr(traj, "t", src, 1)
+    q = _arr(traj, "q", src, 2)
+    v = _arr(traj, "v", src, 2)
+    a = _arr(traj, "a", src, 2) if traj.get("a") is not None else None
+    n = t.size
+    nj = len(joint_names)
+    if n < 2 or np.any(np.diff(t) <= 0):
+        raise ProblemFileError(f"{src}: trajectory 't' must be strictly increasing with at least 2 samples")
+    for key, arr, width in (("q", q, 7 + nj), ("v", v, 6 + nj), ("a", a, 6 + nj)):
+        if arr is not None and arr.shape != (n, width):
+            raise ProblemFileError(f"{src}: trajectory '{key}' has shape {arr.shape}, expected ({n}, {width})")
+    # reorder columns into the model's joint order
+    perm = [joint_names.index(nm) for nm in model_names]
+    q = np.hstack([q[:, :7], q[:, 7:][:, perm]])
+    v = np.hstack([v[:, :6], v[:, 6:][:, perm]])
+    if a is not None:
+        a = np.hstack([a[:, :6], a[:, 6:][:, perm]])
+    k_imp = traj.get("impact_index")
+    t_imp = traj.get("impact_time", sol.get("impact", {}).get("time"))
+    v_post = traj.get("v_post_impact")
+    if v_post is not None:
+        v_post = np.asarray(v_post, float).reshape(-1)
+        if v_post.shape != (6 + nj,):
+            raise ProblemFileError(f"{src}: trajectory 'v_post_impact' must have {6 + nj} entries")
+        v_post = np.concatenate([v_post[:6], v_post[6:][perm]])
+    plan = {
+        "t": t, "q": q, "v": v, "a": a, "joint_names": model_names,
+        "impact_index": None if k_imp is None else int(k_imp),
+        "impact_time": None if t_imp is None else float(t_imp),
+        "v_post_impact": v_post,
+    }
+    return robot, plan, problem
+
+
+# --------------------------------------------------------------------------- plan processing
+def _hermite(t, y, dy, s):
+    """Cubic Hermite of rows y(t) with slopes dy at the times s (inside [t0, tN])."""
+    i = np.clip(np.searchsorted(t, s, side="right") - 1, 0, len(t) - 2)
+    h = (t[i + 1] - t[i])[:, None]
+    u = ((s - t[i])[:, None]) / h
+    h00, h10, h01, h11 = 2 * u**3 - 3 * u**2 + 1, u**3 - 2 * u**2 + u, -2 * u**3 + 3 * u**2, u**3 - u**2
+    d00, d10, d01, d11 = 6 * u**2 - 6 * u, 3 * u**2 - 4 * u + 1, -6 * u**2 + 6 * u, 3 * u**2 - 2 * u
+    val = h00 * y[i] + h10 * h * dy[i] + h01 * y[i + 1] + h11 * h * dy[i + 1]
+    der = (d00 * y[i] + d10 * h * dy[i] + d01 * y[i + 1] + d11 * h * dy[i + 1]) / h
+    return val, der
+
+
+def _resample(plan, dt):
+    """The plan on a grid of step ``dt``, split at the impact (pre/post-impact velocities).
+
+    Joint angles and velocities: cubic Hermite per phase; accelerations: linear; the base
+    pose: linear in position, normalised linear blend of the quaternion (only the joint
+    columns are tracked, the base only sets the initial state and the plots).
+    """
+    t, q, v, a = plan["t"], plan["q"], plan["v"], plan["a"]
+    k = plan["impact_index"]
+    segs = [(0, len(t) - 1)]
+    if k is not None and 0 < k < len(t) - 1:
+        segs = [(0, k), (k, len(t) - 1)]
+    out_t, out_q, out_v, out_a = [], [], [], []
+    for si, (i0, i1) in enumerate(segs):
+        ts, qs, vs = t[i0 : i1 + 1], q[i0 : i1 + 1].copy(), v[i0 : i1 + 1].copy()
+        as_ = a[i0 : i1 + 1] if a is not None else np.zeros_like(vs)
+        if si == 1 and plan["v_post_impact"] is not None:
+            vs[0] = plan["v_post_impact"]
+        n = max(int(math.ceil((ts[-1] - ts[0]) / dt)), 1)
+        s = np.linspace(ts[0], ts[-1], n + 1)
+        if si == 1:  # the post-impact state just after the impact (t strictly increasing)
+            s = np.concatenate([[ts[0] + 1e-7], s[1:]])
+        jq, jv = _hermite(ts, qs[:, 7:], vs[:, 6:], s)
+        base = np.array([np.interp(s, ts, qs[:, c]) for c in range(7)]).T
+        base[:, 3:7] /= np.linalg.norm(base[:, 3:7], axis=1, keepdims=True)
+        vb = np.array([np.interp(s, ts, vs[:, c]) for c in range(6)]).T
+        acc = np.array([np.interp(s, ts, as_[:, c]) for c in range(as_.shape[1])]).T
+        out_t.append(s)
+        out_q.append(np.hstack([base, jq]))
+        out_v.append(np.hstack([vb, jv]))
+        out_a.append(acc)
+    return np.concatenate(out_t), np.vstack(out_q), np.vstack(out_v), np.vstack(out_a)
+
+
+def solution_feedforward(robot, q, v, a) -> np.ndarray:
+    """Joint feed-forward torques of a planned motion on the support foot [N m]. Shape (N, nj).
+
+    :math:`\\tau = \\mathrm{RNEA}(q, v, a)`; the support sole wrench :math:`\\lambda`
+    solves the base rows :math:`J_{c,b}^T \\lambda = \\tau_b` and is removed from the joint
+    rows, :math:`\\tau_j - J_{c,j}^T \\lambda` (``LOCAL_WORLD_ALIGNED`` Jacobian).
+
+    Args:
+        robot: :class:`pedi_opt.robot.RobotModel`.
+        q: Configurations (Pinocchio order). Shape (N, nq).
+        v: Velocities. Shape (N, nv).
+        a: Accelerations. Shape (N, nv).
+    """
+    import pinocchio as pin  # noqa: PLC0415
+
+    model = robot.model
+    data = model.createData()
+    fid = robot.support_foot_frame_id
+    out = np.zeros((len(q), model.nv - 6))
+    for i in range(len(q)):
+        tau = pin.rnea(model, data, q[i], v[i], a[i])
+        jc = pin.computeFrameJacobian(model, data, q[i], fid, pin.LOCAL_WORLD_ALIGNED)
+        lam = np.linalg.solve(jc[:, :6].T, tau[:6])
+        out[i] = tau[6:] - jc[:, 6:].T @ lam
+    return out
+
+
+def _body_and_offset(robot, frame_name, body_names):
+    """The URDF link a Pinocchio frame sits on, and the frame's placement in it."""
+    import pinocchio as pin  # noqa: PLC0415
+
+    model = robot.model
+    fid = robot.frame_id(frame_name)
+    placement = pin.SE3.Identity()
+    while True:
+        fr = model.frames[fid]
+        if fr.name in body_names:
+            return fr.name, placement
+        if fr.parentFrame == fid or fid == 0:
+            raise ProblemFileError(f"robot '{robot.name}': frame '{frame_name}' is not on a URDF link")
+        placement = fr.placement * placement
+        fid = fr.parentFrame
+
+
+def _urdf_links_and_collisions(urdf_path):
+    import xml.etree.ElementTree as ET  # noqa: PLC0415
+
+    root = ET.parse(str(urdf_path)).getroot()
+    links = {ln.get("name") for ln in root.findall("link")}
+    n_col = sum(len(ln.findall("collision")) for ln in root.findall("link"))
+    return links, n_col
+
+
+def _sole_spec(robot, frame, rect, links, thickness):
+    from .simulation import SoleSpec  # noqa: PLC0415
+
+    body, pl = _body_and_offset(robot, frame, links)
+    if not np.allclose(pl.rotation, np.eye(3), atol=1e-9) or abs(pl.translation[2]) > 1e-9:
+        raise ProblemFileError(f"robot '{robot.name}': sole frame '{frame}' must be a URDF link or a pure x-y offset of one")
+    cx = 0.5 * (rect.x_min + rect.x_max) + pl.translation[0]
+    cy = 0.5 * (rect.y_min + rect.y_max) + pl.translation[1]
+    return SoleSpec(body=body, length=rect.length, width=rect.width, offset=(cx, cy), thickness=thickness)
+
+
+# --------------------------------------------------------------------------- main entry
+def simulate_solution(
+    solution_path_or_dict,
+    outdir=None,
+    *,
+    kp=None,
+    kd=None,
+    timestep=None,
+    feedforward: bool = True,
+    replan_restitution: bool = False,
+    progress: bool = False,
+    coarse_timestep=None,
+    control_dt: float = 1e-3,
+    contact_time: float = 5e-4,
+    floor_solref=(0.004, 1.0),
+    floor_solimp=None,
+    impact_switch: bool = True,
+    kicking_foot_floor: bool = True,
+    noslip_iterations: int = 0,
+    floor_torsion=None,
+    t_after: float = 0.2,
+    settle: float = 0.0,
+    plots: bool = True,
+) -> dict:
+    """Simulate a planned kick in MuJoCo and compare it with the plan (paper Section X).
+
+    Args:
+        solution_path_or_dict: ``solution.json`` path (or its directory), its dict, or a
+            :class:`pedi_opt.solution.KickSolution`.
+        outdir: Where to write ``simulation.json``, ``sim_ball_trajectory.png`` and
+            ``sim_toe_trajectory.png`` (created if needed; None: write nothing).
+        kp: Servo stiffness [N m/rad], scalar or per joint (model joint order). Default
+            per robot, :data:`DEFAULT_GAINS` (paper's 8000 for unknown robots).
+        kd: Servo damping [N m s/rad]. Default per robot.
+        timestep: Fine physics timestep around the impact and during the flight [s]
+            (default 1e-5). The coarse one (elsewhere) is per robot.
+        feedforward: Add the inverse-dynamics torques of the plan on the support foot
+            (:func:`solution_feedforward`) to the PD servos.
+        replan_restitution: Before simulating, measure the CoR of the simulated ball
+            contact (drop test at ``timestep``) and, when it differs from the problem's
+            ``e`` by more than 0.002, re-solve the plan with the measured value
+            (warm-started from the solution). Off by default; the calibration usually
+            lands within 0.001.
+        progress: Print the stages on stderr.
+        coarse_timestep: Override the per-robot coarse timestep [s].
+        control_dt: Control period (plan sampling and recording) [s].
+        contact_time: Duration of the ball contacts [s] (sets the contact stiffness).
+        floor_solref: solref of the sole-floor contacts.
+        t_after: Simulated time after the end of the plan [s].
+        plots: Write the two plots (with ``outdir``).
+
+    Returns:
+        The report of :func:`pedi_opt.simulation.simulate_kick` (landing point and error,
+        apex ratio, launch v0 / omega0 vs plan, toe velocity error, impact time offset,
+        peak joint speed and torque, min ZMP margin, upright, measured restitution,
+        wedging ratio ...) plus ``robot``-independent keys ``robot_name``, ``kp``, ``kd``,
+        ``feedforward``, ``solution_source``, ``kick_restitution`` (CoR of the toe-ball
+        impact measured along the planned normal), ``toe_velocity_at_impact_plan_time``
+        and ``files``.
+
+    Raises:
+        ProblemFileError: One line, for a missing or corrupt file, a solution without a
+            trajectory, or a robot / joint mismatch.
+    """
+    from .simulation import (  # noqa: PLC0415
+        SimBall,
+        ball_contact_solref,
+        drop_test,
+        plot_ball_comparison,
+        plot_toe_comparison,
+        simulate_kick,
+    )
+
+    wall0 = time.perf_counter()
+    sol, src = _load_solution(solution_path_or_dict)
+    robot, plan, problem = _check(sol, src)
+    _say(progress, f"{src}: robot {robot.name}, {len(plan['t'])} samples, impact at {plan['impact_time']}")
+    if robot.urdf_path is None:
+        raise ProblemFileError(f"robot '{robot.name}' has no URDF file to simulate")
+    name = robot.name
+    kp0, kd0, coarse0 = DEFAULT_GAINS.get(name, PAPER_GAINS)
+    kp = kp0 if kp is None else kp
+    kd = kd0 if kd is None else kd
+    timestep = 1e-5 if timestep is None else float(timestep)
+    coarse = coarse0 if coarse_timestep is None else coarse_timestep
+    bp = problem["ball"]
+    ball = SimBall.from_any(bp)
+    contact = ball_contact_solref(ball.restitution, ball.mass, contact_time=contact_time, timestep=timestep, radius=ball.radius)
+    replanned = False
+    if replan_restitution:
+        e_meas = drop_test(ball=ball, contact=contact, timestep=timestep).e
+        _say(progress, f"drop test: e = {e_meas:.4f} (problem {ball.restitution})")
+        if abs(e_meas - ball.restitution) > 2e-3:
+            from .problem import KickProblem  # noqa: PLC0415
+            from .solve import solve_kick  # noqa: PLC0415
+
+            _say(progress, "re-solving the plan with the measured restitution")
+            prob = KickProblem.model_validate(problem).with_updates({"ball.restitution": float(e_meas)})
+            sol = solve_kick(prob, warm_start=sol).to_dict()
+            robot, plan, problem = _check(sol, src + " (replanned)")
+            replanned = True
+
+    # ---- geometry from the description
+    desc = robot.description
+    links, n_col = _urdf_links_and_collisions(robot.urdf_path)
+    # the URDF plates already touch the ball when it has collision geometry
+    sole_ball = n_col == 0
+    thick = 0.004 if name == "gr001" else 0.01
+    soles = [_sole_spec(robot, desc.support_foot_frame, desc.sole, links, thick)]
+    if kicking_foot_floor:
+        soles.append(_sole_spec(robot, desc.kicking_foot_frame, desc.kicking_sole, links, thick))
+    toe_body, toe_pl = _body_and_offset(robot, desc.toe_frame, links)
+
+    # ---- plan on the control grid, feed-forward, planned toe path
+    t_r, q_r, v_r, a_r = _resample(plan, control_dt)
+    tau_ff = None
+    if feedforward:
+        tau_ff = solution_feedforward(robot, q_r, v_r, a_r)
+    if settle > 0:
+        # hold the (resting) initial state so the floor contacts settle before the plan starts
+        ns = int(round(settle / control_dt))
+        t_r = np.concatenate([t_r[0] - control_dt * np.arange(ns, 0, -1), t_r])
+        q_r = np.vstack([np.repeat(q_r[:1], ns, axis=0), q_r])
+        v_r = np.vstack([np.zeros((ns, v_r.shape[1])), v_r])
+        a_r = np.vstack([np.zeros((ns, a_r.shape[1])), a_r])
+        if tau_ff is not None:
+            tau_ff = np.vstack([np.repeat(tau_ff[:1], ns, axis=0), tau_ff])
+    import pinocchio as pin  # noqa: PLC0415
+
+    data = robot.model.createData()
+    toe_fid = robot.toe_frame_id
+    planned_toe = np.zeros((len(q_r), 3))
+    for i, qi in enumerate(q_r):
+        pin.forwardKinematics(robot.model, data, qi)
+        planned_toe[i] = pin.updateFramePlacement(robot.model, data, toe_fid).translation
+    imp = sol.get("impact", {})
+    ball_sol = sol.get("ball", {})
+    goal = np.asarray(problem["goal"]["position"], float)
+    start = np.asarray(bp["position"], float)
+    gravity = float(problem.get("gravity", 9.81))
+    t_imp = plan["impact_time"]
+    _say(progress, f"simulating (kp {kp}, kd {kd}, dt {timestep:g}/{coarse:g} s, feed-forward {feedforward})")
+    rep = simulate_kick(
+        str(robot.urdf_path), t_r, q_r, v_r, plan["joint_names"],
+        ball=ball, ball_start=start[:2], goal=goal,
+        planned_v0=ball_sol.get("v0"), planned_omega0=ball_sol.get("omega0"),
+        impact_time=t_imp, planned_toe=planned_toe,
+        planned_toe_velocity=imp.get("toe_velocity"),
+        toe_body=toe_body, toe_offset=tuple(toe_pl.translation),
+        soles=soles, kp=kp, kd=kd, tau_ff=tau_ff, control_dt=control_dt,
+        timestep=timestep, coarse_timestep=coarse, t_after=t_after, contact=contact,
+        gravity=gravity, armature=dict(zip(plan["joint_names"], robot.armature)),
+        sole_ball_contact=sole_ball, floor_solref=floor_solref, floor_solimp=floor_solimp,
+        stop_at_landing=False, impact_switch=impact_switch, noslip_iterations=noslip_iterations,
+        floor_torsion=floor_torsion, floor_friction=float(problem.get("motion", {}).get("ground_friction", 1.0)),
+    )
+    _say(progress, f"simulated in {rep['wall_time']:.1f} s")
+    # ---- extra diagnostics
+    normal = np.asarray(imp.get("normal", [np.nan] * 3), float)
+    rep["robot_name"] = name
+    rep["problem_name"] = sol.get("problem_name", problem.get("name"))
+    rep["solution_source"] = src
+    rep["replanned"] = replanned
+    rep["kp"], rep["kd"] = kp, kd
+    rep["feedforward"] = bool(feedforward)
+    rep["planned_impact_point"] = np.asarray(imp.get("point", [np.nan] * 3), float)
+    rep["planned_normal"] = normal
+    rep["planned_effective_mass"] = (sol.get("robot") or {}).get("effective_mass")
+    toe = rep["toe"]
+    if toe["t"].size and t_imp is not None:
+        k = int(np.argmin(np.abs(toe["t"] - (t_imp - plan["t"][0]))))
+        rep["toe_velocity_at_impact_plan_time"] = toe["v"][k]
+        rep["toe_position_at_impact_plan_time"] = toe["p"][k]
+    rep["kick_restitution"] = _kick_restitution(rep, normal)
+    rep["paper_figures"] = dict(PAPER_FIGURES)
+    files = []
+    if outdir is not None:
+        files = _write_outputs(rep, outdir, planned_toe, ball_sol, start, goal, gravity, plots,
+                               plot_ball_comparison, plot_toe_comparison)
+    rep["files"] = files
+    rep["total_wall_time"] = time.perf_counter() - wall0
+    return rep
+
+
+def _kick_restitution(rep, normal):
+    """CoR of the toe-ball impact along n: -(v_B+ - v_T+).n / (v_B- - v_T-).n (ball at rest before)."""
+    if not rep.get("contact_episodes") or not np.all(np.isfinite(normal)):
+        return float("nan")
+    t1 = rep["contact_episodes"][0][1]
+    toe = rep["toe"]
+    if not toe["t"].size:
+        return float("nan")
+    k = min(int(np.searchsorted(toe["t"], t1)), len(toe["t"]) - 1)
+    v_toe_after = toe["v"][k]
+    v_in = float(np.asarray(rep["toe_velocity_at_impact"]) @ normal)
+    v_out = float((np.asarray(rep["launch_v0"]) - v_toe_after) @ normal)
+    return v_out / v_in if v_in > 0 else float("nan")
+
+
+def _planned_ball_path(v0, start, goal, gravity, n=200):
+    v0 = np.asarray(v0, float)
+    vz = v0[2]
+    dz = goal[2] - start[2]
+    tf = (vz + math.sqrt(max(vz**2 - 2 * gravity * dz, 0.0))) / gravity
+    s = np.linspace(0.0, tf, n)[:, None]
+    return start + v0 * s - 0.5 * np.array([0, 0, gravity]) * s**2
+
+
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if is_dataclass(x) and not isinstance(x, type):
+        return _jsonable(asdict(x))
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, (np.floating, float)):
+        return float(x) if np.isfinite(x) else None
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, (np.bool_,)):
+        return bool(x)
+    return x
+
+
+def simulation_json(rep: dict, max_ball_samples: int = 4000) -> dict:
+    """The report as plain JSON: every summary key, traces decimated (ball <= ``max_ball_samples``)."""
+    out = {}
+    for k, v in rep.items():
+        if k in ("ball", "toe", "robot", "plan"):
+            continue
+        out[k] = _jsonable(v)
+    ball = rep["ball"]
+    step = max(1, int(math.ceil(len(ball["t"]) / max_ball_samples)))
+    out["traces"] = {
+        "ball": {k: _jsonable(np.asarray(v)[::step]) for k, v in ball.items()},
+        "toe": _jsonable(rep["toe"]),
+        "robot": {k: _jsonable(rep["robot"][k]) for k in ("t", "base_pos", "tilt", "q", "q_ref", "tau", "zmp_margin")},
+    }
+    return out
+
+
+def _write_outputs(rep, outdir, planned_toe, ball_sol, start, goal, gravity, plots, plot_ball, plot_toe):
+    from .solution import write_json_atomic  # noqa: PLC0415
+
+    outdir = Path(outdir)
+    if outdir.exists() and not outdir.is_dir():
+        raise PediOptError(f"{outdir}: output path exists and is not a directory")
+    outdir.mkdir(parents=True, exist_ok=True)
+    files = []
+    if plots:
+        bt = rep["ball"]
+        sim_p = bt["p"]
+        if rep.get("landed"):
+            sim_p = sim_p[bt["t"] <= rep["landing_time"] + 1e-12]
+        if rep.get("launch_time") is not None and np.isfinite(rep["launch_time"]):
+            sim_p = sim_p[bt["t"][: len(sim_p)] >= rep["first_contact_time"] - 1e-3]
+        if ball_sol.get("v0") is not None:
+            files.append(plot_ball(_planned_ball_path(ball_sol["v0"], start, goal, gravity), sim_p, outdir / "sim_ball_trajectory.png"))
+        files.append(plot_toe(planned_toe, rep["toe"]["p"], rep["planned_impact_point"], outdir / "sim_toe_trajectory.png"))
+    rep["files"] = [str(f) for f in files] + [str(outdir / "simulation.json")]
+    write_json_atomic(outdir / "simulation.json", simulation_json(rep))
+    return rep["files"]
+
+
+# --------------------------------------------------------------------------- report
+def format_simulation_report(report: dict) -> str:
+    """The simulation report as a text table, with the paper's OpenHRP3 figures for comparison."""
+    from .simulation import format_report  # noqa: PLC0415
+
+    head = [
+        f"MuJoCo simulation of '{report.get('problem_name')}' on robot {report.get('robot_name')} "
+        f"(kp {report.get('kp')}, kd {report.get('kd')}, feed-forward {'on' if report.get('feedforward') else 'off'})"
+    ]
+    body = format_report(report)
+    extra = []
+    for label, key, unit in (
+        ("toe velocity at the planned impact time", "toe_velocity_at_impact_plan_time", "m/s"),
+        ("toe-ball restitution (measured along n)", "kick_restitution", "-"),
+        ("planned effective mass at the toe", "planned_effective_mass", "kg"),
+        ("simulation wall time", "total_wall_time", "s"),
+    ):
+        val = report.get(key)
+        if val is None:
+            continue
+        a = np.asarray(val, float)
+        txt = f"{float(a):.5g}" if a.ndim == 0 else "[" + " ".join(f"{x:.5g}" for x in a) + "]"
+        extra.append(f"{label:<42} {txt} {unit}".rstrip())
+    pf = report.get("paper_figures", PAPER_FIGURES)
+    cmp_ = (
+        f"paper (OpenHRP3): landing error {pf['landing_error_pct']} %, apex {100 * pf['apex_ratio']:.1f} % of plan, "
+        f"toe speed error {pf['toe_velocity_error_pct']} %;  here: {report.get('landing_error_pct', float('nan')):.3g} %, "
+        f"{100 * report.get('apex_ratio', float('nan')):.1f} %, {report.get('toe_velocity_error_pct', float('nan')):.3g} %"
+    )
+    files = report.get("files") or []
+    tail = [f"wrote {f}" for f in files]
+    return "\n".join(head + [body] + extra + [cmp_] + tail)
