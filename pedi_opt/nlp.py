@@ -182,6 +182,7 @@ class KickNLP:
         t_build = time.perf_counter()
         self.problem, self.robot = problem, robot
         self._last: NLPResult | None = None
+        self._warm_cost_scale: float | None = None
         self.expand = expand
         rs, mo, b = problem.robot, problem.motion, problem.ball
         d = robot.description
@@ -359,7 +360,8 @@ class KickNLP:
 
         # -- initial guess --------------------------------------------------------------------------
         self._initial_guess(launch, impact, q_impact_guess, warm_start, q_rest_guess)
-        scale = self._cost_scale()
+        scale = self._warm_cost_scale or self._cost_scale()
+        self.cost_scale = scale
         self.cost = self._motion_cost / scale + GAMMA_COST * gamma
         opti.minimize(self.cost)
         self.build_time_s = time.perf_counter() - t_build
@@ -494,6 +496,8 @@ class KickNLP:
         if not state or state.get("layout") != self.layout():
             return False
         self.opti.set_initial(self.opti.x, np.asarray(state["x"], float))
+        # same objective scaling as the run that produced the state, so its multipliers still fit
+        self._warm_cost_scale = state.get("cost_scale")
         if len(state.get("lam_g", [])) == self.opti.ng:
             self.opti.set_initial(self.opti.lam_g, np.asarray(state["lam_g"], float))
             self._warm = True
@@ -519,6 +523,11 @@ class KickNLP:
                 "ipopt.warm_start_mult_bound_push": 1e-6}
         # Warm starts set the primal (and dual) initial point only: the IPOPT options stay the
         # same so the built solver, the expensive part, is reused across re-solves.
+        if getattr(self, "_warm", False) and not hasattr(self, "_solver_key"):
+            # built for a warm start: start at the end of the central path, barely pushed off the bounds
+            opts.update({f"ipopt.{k}": 1e-9 for k in ("mu_init", "warm_start_bound_push", "warm_start_mult_bound_push",
+                                                      "warm_start_slack_bound_push", "warm_start_bound_frac",
+                                                      "warm_start_slack_bound_frac")})
         for k, v in (ipopt_options or {}).items():
             opts[k if "." in k or k in ("print_time", "expand") else f"ipopt.{k}"] = v
         key = repr(sorted(opts.items()))

@@ -169,6 +169,7 @@ def _nlp(problem, sol, robot, q_ik, warm_start, t0) -> KickSolution:
     nlp = KickNLP(problem, robot, sol.ball, sol.impact, q_ik, warm_start=warm_start,
                   q_rest_guess=rest_configuration(robot, problem))
     res = nlp.solve(problem.solver.ipopt)
+    nlp_iterations = res.iterations
     v = res.values
     traj = nlp.trajectory(v)
     # the NLP may move the impact point and v0 within the goal-attain slack: report what it chose
@@ -179,7 +180,8 @@ def _nlp(problem, sol, robot, q_ik, warm_start, t0) -> KickSolution:
                                     b.friction, problem.impact.weights, initial_guess=(float(v["phi0"]),
                                                                                       float(v["theta0"])))
     sol.ball = _launch_from_v0(sol.ball, v["v0"])
-    sol.nlp_state = {"layout": nlp.layout(), "x": res.x.tolist(), "lam_g": res.lam_g.tolist()}
+    sol.nlp_state = {"layout": nlp.layout(), "x": res.x.tolist(), "lam_g": res.lam_g.tolist(),
+                     "cost_scale": nlp.cost_scale}
     out = _finish(sol, robot, problem, traj, "nlp", res.iterations, t0, res.success, res.return_status,
                   v["v0"], res.gamma)
     out.status.extra.update({"ipopt_status": res.return_status, "build_time_s": nlp.build_time_s,

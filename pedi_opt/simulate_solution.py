@@ -33,10 +33,11 @@ __all__ = ["DEFAULT_GAINS", "format_simulation_report", "simulate_solution", "so
 
 #: Default servo gains per robot name: (kp [N m/rad], kd [N m s/rad], coarse timestep [s]).
 #: GR-001's servos give at most 0.637 N m, so the paper's 8000/500 would only switch
-#: the torque between its limits; kp = 8 N m/rad (0.637 N m for a 4.6 degree error) with
-#: the feed-forward torques tracks the plan within ~1 mrad (docs/simulation.md).
+#: the torque between its limits; kp = 30 N m/rad (0.637 N m for a 1.2 degree error) and
+#: kd = 0.1 N m s/rad with the feed-forward torques track the joints within 0.4 mrad
+#: (docs/simulation.md).
 DEFAULT_GAINS = {
-    "gr001": (8.0, 0.05, 2e-4),
+    "gr001": (30.0, 0.1, 2e-4),
     "talos": (8000.0, 500.0, 5e-4),
     "talos_legs": (8000.0, 500.0, 5e-4),
 }
@@ -275,16 +276,17 @@ def simulate_solution(
     replan_restitution: bool = False,
     progress: bool = False,
     coarse_timestep=None,
-    control_dt: float = 1e-3,
-    contact_time: float = 5e-4,
-    floor_solref=(0.004, 1.0),
-    floor_solimp=None,
+    control_dt: float = 2e-4,
+    contact_time: float = 1e-4,
+    floor_solref=(0.002, 1.0),
+    floor_solimp=(0.999, 0.9999, 0.001, 0.5, 2.0),
     impact_switch: bool = True,
     kicking_foot_floor: bool = True,
-    noslip_iterations: int = 0,
-    floor_torsion=None,
+    noslip_iterations: int = 10,
+    floor_torsion=0.01,
+    flight_timestep: float = 2e-5,
     t_after: float = 0.2,
-    settle: float = 0.0,
+    settle: float = 0.2,
     plots: bool = True,
 ) -> dict:
     """Simulate a planned kick in MuJoCo and compare it with the plan (paper Section X).
@@ -346,7 +348,7 @@ def simulate_solution(
     kp0, kd0, coarse0 = DEFAULT_GAINS.get(name, PAPER_GAINS)
     kp = kp0 if kp is None else kp
     kd = kd0 if kd is None else kd
-    timestep = 1e-5 if timestep is None else float(timestep)
+    timestep = contact_time / 50.0 if timestep is None else float(timestep)
     coarse = coarse0 if coarse_timestep is None else coarse_timestep
     bp = problem["ball"]
     ball = SimBall.from_any(bp)
@@ -417,7 +419,7 @@ def simulate_solution(
         gravity=gravity, armature=dict(zip(plan["joint_names"], robot.armature)),
         sole_ball_contact=sole_ball, floor_solref=floor_solref, floor_solimp=floor_solimp,
         stop_at_landing=False, impact_switch=impact_switch, noslip_iterations=noslip_iterations,
-        floor_torsion=floor_torsion, floor_friction=float(problem.get("motion", {}).get("ground_friction", 1.0)),
+        floor_torsion=floor_torsion, flight_timestep=flight_timestep, floor_friction=float(problem.get("motion", {}).get("ground_friction", 1.0)),
     )
     _say(progress, f"simulated in {rep['wall_time']:.1f} s")
     # ---- extra diagnostics
@@ -433,9 +435,10 @@ def simulate_solution(
     rep["planned_effective_mass"] = (sol.get("robot") or {}).get("effective_mass")
     toe = rep["toe"]
     if toe["t"].size and t_imp is not None:
-        k = int(np.argmin(np.abs(toe["t"] - (t_imp - plan["t"][0]))))
+        k = int(np.argmin(np.abs(toe["t"] - rep["planned_impact_time"])))
         rep["toe_velocity_at_impact_plan_time"] = toe["v"][k]
         rep["toe_position_at_impact_plan_time"] = toe["p"][k]
+    _posture_vs_plan(rep, t_r, q_r)
     rep["kick_restitution"] = _kick_restitution(rep, normal)
     rep["paper_figures"] = dict(PAPER_FIGURES)
     files = []
@@ -445,6 +448,28 @@ def simulate_solution(
     rep["files"] = files
     rep["total_wall_time"] = time.perf_counter() - wall0
     return rep
+
+
+def _posture_vs_plan(rep, t_plan, q_plan, max_error_deg: float = 30.0):
+    """Base orientation error against the plan; ``upright`` then means "within 30 deg of the plan".
+
+    The planned waist may itself tilt (GR-001's plan leans up to ~67 deg), so the absolute
+    tilt of :func:`simulate_kick` (kept as ``max_tilt_deg``) says little on its own.
+    """
+    rob = rep["robot"]
+    if not rob["t"].size:
+        return
+    ts = rob["t"] + t_plan[0]
+    qp = np.array([np.interp(ts, t_plan, q_plan[:, c]) for c in range(3, 7)]).T  # x y z w
+    qp /= np.linalg.norm(qp, axis=1, keepdims=True)
+    qs = rob["base_quat"]  # w x y z
+    dots = np.abs(qs[:, 0] * qp[:, 3] + np.einsum("ij,ij->i", qs[:, 1:], qp[:, :3]))
+    err = np.degrees(2 * np.arccos(np.clip(dots, -1.0, 1.0)))
+    rep["max_base_rotation_error_deg"] = float(err.max())
+    rep["plan_max_tilt_deg"] = float(np.degrees(max(
+        math.acos(min(1.0, 1 - 2 * (x * x + y * y))) for x, y, _z, _w in qp)))
+    rep["upright_absolute"] = rep.get("upright")
+    rep["upright"] = bool(err.max() < max_error_deg)
 
 
 def _kick_restitution(rep, normal):
@@ -489,19 +514,23 @@ def _jsonable(x):
     return x
 
 
-def simulation_json(rep: dict, max_ball_samples: int = 4000) -> dict:
-    """The report as plain JSON: every summary key, traces decimated (ball <= ``max_ball_samples``)."""
+def simulation_json(rep: dict, max_samples: int = 1500) -> dict:
+    """The report as plain JSON: every summary key; the traces decimated to <= ``max_samples``."""
     out = {}
     for k, v in rep.items():
         if k in ("ball", "toe", "robot", "plan"):
             continue
         out[k] = _jsonable(v)
-    ball = rep["ball"]
-    step = max(1, int(math.ceil(len(ball["t"]) / max_ball_samples)))
+
+    def dec(rec, keys):
+        n = len(rec["t"])
+        step = max(1, int(math.ceil(n / max_samples)))
+        return {k: _jsonable(np.asarray(rec[k])[::step]) for k in keys if k in rec}
+
     out["traces"] = {
-        "ball": {k: _jsonable(np.asarray(v)[::step]) for k, v in ball.items()},
-        "toe": _jsonable(rep["toe"]),
-        "robot": {k: _jsonable(rep["robot"][k]) for k in ("t", "base_pos", "tilt", "q", "q_ref", "tau", "zmp_margin")},
+        "ball": dec(rep["ball"], ("t", "p", "v", "omega")),
+        "toe": dec(rep["toe"], ("t", "p", "v")),
+        "robot": dec(rep["robot"], ("t", "base_pos", "base_quat", "tilt", "q", "q_ref", "tau", "cop", "zmp_margin")),
     }
     return out
 
@@ -543,6 +572,8 @@ def format_simulation_report(report: dict) -> str:
     for label, key, unit in (
         ("toe velocity at the planned impact time", "toe_velocity_at_impact_plan_time", "m/s"),
         ("toe-ball restitution (measured along n)", "kick_restitution", "-"),
+        ("max base rotation error vs plan", "max_base_rotation_error_deg", "deg"),
+        ("max base tilt of the plan itself", "plan_max_tilt_deg", "deg"),
         ("planned effective mass at the toe", "planned_effective_mass", "kg"),
         ("simulation wall time", "total_wall_time", "s"),
     ):

@@ -996,6 +996,7 @@ def simulate_kick(
     impact_switch: bool = False,
     switch_window: float = 0.01,
     noslip_iterations: int = 0,
+    flight_timestep: float | None = None,
 ) -> dict:
     """Track a planned kick with PD servos in MuJoCo and measure what the ball does.
 
@@ -1061,6 +1062,8 @@ def simulate_kick(
             plan must then hold the pre-impact state at the last sample with
             ``t <= impact_time`` and the post-impact state after it.
         switch_window: Longest extension of the pre-impact reference [s].
+        flight_timestep: Physics timestep of the ball's free flight (after the launch,
+            farther than ``switch_distance`` from the toe) [s]; None: ``timestep``.
         noslip_iterations: MuJoCo's ``opt.noslip_iterations``: removes the slow creep
             that soft friction allows (a foot under a sustained torsion slowly spins).
 
@@ -1208,6 +1211,9 @@ def simulate_kick(
                 fine = False
         if fine:
             m.opt.timestep = timestep
+            if flight_timestep is not None and launch is not None and landed is None and not in_contact:
+                if km.toe_site < 0 or np.linalg.norm(d.site_xpos[km.toe_site] - d.qpos[bq : bq + 3]) - ball.radius > switch_distance:
+                    m.opt.timestep = flight_timestep
             m.geom_solref[ball_geom] = fine_solref
             n_fine += 1
         else:

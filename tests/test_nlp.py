@@ -1,0 +1,120 @@
+"""The whole-kick NLP on the paper's GR-001 example, re-checked with Pinocchio numerics
+(not the CasADi functions the NLP was built from), plus warm starts and an infeasible goal."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from scipy.integrate import solve_ivp
+
+from pedi_opt.problem import load_problem
+from pedi_opt.robot import load_robot
+from pedi_opt.robot_side import impact_state
+from pedi_opt.solve import solve_kick
+
+PAPER = load_problem("problems/gr001_paper.yaml")
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_robot("gr001")
+
+
+@pytest.fixture(scope="module")
+def paper(robot):
+    """One cold NLP solve of the paper problem (about 10-15 s), shared by the tests below."""
+    sol = solve_kick(PAPER)
+    return sol, sol.to_dict()
+
+
+def test_success_and_status_fields(paper):
+    sol, d = paper
+    assert d["status"]["success"], d["status"]["message"]
+    assert d["status"]["method"] == "nlp"
+    for key in ("iterations", "solve_time_s", "max_joint_velocity", "max_joint_velocity_joint", "min_zmp_margin",
+                "landing_error"):
+        assert key in d["status"]
+    for key in ("t", "q", "v", "joint_names", "base"):
+        assert key in d["trajectory"]
+    assert "time" in d["impact"] and d["impact"]["time"] == pytest.approx(d["trajectory"]["t"][
+        d["trajectory"]["impact_index"]])
+
+
+def test_joint_speeds_within_servo_limits(paper, robot):
+    _, d = paper
+    tr = d["trajectory"]
+    t, q = np.array(tr["t"]), np.array(tr["q"])
+    k = tr["impact_index"]
+    vmax = robot.velocity_limits
+    # independent: finite differences of the configurations, phase by phase
+    for sl in (slice(0, k + 1), slice(k + 1, len(t))):
+        tt, qq = t[sl], q[sl]
+        dq = np.array([pin.difference(robot.model, qq[i], qq[i + 1]) for i in range(len(tt) - 1)])
+        speeds = np.abs(dq[:, 6:]) / np.diff(tt)[:, None]
+        assert np.all(speeds <= vmax * 1.01), (speeds / vmax).max()
+    assert np.all(np.abs(np.array(tr["v"])[:, 6:]) <= vmax + 1e-6)
+
+
+def test_toe_at_impact_point_with_required_velocity(paper, robot):
+    sol, d = paper
+    tr = d["trajectory"]
+    k = tr["impact_index"]
+    q, v = np.array(tr["q"][k]), np.array(tr["v"][k])
+    model, data = robot.model, robot.data
+    pin.forwardKinematics(model, data, q, v)
+    pin.updateFramePlacements(model, data)
+    fid = robot.frame_id(robot.description.toe_frame)
+    toe = data.oMf[fid].translation
+    assert np.linalg.norm(toe - np.array(d["impact"]["point"])) < 1e-4  # 0.1 mm
+    toe_vel = pin.getFrameVelocity(model, data, fid, pin.LOCAL_WORLD_ALIGNED).linear
+    required = impact_state(robot, q, PAPER, sol.impact)["toe_velocity"]
+    assert np.linalg.norm(toe_vel - required) <= 0.005 * np.linalg.norm(required)  # 0.5 %
+    # the support foot stays where the problem puts it, over the whole motion
+    for qk in np.array(tr["q"])[::10]:
+        pin.framesForwardKinematics(model, data, qk)
+        np.testing.assert_allclose(data.oMf[robot.frame_id("l_sole")].translation, PAPER.robot.support_foot,
+                                   atol=1e-9)
+
+
+def test_zmp_inside_support_sole(paper, robot):
+    _, d = paper
+    tr = d["trajectory"]
+    model, data = robot.model, robot.data
+    sole = robot.description.sole
+    ps = np.array(PAPER.robot.support_foot)
+    for q, v, a in zip(np.array(tr["q"]), np.array(tr["v"]), np.array(tr["a"])):
+        tau = pin.rnea(model, data, q, v, a)
+        pin.forwardKinematics(model, data, q)
+        w = data.oMi[1].act(pin.Force(tau[:6]))  # base wrench in the world, about the origin
+        f, n = w.linear, w.angular
+        assert f[2] > 0
+        zmp = np.array([-n[1] / f[2], n[0] / f[2]])  # ground plane z = 0
+        x, y = zmp - ps[:2]
+        assert sole.x_min <= x <= sole.x_max and sole.y_min <= y <= sole.y_max
+
+
+def test_ball_lands_on_goal(paper):
+    _, d = paper
+    v0, p0 = np.array(d["ball"]["v0"]), np.array(PAPER.ball.position)
+    hit = lambda t, y: y[2] - PAPER.goal.position[2] if t > 1e-3 else 1.0  # noqa: E731
+    hit.terminal, hit.direction = True, -1
+    out = solve_ivp(lambda t, y: np.r_[y[3:], 0, 0, -PAPER.gravity], (0, 2), np.r_[p0, v0], events=hit,
+                    rtol=1e-12, atol=1e-14)
+    landing = out.y_events[0][0][:3]
+    assert np.linalg.norm(landing - PAPER.goal.position) < 1e-4
+    assert d["status"]["landing_error"] < 0.005 * 0.201  # from the toe velocity, via the impact law
+
+
+def test_warm_start_from_solution_converges_fast(paper):
+    _, d = paper
+    again = solve_kick(PAPER, warm_start=d)
+    assert again.status.success
+    assert again.status.iterations - 0 <= 15, again.status.iterations
+
+
+def test_goal_too_far_is_not_success():
+    far = PAPER.with_updates({"goal.position": [1.2, 0.0, 0.0243], "solver.ipopt": {"max_iter": 150}})
+    sol = solve_kick(far)
+    st = sol.to_dict()["status"]
+    assert st["success"] is False
+    assert st["code"] in ("infeasible", "max_iter")
+    assert "trajectory" in sol.to_dict()  # the best compromise is returned for inspection
