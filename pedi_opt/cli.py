@@ -51,6 +51,29 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--no-plots", action="store_true", help="write solution.json only, no PNG plots")
     s.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
 
+    s.add_argument("--simulate", action="store_true",
+                   help="after solving, check the plan in MuJoCo (as 'pedi-opt simulate OUTDIR/solution.json')")
+
+    m = sub.add_parser(
+        "simulate", help="check a planned kick in the MuJoCo physics engine",
+        description="Closed-loop MuJoCo simulation of a solution.json: the robot (free-floating base) tracks the "
+        "plan with torque-limited PD servos, the ball is a free sphere whose contact is calibrated to the "
+        "problem's restitution by a drop test. Writes OUTDIR/simulation.json and comparison plots, prints a report.",
+    )
+    m.add_argument("solution", metavar="SOLUTION.json", help="a solution.json written by 'pedi-opt solve' "
+                   "(or its folder)")
+    m.add_argument("-o", "--output", metavar="OUTDIR", default=None,
+                   help="where to write simulation.json and plots (default: the solution's folder)")
+    m.add_argument("--kp", type=float, default=None, help="PD position gain [N m/rad] (default: per robot)")
+    m.add_argument("--kd", type=float, default=None, help="PD damping gain [N m s/rad] (default: per robot)")
+    m.add_argument("--timestep", type=float, default=None,
+                   help="physics step around the impact [s] (default: fine enough for a sub-ms contact)")
+    m.add_argument("--no-feedforward", action="store_true",
+                   help="do not add the plan's inverse-dynamics torques to the PD servos")
+    m.add_argument("--no-kicking-foot-floor", action="store_true",
+                   help="diagnostic: switch off the kicking foot's floor contact (heel scuffs)")
+    m.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+
     v = sub.add_parser("validate", help="check a problem file and print what it asks for",
                        description="Validate a kick problem file: exit 0 and a summary when valid, "
                        "exit 2 with a one-line error naming the field otherwise.")
@@ -114,7 +137,32 @@ def _cmd_solve(args) -> int:
     if not args.quiet:
         print(_summary(sol))
         print(f"wrote {outdir / 'solution.json'}" + (f" and {len(written)} plot(s)" if written else ""))
-    return EXIT_OK if sol.status.success else EXIT_UNSUCCESSFUL
+    rc = EXIT_OK if sol.status.success else EXIT_UNSUCCESSFUL
+    if args.simulate:
+        if sol.trajectory is None:
+            raise PediOptError("--simulate needs a motion: the solution has no trajectory (method impact or "
+                               "--ball-only)")
+        from .simulate_solution import format_simulation_report, simulate_solution  # noqa: PLC0415
+
+        rep = simulate_solution(outdir / "solution.json", outdir, progress=not args.quiet)
+        if not args.quiet:
+            print(format_simulation_report(rep))
+    return rc
+
+
+def _cmd_simulate(args) -> int:
+    from .simulate_solution import format_simulation_report, simulate_solution
+
+    src = Path(args.solution)
+    outdir = Path(args.output) if args.output else (src if src.is_dir() else src.parent)
+    outdir.mkdir(parents=True, exist_ok=True)
+    rep = simulate_solution(src, outdir, kp=args.kp, kd=args.kd, timestep=args.timestep,
+                            feedforward=not args.no_feedforward, progress=not args.quiet,
+                            kicking_foot_floor=not args.no_kicking_foot_floor)
+    if not args.quiet:
+        print(format_simulation_report(rep))
+        print(f"wrote {outdir / 'simulation.json'}")
+    return EXIT_OK
 
 
 def _cmd_validate(args) -> int:
@@ -131,7 +179,7 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of ``pedi-opt``; returns the exit code."""
     args = _parser().parse_args(argv)
     try:
-        return {"solve": _cmd_solve, "validate": _cmd_validate}[args.command](args)
+        return {"solve": _cmd_solve, "simulate": _cmd_simulate, "validate": _cmd_validate}[args.command](args)
     except PediOptError as err:
         print(f"pedi-opt: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT

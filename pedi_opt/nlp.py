@@ -341,7 +341,10 @@ class KickNLP:
             add("torque_limits", tau - ca.DM(np.tile(tau_max, (N, 1))).T)
             add("torque_limits", -tau - ca.DM(np.tile(tau_max, (N, 1))).T)
             swing = slice(1, N) if ph == "kick" else slice(0, N - 1)  # rest samples sit on the floor
-            add("ground_clearance", -sole_z[:, swing])
+            # clearance ramps from 0 at the phase ends to motion.ground_clearance mid-phase, so that the
+            # sole does not dip into the floor between samples
+            ramp = ca.DM(mo.ground_clearance * 4 * gb.s[swing] * (1 - gb.s[swing])).T
+            add("ground_clearance", ca.repmat(ramp, 4, 1) - sole_z[:, swing])
             if ph == "kick":
                 r2 = (b.radius + mo.ball_clearance) ** 2
                 for pts, last in ((toe_s, N - 1), (front[0:3, :], N), (front[3:6, :], N)):

@@ -120,6 +120,8 @@ class MotionSpec(_Strict):
     zmp_margin: Annotated[float, Field(ge=0)] = Field(0.002, description="ZMP margin inside the support sole [m]")
     velocity_limit_scale: Annotated[float, Field(gt=0, le=1)] = Field(1.0, description="fraction of joint speed limits")
     ball_clearance: Annotated[float, Field(ge=0)] = Field(0.0, description="toe clearance from the ball before impact [m]")
+    ground_clearance: Annotated[float, Field(ge=0)] = Field(
+        0.0, description="kicking sole height above the floor mid-phase, ramping to 0 at the phase ends [m]")
     ground_friction: Annotated[float, Field(gt=0, allow_inf_nan=False)] = Field(
         0.7, description="friction coefficient support foot - floor [-]")
     goal_weights: GoalWeights = GoalWeights()

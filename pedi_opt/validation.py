@@ -81,7 +81,7 @@ DEFAULT_TOLERANCES: dict[str, float] = {
     "toe_velocity": 0.02,  # relative error of the pre-impact toe velocity
     "ball_clearance": -1e-6,  # m, kicking foot vs ball before the impact
     "ball_clearance_at_impact": -1e-6,  # m, no other part of the sole inside the ball at impact
-    "landing": 0.005,  # m, ball landing point vs goal
+    "landing": 0.005,  # fraction of the ball's horizontal travel, landing point vs goal (0.5 %)
 }
 
 _SOLE_FRAME_TOL = 1e-12
@@ -563,6 +563,8 @@ def evaluate_trajectory(
         rep["ball_v0_from_toe"] = v0_toe.tolist()
         rep["landing_point"] = land["landing_point"]
         rep["landing_error"] = land["landing_error"]
+        rep["goal"] = list(problem.goal.position)
+        rep["ball_start"] = list(problem.ball.position)
         given = v0 if v0 is not None else imp["v0"]
         if given is not None:
             rep["landing_error_given_v0"] = landing_error(problem, given)["landing_error"]
@@ -624,7 +626,9 @@ def _constraints(rep, vlim, tlim, names, tol, v, tau_j, traj) -> list[dict]:
                      tol["ball_clearance_at_impact"], ">=",
                      "" if rep["ball_clearance_at_impact"] is None
                      else "< 0: another point of the sole is inside the ball when the toe touches it"))
-    rows.append(_row("landing error", rep["landing_error"], "m", tol["landing"], "<=",
+    travel = float(np.hypot(*(np.asarray(rep.get("goal", [0, 0, 0]), float)[:2]
+                              - np.asarray(rep.get("ball_start", [0, 0, 0]), float)[:2])))
+    rows.append(_row("landing error", rep["landing_error"], "m", tol["landing"] * max(travel, 1e-3), "<=",
                      "" if rep["landing_error"] is None else "ball launched by the pre-impact toe velocity"))
     return rows
 

@@ -1,0 +1,33 @@
+# Talos (PAL Robotics, example-robot-data) takes a free kick with a full-size ball.
+# Right foot kicks, left foot supports at [0, 0.085, 0]. Units: SI and radians.
+name: talos_free_kick
+description: Full-size humanoid, size-5 football (r = 0.11 m, m = 0.43 kg), goal 2.5 m ahead
+gravity: 9.81
+ball:
+  radius: 0.11
+  mass: 0.43
+  rho: 0.6667              # thin-walled sphere, I = 2/3 m r^2
+  friction: 0.5
+  restitution: 0.75
+  position: [0.35, -0.11, 0.11]
+goal:
+  position: [2.85, 0.0, 0.11]
+  approach_angle: -0.35
+  angular_velocity: [0.0, 0.0, 0.0]
+robot:
+  name: talos
+  support_foot: [0.0, 0.085, 0.0]
+  waist_at_impact: null          # free: the NLP chooses it; IK for the impact-only method
+  kicking_toe_start: [0.0965, -0.085, 0.0]
+  kicking_foot_rpy: [0.0, 0.0, 0.0]
+  impact_model: floating_base
+motion:
+  kick_duration: {min: 0.3, max: 1.0, initial: 0.6}
+  recovery_duration: {min: 0.3, max: 1.2, initial: 0.8}
+  control_points: 10
+  samples_per_phase: 24
+  ground_clearance: 0.003   # [m] mid-phase, ramps to 0 at the phase ends
+  zmp_margin: 0.02
+solver:
+  method: nlp
+  ipopt: {max_iter: 300}
