@@ -343,7 +343,12 @@ class KickNLP:
             swing = slice(1, N) if ph == "kick" else slice(0, N - 1)  # rest samples sit on the floor
             # clearance ramps from 0 at the phase ends to motion.ground_clearance mid-phase, so that the
             # sole does not dip into the floor between samples
-            ramp = ca.DM(mo.ground_clearance * 4 * gb.s[swing] * (1 - gb.s[swing])).T
+            # (cubed: the rest ends have zero velocity and acceleration, so the sole can lift off only as s^3)
+            # The clearance is held through the impact (the heel must not scuff the floor just before
+            # the hit), so it only ramps at the rest ends: lift-off (kick) and touch-down (recovery).
+            s_rest = gb.s[swing] if ph == "kick" else 1.0 - gb.s[swing]
+            ramp = ca.DM(mo.ground_clearance * np.minimum(1.0, 4 * s_rest * (1 - s_rest)) ** 3
+                         * np.where(s_rest < 0.5, 1.0, 0.0) + mo.ground_clearance * (s_rest >= 0.5)).T
             add("ground_clearance", ca.repmat(ramp, 4, 1) - sole_z[:, swing])
             if ph == "kick":
                 r2 = (b.radius + mo.ball_clearance) ** 2

@@ -121,7 +121,7 @@ class MotionSpec(_Strict):
     velocity_limit_scale: Annotated[float, Field(gt=0, le=1)] = Field(1.0, description="fraction of joint speed limits")
     ball_clearance: Annotated[float, Field(ge=0)] = Field(0.0, description="toe clearance from the ball before impact [m]")
     ground_clearance: Annotated[float, Field(ge=0)] = Field(
-        0.0, description="kicking sole height above the floor mid-phase, ramping to 0 at the phase ends [m]")
+        0.002, description="kicking sole height above the floor mid-phase, ramping to 0 as s^3 at the phase ends [m]")
     ground_friction: Annotated[float, Field(gt=0, allow_inf_nan=False)] = Field(
         0.7, description="friction coefficient support foot - floor [-]")
     goal_weights: GoalWeights = GoalWeights()

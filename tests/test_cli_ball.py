@@ -51,12 +51,12 @@ def test_paper_eqs_39_40_and_impact_coordinates(ball_solution):
 
 
 def test_help_explains_every_option():
-    for args in (["--help"], ["solve", "--help"], ["validate", "--help"]):
+    for args in (["--help"], ["solve", "--help"], ["validate", "--help"], ["simulate", "--help"]):
         proc = subprocess.run([sys.executable, "-m", "pedi_opt.cli", *args], capture_output=True, text=True)
         assert proc.returncode == 0
         assert "usage: pedi-opt" in proc.stdout
     proc = subprocess.run([sys.executable, "-m", "pedi_opt.cli", "solve", "--help"], capture_output=True, text=True)
-    for opt in ("--output", "--method", "--ball-only", "--warm-start", "--no-plots", "--quiet"):
+    for opt in ("--output", "--method", "--ball-only", "--warm-start", "--no-plots", "--quiet", "--simulate"):
         assert opt in proc.stdout
 
 
