@@ -23,7 +23,6 @@ motion:
   recovery_duration: {min: 0.25, max: 1.0, initial: 0.6}
   control_points: 10
   samples_per_phase: 24
-  ground_clearance: 0.005   # [m] mid-phase, ramps to 0 at the phase ends
   zmp_margin: 0.01
 solver:
   method: nlp

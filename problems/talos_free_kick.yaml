@@ -26,7 +26,6 @@ motion:
   recovery_duration: {min: 0.3, max: 1.2, initial: 0.8}
   control_points: 10
   samples_per_phase: 24
-  ground_clearance: 0.005   # [m] mid-phase, ramps to 0 at the phase ends
   zmp_margin: 0.02
 solver:
   method: nlp
