@@ -8,7 +8,6 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import pinocchio as pin
 
 from pedi_opt.ballistics import solve_launch
 from pedi_opt.simulation import (

@@ -211,7 +211,6 @@ class KickNLP:
         tau_max = self.model.effortLimit[6:]
         self.R_ws = rpy_matrix([0.0, 0.0, rs.support_foot_yaw])
         self.p_ws = np.asarray(rs.support_foot, float)
-        R_kick = rpy_matrix(rs.kicking_foot_rpy)
         mass_total = sum(i.mass for i in self.model.inertias)
         g = problem.gravity
 
@@ -612,7 +611,7 @@ class KickNLP:
         T1, T2 = float(values["T_kick"]), float(values["T_rec"])
         b = self.basis
         s = np.linspace(0, 1, samples_per_phase)
-        full_nq, full_nv = self.robot.nq, self.robot.nv
+        full_nv = self.robot.nv
         ts, qs, vs, as_ = [], [], [], []
         v_post = None
         for C, T, t0, ss in ((values["C_kick"], T1, 0.0, s), (values["C_rec"], T2, T1, s)):

@@ -14,7 +14,6 @@ import numpy as np
 import pinocchio as pin
 
 from .ball_contact import ball_impact_functions
-from .ballistics import solve_launch
 from .exceptions import PediOptError
 from .impact_pose import solve_impact_configuration
 from .nlp import GAMMA_SUCCESS, KickNLP, rpy_matrix
@@ -169,7 +168,6 @@ def _nlp(problem, sol, robot, q_ik, warm_start, t0) -> KickSolution:
     nlp = KickNLP(problem, robot, sol.ball, sol.impact, q_ik, warm_start=warm_start,
                   q_rest_guess=rest_configuration(robot, problem))
     res = nlp.solve(problem.solver.ipopt)
-    nlp_iterations = res.iterations
     v = res.values
     traj = nlp.trajectory(v)
     # the NLP may move the impact point and v0 within the goal-attain slack: report what it chose
@@ -217,5 +215,3 @@ def _sequential(problem, sol, robot, t0) -> KickSolution:
                              "n_joints_over_15": out.get("n_joints_over_15")})
     return res
 
-
-__all__ += ["solve_launch"]

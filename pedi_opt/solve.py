@@ -13,7 +13,7 @@ from .impact_point import solve_impact_point
 from .problem import KickProblem
 from .solution import KickSolution, KickStatus, SolveStatus
 
-__all__ = ["solve_ball_side", "solve_kick"]
+__all__ = ["GoalUnreachable", "solve_ball_side", "solve_kick"]
 
 
 def solve_ball_side(problem: KickProblem) -> KickSolution:
@@ -58,5 +58,3 @@ def solve_kick(problem: KickProblem, warm_start: dict | None = None, ball_only: 
 
     return solve_robot_side(problem, sol, warm_start=warm_start)
 
-
-__all__ += ["GoalUnreachable"]

@@ -118,3 +118,15 @@ def test_goal_too_far_is_not_success():
     assert st["success"] is False
     assert st["code"] in ("infeasible", "max_iter")
     assert "trajectory" in sol.to_dict()  # the best compromise is returned for inspection
+
+
+@pytest.mark.parametrize("name", ["talos_free_kick"])
+def test_full_size_robot_problem_solves(name):
+    """A full-size humanoid problem (Talos, 0.43 kg ball, 2.5 m): about 25-40 s."""
+    p = load_problem(f"problems/{name}.yaml")
+    sol = solve_kick(p)
+    d = sol.to_dict()
+    assert d["status"]["success"], d["status"]["message"]
+    assert d["status"]["max_velocity_ratio"] <= 1.0 + 1e-9
+    assert d["status"]["min_zmp_margin"] >= 0.0
+    assert d["robot"]["effective_mass"] > 0.5

@@ -169,7 +169,9 @@ def test_description_typed():
     d = RobotDescription.from_yaml(GR001_YAML)
     assert d.toe_frame == "r_toe" and d.urdf == GR001_URDF.resolve()
     assert d.standing_posture["r_knee_joint"] > 0 and d.armature["r_knee_joint"] > 0
-    with pytest.raises(Exception):
+    import dataclasses
+
+    with pytest.raises(dataclasses.FrozenInstanceError):
         d.name = "x"  # frozen
 
 
