@@ -1,6 +1,6 @@
-# Unitree G1 kicks a size-3 ball 1.5 m ahead. Right foot kicks, left supports. SI and radians.
+# Unitree G1 kicks a size-3 ball 1 m ahead. Right foot kicks, left supports. SI and radians.
 name: g1_kick
-description: Unitree G1 (example-robot-data), ball r = 0.095 m, m = 0.3 kg
+description: Unitree G1 (example-robot-data), ball r = 0.095 m, m = 0.3 kg, goal 1 m ahead
 gravity: 9.81
 ball:
   radius: 0.095
@@ -10,7 +10,7 @@ ball:
   restitution: 0.75
   position: [0.30, -0.12, 0.095]
 goal:
-  position: [1.8, 0.0, 0.095]
+  position: [1.3, 0.0, 0.095]
   approach_angle: -0.3
 robot:
   name: g1
