@@ -524,7 +524,11 @@ class KickNLP:
     def solve(self, ipopt_options: dict[str, Any] | None = None) -> NLPResult:
         """Solve with IPOPT (MUMPS). Never raises on an infeasible problem: see ``success``."""
         opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.max_iter": 500,
-                "ipopt.tol": 1e-8, "ipopt.constr_viol_tol": 1e-9, "ipopt.mu_strategy": "adaptive",
+                "ipopt.tol": 1e-8, "ipopt.constr_viol_tol": 1e-9,
+                # "acceptable" = dual infeasibility small, primal feasibility as strict as the optimum:
+                # the plan is then re-checked with Pinocchio anyway
+                "ipopt.acceptable_tol": 1e-5, "ipopt.acceptable_constr_viol_tol": 1e-8,
+                "ipopt.acceptable_iter": 10, "ipopt.mu_strategy": "adaptive",
                 "ipopt.linear_solver": "mumps", "expand": self.expand,
                 "ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-6,
                 "ipopt.warm_start_mult_bound_push": 1e-6}

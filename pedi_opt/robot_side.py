@@ -119,8 +119,14 @@ def _set_impact_fields(sol: KickSolution, robot: RobotModel, q: np.ndarray, prob
     return st
 
 
+FEASIBLE_STOP_TOL = 1e-4
+"""An IPOPT run stopped before optimality still yields a plan when its worst constraint
+violation (in each block's unit) is below this and the Pinocchio re-check passes."""
+
+
 def _finish(sol: KickSolution, robot, problem, traj: dict, method: str, iterations: int, t0: float,
-            solver_ok: bool, solver_message: str, v0: np.ndarray, gamma: float) -> KickSolution:
+            solver_ok: bool, solver_message: str, v0: np.ndarray, gamma: float,
+            nlp_violation: float | None = None) -> KickSolution:
     from .validation import evaluate_trajectory  # noqa: PLC0415
 
     report = evaluate_trajectory(robot, traj, problem, sol.impact, v0=v0)
@@ -145,8 +151,15 @@ def _finish(sol: KickSolution, robot, problem, traj: dict, method: str, iteratio
         "validation": [{k: c[k] for k in ("name", "value", "unit", "limit", "ok")} for c in report["constraints"]],
     }
     goals_ok = gamma <= GAMMA_SUCCESS
-    success = bool(solver_ok and goals_ok and not violated and sol.impact.success)
-    if success:
+    feasible_stop = (not solver_ok and nlp_violation is not None and nlp_violation <= FEASIBLE_STOP_TOL
+                     and "Infeasible" not in solver_message)
+    success = bool((solver_ok or feasible_stop) and goals_ok and not violated and sol.impact.success)
+    extra["optimal"] = bool(solver_ok)
+    if success and feasible_stop:
+        code, msg = KickStatus.OK, (f"{method}: feasible plan, every constraint holds when re-checked with "
+                                    f"Pinocchio; IPOPT stopped before optimality ({solver_message}), so the "
+                                    "motion cost is not minimal")
+    elif success:
         code, msg = KickStatus.OK, f"{method}: plan found; every constraint holds when re-checked with Pinocchio"
     elif not solver_ok:
         code = KickStatus.MAX_ITER if "Maximum" in solver_message else KickStatus.NLP_INFEASIBLE
@@ -180,10 +193,11 @@ def _nlp(problem, sol, robot, q_ik, warm_start, t0) -> KickSolution:
     sol.ball = _launch_from_v0(sol.ball, v["v0"])
     sol.nlp_state = {"layout": nlp.layout(), "x": res.x.tolist(), "lam_g": res.lam_g.tolist(),
                      "cost_scale": nlp.cost_scale}
+    violations = nlp.violations()
     out = _finish(sol, robot, problem, traj, "nlp", res.iterations, t0, res.success, res.return_status,
-                  v["v0"], res.gamma)
+                  v["v0"], res.gamma, max(violations.values()))
     out.status.extra.update({"ipopt_status": res.return_status, "build_time_s": nlp.build_time_s,
-                             "nlp_violations": nlp.violations(),
+                             "nlp_violations": violations,
                              "kick_duration": float(v["T_kick"]), "recovery_duration": float(v["T_rec"])})
     return out
 
