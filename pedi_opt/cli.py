@@ -120,7 +120,7 @@ def _cmd_solve(args) -> int:
     outdir = Path(args.output) if args.output else Path("out") / problem.name
     if outdir.exists() and not outdir.is_dir():
         raise PediOptError(f"{outdir}: output path exists and is not a directory")
-    sol = solve_kick(problem, warm_start=warm, ball_only=args.ball_only)
+    sol = solve_kick(problem, warm_start=warm, ball_only=args.ball_only, progress=not args.quiet)
     outdir.mkdir(parents=True, exist_ok=True)
     # Plots go to a scratch folder first: a crash mid-way leaves no half set next to a solution.
     with tempfile.TemporaryDirectory(dir=outdir, prefix=".plots-") as tmp:

@@ -34,6 +34,7 @@ impact model too.
 
 from __future__ import annotations
 
+import sys
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -521,8 +522,13 @@ class KickNLP:
         return max(val, 1e-6)
 
     # -----------------------------------------------------------------------------------------------
-    def solve(self, ipopt_options: dict[str, Any] | None = None) -> NLPResult:
-        """Solve with IPOPT (MUMPS). Never raises on an infeasible problem: see ``success``."""
+    def solve(self, ipopt_options: dict[str, Any] | None = None, progress: bool = False) -> NLPResult:
+        """Solve with IPOPT (MUMPS). Never raises on an infeasible problem: see ``success``.
+
+        Args:
+            ipopt_options: IPOPT options (``max_iter``, ``tol``, ``print_level`` ...).
+            progress: Print the iteration count on stderr as IPOPT runs.
+        """
         opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.max_iter": 500,
                 "ipopt.tol": 1e-8, "ipopt.constr_viol_tol": 1e-9,
                 # "acceptable" = dual infeasibility small, primal feasibility as strict as the optimum:
@@ -546,6 +552,11 @@ class KickNLP:
             self.opti.solver("ipopt", opts)
             self._solver_key = key
         t0 = time.perf_counter()
+        if progress:
+            self.opti.callback(lambda i: print(f"\r  IPOPT iteration {i:4d}  ({time.perf_counter() - t0:6.1f} s)",
+                                               end="", file=sys.stderr, flush=True))
+        else:
+            self.opti.callback()
         try:
             sol = self.opti.solve()
             value, ok = sol.value, True
@@ -554,6 +565,8 @@ class KickNLP:
                 raise
             value, ok = self.opti.debug.value, False
         elapsed = time.perf_counter() - t0
+        if progress:
+            print(file=sys.stderr)
         stats = self.opti.stats()
         values = {k: np.array(value(v), float) for k, v in self.var.items()}
         values.update({k: np.array(value(e), float) for k, e in self.expr.items()})

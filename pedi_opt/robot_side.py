@@ -85,7 +85,8 @@ def rest_configuration(robot: RobotModel, problem: KickProblem) -> np.ndarray:
         return q
 
 
-def solve_robot_side(problem: KickProblem, sol: KickSolution, warm_start: dict | None = None) -> KickSolution:
+def solve_robot_side(problem: KickProblem, sol: KickSolution, warm_start: dict | None = None,
+                     progress: bool = False) -> KickSolution:
     """Add the robot side to a ball-side solution (see module docstring)."""
     t0 = time.perf_counter()
     rs = problem.robot
@@ -103,7 +104,7 @@ def solve_robot_side(problem: KickProblem, sol: KickSolution, warm_start: dict |
         return sol
     if method == "sequential":
         return _sequential(problem, sol, robot, t0)
-    return _nlp(problem, sol, robot, ik.q, warm_start, t0)
+    return _nlp(problem, sol, robot, ik.q, warm_start, t0, progress)
 
 
 def _set_impact_fields(sol: KickSolution, robot: RobotModel, q: np.ndarray, problem: KickProblem) -> dict:
@@ -177,10 +178,10 @@ def _finish(sol: KickSolution, robot, problem, traj: dict, method: str, iteratio
     return sol
 
 
-def _nlp(problem, sol, robot, q_ik, warm_start, t0) -> KickSolution:
+def _nlp(problem, sol, robot, q_ik, warm_start, t0, progress: bool = False) -> KickSolution:
     nlp = KickNLP(problem, robot, sol.ball, sol.impact, q_ik, warm_start=warm_start,
                   q_rest_guess=rest_configuration(robot, problem))
-    res = nlp.solve(problem.solver.ipopt)
+    res = nlp.solve(problem.solver.ipopt, progress=progress)
     v = res.values
     traj = nlp.trajectory(v)
     # the NLP may move the impact point and v0 within the goal-attain slack: report what it chose

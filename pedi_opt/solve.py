@@ -39,13 +39,15 @@ def solve_ball_side(problem: KickProblem) -> KickSolution:
     return KickSolution(problem.name, launch, impact, status, problem=problem.model_dump())
 
 
-def solve_kick(problem: KickProblem, warm_start: dict | None = None, ball_only: bool = False) -> KickSolution:
+def solve_kick(problem: KickProblem, warm_start: dict | None = None, ball_only: bool = False,
+               progress: bool = False) -> KickSolution:
     """Solve a kick problem through every stage the problem asks for.
 
     Args:
         problem: A validated problem (see :func:`pedi_opt.problem.load_problem`).
         warm_start: A previous solution.json as a dict, to start the NLP from.
         ball_only: Stop after the ball side even if the problem names a robot.
+        progress: Show the NLP's iterations on stderr.
 
     Returns:
         A KickSolution; ``status.success`` False with a reason when a goal or a
@@ -56,5 +58,5 @@ def solve_kick(problem: KickProblem, warm_start: dict | None = None, ball_only: 
         return sol
     from .robot_side import solve_robot_side  # noqa: PLC0415 (robot stack loads Pinocchio)
 
-    return solve_robot_side(problem, sol, warm_start=warm_start)
+    return solve_robot_side(problem, sol, warm_start=warm_start, progress=progress)
 
