@@ -26,4 +26,4 @@ motion:
   zmp_margin: 0.01
 solver:
   method: nlp
-  ipopt: {max_iter: 200}
+  ipopt: {max_iter: 300}
