@@ -512,6 +512,23 @@ class RobotModel:
         pin.forwardKinematics(self.model, self.data, np.asarray(q, dtype=float))
         return pin.updateFramePlacement(self.model, self.data, fid).copy()
 
+    def impact_matrices(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The matrices of the impact model at configuration ``q`` (paper eqs 28-31).
+
+        Returns:
+            ``(M, J_toe, J_c)``: the mass matrix with armature, symmetrised, shape (nv, nv);
+            the toe's linear Jacobian, shape (3, nv); the support sole's 6D Jacobian, shape
+            (6, nv); both LOCAL_WORLD_ALIGNED.
+        """
+        model = self.model
+        data = model.createData()
+        q = np.asarray(q, dtype=float)
+        M = pin.crba(model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        J_toe = pin.computeFrameJacobian(model, data, q, self.toe_frame_id, pin.LOCAL_WORLD_ALIGNED)[:3]
+        J_c = pin.computeFrameJacobian(model, data, q, self.support_foot_frame_id, pin.LOCAL_WORLD_ALIGNED)
+        return M, J_toe.copy(), J_c.copy()
+
     # ---- postures ----
     @property
     def standing_joint_positions(self) -> np.ndarray:

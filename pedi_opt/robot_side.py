@@ -13,29 +13,15 @@ import time
 import numpy as np
 import pinocchio as pin
 
-from .ball_contact import ball_impact_functions
 from .exceptions import PediOptError
 from .impact_pose import solve_impact_configuration
 from .nlp import GAMMA_SUCCESS, KickNLP, rpy_matrix
 from .problem import KickProblem
 from .robot import RobotModel, load_robot
-from .robot_impact import (effective_mass, inverse_inertia_fixed_support, inverse_inertia_floating_base,
-                           toe_velocity, velocity_jump)
+from .robot_impact import effective_mass, toe_velocity, velocity_jump
 from .solution import KickSolution, KickStatus, SolveStatus
 
 __all__ = ["impact_state", "rest_configuration", "solve_robot_side"]
-
-
-def _matrices(robot: RobotModel, q: np.ndarray):
-    model, data = robot.model, robot.model.createData()
-    M = pin.crba(model, data, q)
-    M = np.triu(M) + np.triu(M, 1).T
-    pin.computeJointJacobians(model, data, q)
-    pin.framesForwardKinematics(model, data, q)
-    d = robot.description
-    J_toe = pin.getFrameJacobian(model, data, robot.frame_id(d.toe_frame), pin.LOCAL_WORLD_ALIGNED)[:3]
-    J_c = pin.getFrameJacobian(model, data, robot.frame_id(d.support_foot_frame), pin.LOCAL_WORLD_ALIGNED)
-    return M, J_toe, J_c
 
 
 def impact_state(robot: RobotModel, q: np.ndarray, problem: KickProblem, impact, form: str | None = None) -> dict:
@@ -52,13 +38,11 @@ def impact_state(robot: RobotModel, q: np.ndarray, problem: KickProblem, impact,
         dict with ``N_R`` (3x3) [1/kg], ``N_B``, ``toe_velocity`` v_RP [m/s], ``toe_velocity_paper_eq33``,
         ``effective_mass`` [kg], ``velocity_jump`` (nv) [rad/s, m/s] and ``toe_velocity_after`` [m/s].
     """
+    from .validation import required_toe_velocity  # noqa: PLC0415
+
     b = problem.ball
-    form = form or (problem.robot.impact_model if problem.robot else "fixed_support")
-    M, J_toe, J_c = _matrices(robot, q)
-    N_R = (inverse_inertia_fixed_support if form == "fixed_support" else inverse_inertia_floating_base)(M, J_toe, J_c)
-    N_B = np.array(ball_impact_functions()["N_B"](np.r_[b.position, impact.phi0, impact.theta0, 0.0],
-                                                  b.mass, b.radius, b.rho))
-    v_RP = toe_velocity(impact.impulse, impact.normal, N_R, N_B, b.restitution)
+    req = required_toe_velocity(robot, q, problem, impact, model=form)
+    N_R, N_B, v_RP, M, J_toe, J_c = req["N_R"], req["N_B"], req["v_RP"], req["M"], req["J_toe"], req["J_c"]
     dv = velocity_jump(M, J_toe, J_c, impact.impulse)
     return {
         "N_R": N_R, "N_B": N_B, "toe_velocity": v_RP,

@@ -194,13 +194,7 @@ def impact_data(problem, impact=None) -> dict:
 
 def _impact_matrices(robot: RobotModel, q: np.ndarray):
     """M (symmetrised, with armature), J_toe (3, nv) and J_c (6, nv), LOCAL_WORLD_ALIGNED."""
-    model = robot.model
-    data = model.createData()
-    M = pin.crba(model, data, q)
-    M = np.triu(M) + np.triu(M, 1).T
-    J_toe = pin.computeFrameJacobian(model, data, q, robot.toe_frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3]
-    J_c = pin.computeFrameJacobian(model, data, q, robot.support_foot_frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-    return M, J_toe.copy(), J_c.copy()
+    return robot.impact_matrices(q)
 
 
 def _ball_inverse_inertia(problem, phi0: float, theta0: float) -> np.ndarray:

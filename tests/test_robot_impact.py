@@ -11,7 +11,7 @@ from pedi_opt.impact_point import solve_impact_point
 from pedi_opt.problem import load_problem
 from pedi_opt.robot import load_robot
 from pedi_opt.robot_impact import inverse_inertia_fixed_support, inverse_inertia_floating_base
-from pedi_opt.robot_side import _matrices, impact_state, solve_robot_side
+from pedi_opt.robot_side import impact_state, solve_robot_side
 from pedi_opt.solve import solve_ball_side
 
 PAPER = load_problem("problems/gr001_paper.yaml")
@@ -33,7 +33,7 @@ def paper_config(gr001):
 
 def _forward_collision(robot, q, v_toe, P_B, mass, radius, rho, e, normal):
     """Resolve toe-ball collision forward: momentum balance, Newton restitution along n, sticking."""
-    M, J, Jc = _matrices(robot, q)
+    M, J, Jc = robot.impact_matrices(q)
     nv = robot.nv
     n = normal
     t1 = np.cross(n, [0.0, 0.0, 1.0])
@@ -62,7 +62,7 @@ def _forward_collision(robot, q, v_toe, P_B, mass, radius, rho, e, normal):
 
 def test_fixed_and_floating_support_agree(gr001, paper_config):
     _, q = paper_config
-    M, J, Jc = _matrices(gr001, q)
+    M, J, Jc = gr001.impact_matrices(q)
     np.testing.assert_allclose(inverse_inertia_fixed_support(M, J, Jc), inverse_inertia_floating_base(M, J, Jc),
                                rtol=1e-9, atol=1e-9)
 
@@ -74,7 +74,7 @@ def test_fixed_and_floating_agree_other_robots(robot_name):
     q = robot.standing_configuration([0, 0.1, 0])
     q[7:] += rng.normal(scale=0.05, size=robot.nv - 6)
     q = robot.clamp_to_limits(q)
-    M, J, Jc = _matrices(robot, q)
+    M, J, Jc = robot.impact_matrices(q)
     a, b = inverse_inertia_fixed_support(M, J, Jc), inverse_inertia_floating_base(M, J, Jc)
     np.testing.assert_allclose(a, b, rtol=1e-8, atol=1e-9 * np.abs(b).max())
 
