@@ -151,14 +151,13 @@ def gr001_plan():
 def test_closed_loop_gr001(gr001_plan, tmp_path):
     """Tracking the plan in MuJoCo lands the ball near the goal (paper Section X: 0.52 %).
 
-    ``kicking_foot_floor=False``: the NLP plans the kicking heel with zero clearance over the
-    floor at the impact, and in MuJoCo it scuffs the floor just before the toe meets the ball
-    (toe speed -7 %, landing error ~6 %); without that contact the kick itself is checked.
-    Measured on this plan (docs/simulation.md): landing error 2.46 %, apex 94.3 %, toe speed
-    error 0.20 %. The brief's 1 % landing / 5 % apex targets are NOT met: the friction impulse
-    of the soft toe-ball contact (~1 % of the normal one) launches the ball ~9 mrad low.
+    Every contact is on (the kicking foot's floor contact included): the NLP now keeps the
+    kicking sole 2 mm above the floor through the impact, so the heel no longer scuffs.
+    Measured: landing error 1.78 %, apex 95.1 %, toe speed error 0.20 %, upright. The brief's
+    1 % landing / 5 % apex targets are NOT met: the friction impulse of the soft toe-ball
+    contact (~1 % of the normal one) launches the ball ~9 mrad low (docs/simulation.md).
     """
-    rep = simulate_solution(copy.deepcopy(gr001_plan), tmp_path, kicking_foot_floor=False)
+    rep = simulate_solution(copy.deepcopy(gr001_plan), tmp_path)
     text = format_simulation_report(rep)
     assert "landing error" in text
     assert rep["landed"], text
