@@ -47,7 +47,8 @@ from .ball_contact import ball_impact_functions, impact_normal
 from .impact_point import friction_cone, spin_residuals
 from .problem import KickProblem
 from .rbd import CasadiRobot, quat_to_rot
-from .robot import RobotModel
+from .robot import RobotModel, impact_matrices
+from .robot_impact import kkt_inverse_inertia
 from .splines import BSplineBasis
 
 __all__ = [
@@ -437,17 +438,9 @@ class KickNLP:
 
     def _kkt_numeric(self, q):
         d = self.robot.description
-        data = self.model.createData()
-        M = pin.crba(self.model, data, q)
-        M = np.triu(M) + np.triu(M, 1).T
-        pin.computeJointJacobians(self.model, data, q)
-        pin.framesForwardKinematics(self.model, data, q)
-        J_toe = pin.getFrameJacobian(self.model, data, self.model.getFrameId(d.toe_frame), pin.LOCAL_WORLD_ALIGNED)[:3]
-        Jc = pin.getFrameJacobian(self.model, data, self.model.getFrameId(d.support_foot_frame),
-                                  pin.LOCAL_WORLD_ALIGNED)
-        K = np.block([[M, Jc.T], [Jc, np.zeros((6, 6))]])
-        sol = np.linalg.solve(K, np.vstack([J_toe.T, np.zeros((6, 3))]))
-        return sol[: self.model.nv], sol[self.model.nv:], J_toe, Jc
+        M, J_toe, Jc = impact_matrices(self.model, q, d.toe_frame, d.support_foot_frame)
+        Y, Lam = kkt_inverse_inertia(M, J_toe, Jc)
+        return Y, Lam, J_toe, Jc
 
     def _initial_guess(self, launch, impact, q_impact_guess, warm_start, q_rest_guess=None):
         opti, var, mo, basis = self.opti, self.var, self.problem.motion, self.basis

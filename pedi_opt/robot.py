@@ -343,6 +343,28 @@ class RobotDescription:
 # --------------------------------------------------------------------------------------
 
 
+
+def impact_matrices(model: pin.Model, q: np.ndarray, toe_frame: str, support_frame: str):
+    """The matrices of the impact model at configuration ``q`` (paper eqs 28-31).
+
+    Args:
+        model: Any Pinocchio model with a free-flyer base (full or reduced).
+        q: Configuration, shape (nq,).
+        toe_frame, support_frame: Names of the toe and support-sole frames.
+
+    Returns:
+        ``(M, J_toe, J_c)``: the mass matrix with armature, symmetrised, shape (nv, nv); the
+        toe's linear Jacobian, shape (3, nv); the support sole's 6D Jacobian, shape (6, nv);
+        both LOCAL_WORLD_ALIGNED.
+    """
+    data = model.createData()
+    q = np.asarray(q, dtype=float)
+    M = pin.crba(model, data, q)
+    M = np.triu(M) + np.triu(M, 1).T
+    J_toe = pin.computeFrameJacobian(model, data, q, model.getFrameId(toe_frame), pin.LOCAL_WORLD_ALIGNED)[:3]
+    J_c = pin.computeFrameJacobian(model, data, q, model.getFrameId(support_frame), pin.LOCAL_WORLD_ALIGNED)
+    return M, J_toe.copy(), J_c.copy()
+
 @dataclass(frozen=True)
 class RobotModel:
     """A loaded robot: Pinocchio model with a free-flyer root plus its description.
@@ -513,21 +535,9 @@ class RobotModel:
         return pin.updateFramePlacement(self.model, self.data, fid).copy()
 
     def impact_matrices(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The matrices of the impact model at configuration ``q`` (paper eqs 28-31).
-
-        Returns:
-            ``(M, J_toe, J_c)``: the mass matrix with armature, symmetrised, shape (nv, nv);
-            the toe's linear Jacobian, shape (3, nv); the support sole's 6D Jacobian, shape
-            (6, nv); both LOCAL_WORLD_ALIGNED.
-        """
-        model = self.model
-        data = model.createData()
-        q = np.asarray(q, dtype=float)
-        M = pin.crba(model, data, q)
-        M = np.triu(M) + np.triu(M, 1).T
-        J_toe = pin.computeFrameJacobian(model, data, q, self.toe_frame_id, pin.LOCAL_WORLD_ALIGNED)[:3]
-        J_c = pin.computeFrameJacobian(model, data, q, self.support_foot_frame_id, pin.LOCAL_WORLD_ALIGNED)
-        return M, J_toe.copy(), J_c.copy()
+        """The matrices of the impact model at configuration ``q``: see :func:`impact_matrices`."""
+        d = self.description
+        return impact_matrices(self.model, q, d.toe_frame, d.support_foot_frame)
 
     # ---- postures ----
     @property

@@ -90,15 +90,23 @@ def _kkt(M, J_c):
     return np.block([[M, J_c.T], [J_c, np.zeros((6, 6))]]), nv
 
 
+def kkt_inverse_inertia(M, J_toe, J_c):
+    r"""The KKT unknowns :math:`(Y, \Lambda)` of the floating-base impact model. Shapes (nv, 3), (6, 3).
+
+    Same arguments as :func:`inverse_inertia_fixed_support`; :math:`N_R = J_{toe} Y`.
+    """
+    K, nv = _kkt(M, J_c)
+    rhs = ca.vertcat(J_toe.T, ca.DM.zeros(6, 3)) if _is_casadi(K, J_toe) else np.vstack([J_toe.T, np.zeros((6, 3))])
+    x = _solve(K, rhs)
+    return x[:nv, :], x[nv:, :]
+
+
 def inverse_inertia_floating_base(M, J_toe, J_c):
     r"""Eq (31) for a floating base with a bilateral support contact: :math:`N_R = J Y`. Shape (3, 3).
 
     Same arguments as :func:`inverse_inertia_fixed_support`.
     """
-    K, nv = _kkt(M, J_c)
-    rhs = ca.vertcat(J_toe.T, ca.DM.zeros(6, 3)) if _is_casadi(K, J_toe) else np.vstack([J_toe.T, np.zeros((6, 3))])
-    Y = _solve(K, rhs)[:nv, :]
-    return J_toe @ Y
+    return J_toe @ kkt_inverse_inertia(M, J_toe, J_c)[0]
 
 
 def velocity_jump(M, J_toe, J_c, impulse):

@@ -23,11 +23,6 @@ def paper_impact_point(phi=PHI0, theta=THETA0):
     return P_B - R_BALL * n
 
 
-@pytest.fixture(scope="module")
-def gr001():
-    return load_robot("gr001")
-
-
 def _fk(robot, q, frame):
     data = robot.model.createData()
     pin.framesForwardKinematics(robot.model, data, q)

@@ -20,11 +20,6 @@ def robot(request):
     return load_robot(request.param)
 
 
-@pytest.fixture(scope="module")
-def gr001():
-    return load_robot("gr001")
-
-
 def _fk(robot, q, frame):
     """Independent forward kinematics (fresh data)."""
     data = robot.model.createData()

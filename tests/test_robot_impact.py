@@ -18,11 +18,6 @@ PAPER = load_problem("problems/gr001_paper.yaml")
 
 
 @pytest.fixture(scope="module")
-def gr001():
-    return load_robot("gr001")
-
-
-@pytest.fixture(scope="module")
 def paper_config(gr001):
     sol = solve_ball_side(PAPER)
     rs = PAPER.robot
