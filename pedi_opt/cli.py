@@ -48,6 +48,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="stop after the ball side (launch, impulse, impact point) even if a robot is given")
     s.add_argument("--warm-start", metavar="SOLUTION.json", default=None,
                    help="start the NLP from a previous solution.json")
+    s.add_argument("--atlas", metavar="SWEEPDIR", default=None,
+                   help="warm-start the NLP from the nearest solved case of a stored sweep (see 'sweep')")
     s.add_argument("--no-plots", action="store_true", help="write solution.json only, no PNG plots")
     s.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
 
@@ -73,6 +75,38 @@ def _parser() -> argparse.ArgumentParser:
     m.add_argument("--no-kicking-foot-floor", action="store_true",
                    help="diagnostic: switch off the kicking foot's floor contact (heel scuffs)")
     m.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+
+    w = sub.add_parser(
+        "sweep", help="solve many kick problems over a grid of goals (or any fields) and map what is feasible",
+        description="Solve every case of a sweep file (a base problem and the axes to vary, see "
+        "docs/sweeps.md) with the whole-kick NLP, each warm-started from a solved neighbour. Every finished "
+        "case is appended at once to OUTDIR/results.jsonl, so a killed sweep loses nothing and --resume "
+        "finishes the rest. Writes the feasibility plots and prints a summary.",
+    )
+    w.add_argument("sweep", metavar="SWEEP.yaml", help="sweep file (see docs/sweeps.md)")
+    w.add_argument("-o", "--output", metavar="OUTDIR", default=None,
+                   help="output folder (default: out/sweeps/<sweep name>)")
+    w.add_argument("--resume", action="store_true",
+                   help="keep the cases already in OUTDIR and solve only the unfinished ones")
+    w.add_argument("--executor", choices=["local", "dask"], default="local",
+                   help="'local': a process pool on this machine (default); 'dask': a Dask distributed cluster")
+    w.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="worker processes (local pool, or the Dask LocalCluster); default: every core")
+    w.add_argument("--scheduler", metavar="tcp://HOST:PORT", default=None,
+                   help="address of a running Dask scheduler (with --executor dask); default: start a "
+                   "LocalCluster of --workers processes on loopback")
+    w.add_argument("--simulate", action="store_true",
+                   help="also check every successful plan in MuJoCo and record its landing error")
+    w.add_argument("--limit", type=int, default=None, metavar="N",
+                   help="stop after N new cases (a trial run; --resume finishes the rest)")
+    w.add_argument("--no-plots", action="store_true", help="write the table only, no PNG plots")
+    w.add_argument("-q", "--quiet", action="store_true", help="no progress bar and no summary (for logs)")
+
+    ps = sub.add_parser("plot-sweep", help="redraw a sweep's plots and summary from its stored table",
+                        description="Redraw feasibility_map.png, peak_joint_speed.png, zmp_margin.png and "
+                        "frontier.png (and frontier.json) of a sweep folder from OUTDIR/results.jsonl.")
+    ps.add_argument("outdir", metavar="OUTDIR", help="a folder written by 'pedi-opt sweep'")
+    ps.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
 
     v = sub.add_parser("validate", help="check a problem file and print what it asks for",
                        description="Validate a kick problem file: exit 0 and a summary when valid, "
@@ -116,11 +150,18 @@ def _cmd_solve(args) -> int:
     problem = load_problem(args.problem)
     if args.method:
         problem = problem.with_updates({"solver.method": args.method})
+    if args.warm_start and args.atlas:
+        raise PediOptError("--warm-start and --atlas: give one of them")
     warm = read_solution_json(args.warm_start) if args.warm_start else None
-    outdir = Path(args.output) if args.output else Path("out") / problem.name
-    if outdir.exists() and not outdir.is_dir():
-        raise PediOptError(f"{outdir}: output path exists and is not a directory")
-    sol = solve_kick(problem, warm_start=warm, ball_only=args.ball_only, progress=not args.quiet)
+    if args.atlas:
+        from .sweep import atlas_solve  # noqa: PLC0415
+
+        sol, case = atlas_solve(problem, args.atlas, progress=not args.quiet)
+        if not args.quiet:
+            print(f"warm start from sweep case #{case['index']} ({_inputs(case)}; scaled distance "
+                  f"{case['atlas_distance']:.3g})", file=sys.stderr)
+    else:
+        sol = solve_kick(problem, warm_start=warm, ball_only=args.ball_only, progress=not args.quiet)
     outdir.mkdir(parents=True, exist_ok=True)
     # Plots go to a scratch folder first: a crash mid-way leaves no half set next to a solution.
     with tempfile.TemporaryDirectory(dir=outdir, prefix=".plots-") as tmp:
@@ -148,6 +189,67 @@ def _cmd_solve(args) -> int:
         if not args.quiet:
             print(format_simulation_report(rep))
     return rc
+
+
+def _inputs(rec) -> str:
+    return ", ".join(f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}" for k, v in rec["inputs"].items())
+
+
+def _cmd_sweep(args) -> int:
+    from .sweep import format_summary, load_sweep, make_executor, run_sweep  # noqa: PLC0415
+
+    sweep = load_sweep(args.sweep)
+    if args.workers is not None and args.workers < 1:
+        raise PediOptError(f"--workers: must be >= 1 (got {args.workers})")
+    if args.limit is not None and args.limit < 1:
+        raise PediOptError(f"--limit: must be >= 1 (got {args.limit})")
+    outdir = Path(args.output) if args.output else Path("out") / "sweeps" / sweep.spec.name
+    executor = make_executor(args.executor, args.workers, args.scheduler)
+    try:
+        if not args.quiet:
+            print(f"sweep {sweep.spec.name}: {len(sweep.cases)} cases -> {outdir} ({executor.describe()})",
+                  file=sys.stderr)
+        res = run_sweep(sweep, outdir, executor, resume=args.resume, progress=not args.quiet,
+                        simulate=args.simulate or None)
+    finally:
+        executor.close()
+    if not args.no_plots:
+        _sweep_plots(outdir, res.records, sweep.spec.name)
+    if not args.quiet:
+        print(format_summary(res.records, len(sweep.cases), res.wall_time_s))
+        print(f"wrote {outdir / 'results.jsonl'}")
+    complete = len(res.records) == len(sweep.cases)
+    return EXIT_OK if complete and not any(r["status"] == "failed" for r in res.records) else EXIT_UNSUCCESSFUL
+
+
+def _sweep_plots(outdir: Path, records: list[dict], title: str) -> list[Path]:
+    import json  # noqa: PLC0415
+
+    from .solution import write_json_atomic  # noqa: PLC0415
+    from .sweep_plots import plot_sweep, reachable_frontier  # noqa: PLC0415
+
+    with tempfile.TemporaryDirectory(dir=outdir, prefix=".plots-") as tmp:
+        written = plot_sweep(records, tmp, title)
+        for f in written:
+            shutil.move(str(f), outdir / Path(f).name)
+    write_json_atomic(outdir / "frontier.json", {"frontier": json.loads(json.dumps(reachable_frontier(records)))})
+    return [outdir / Path(f).name for f in written]
+
+
+def _cmd_plot_sweep(args) -> int:
+    from .sweep import format_summary  # noqa: PLC0415
+    from .sweep_store import SweepStore  # noqa: PLC0415
+
+    store = SweepStore(args.outdir)
+    man = store.load_manifest()
+    recs = store.records()
+    if not recs:
+        raise PediOptError(f"{args.outdir}: the sweep has no finished case to plot")
+    written = _sweep_plots(Path(args.outdir), recs, man["spec"].get("name", ""))
+    if not args.quiet:
+        print(format_summary(recs, len(man["cases"])))
+        print(f"wrote {len(written)} plot(s) and frontier.json to {args.outdir}")
+    return EXIT_OK
 
 
 def _cmd_simulate(args) -> int:
@@ -179,7 +281,8 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of ``pedi-opt``; returns the exit code."""
     args = _parser().parse_args(argv)
     try:
-        return {"solve": _cmd_solve, "simulate": _cmd_simulate, "validate": _cmd_validate}[args.command](args)
+        return {"solve": _cmd_solve, "simulate": _cmd_simulate, "validate": _cmd_validate, "sweep": _cmd_sweep,
+                "plot-sweep": _cmd_plot_sweep}[args.command](args)
     except PediOptError as err:
         print(f"pedi-opt: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -1,0 +1,17 @@
+# GR-001's reachable goals: 10 distances ahead x 7 offsets to the side x 3 approach angles = 210 kicks.
+# Goals are on the floor plane at ball height; offsets are from the ball (paper example: 0.20 ahead, 0.02 left).
+# Run: pedi-opt sweep problems/sweeps/gr001_goal_map.yaml -o out/sweeps/gr001_goal_map
+name: gr001_goal_map
+description: GR-001 feasibility map over goals 0.05-0.5 m ahead, +-0.2 m to the side, three approach angles
+base_problem: ../gr001_paper.yaml
+axes:
+  - {field: goal.approach_angle, values: [-0.5236, -0.2618, -0.0873]}   # -30, -15, -5 deg
+  - {field: goal.ahead, range: {start: 0.05, stop: 0.5, num: 10}}       # [m] along world x from the ball
+  - {field: goal.side, range: {start: -0.2, stop: 0.2, num: 7}}         # [m] along world y from the ball
+combine: grid
+# 20 constraint samples per phase, not the paper problem's 12: with 12, goals straight ahead of the
+# ball passed the NLP but their ZMP left the sole by 0.9 mm between samples in the dense re-check
+# (t = 0.52 s, just before the impact); with 20 the re-checked margin stays positive.
+set: {motion.samples_per_phase: 20}
+warm_start: true
+retry_cold: true

@@ -1,0 +1,257 @@
+"""Sweeps: the sweep file, the case grid and its warm-start tree, the append-only table,
+kill -9 and resume, the local pool against a real Dask LocalCluster, failures, plots and atlas."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pedi_opt.exceptions import ProblemFileError
+from pedi_opt.problem import load_problem
+from pedi_opt.sweep import (apply_inputs, atlas_lookup, atlas_solve, expand_cases, field_value, format_summary, load_sweep,
+                            make_executor, run_sweep)
+from pedi_opt.sweep_plots import plot_sweep, reachable_frontier
+from pedi_opt.sweep_store import SweepStore, read_results, result_table
+
+ROOT = Path(__file__).resolve().parents[1]
+DATA = Path(__file__).parent / "data"
+TINY = DATA / "sweep_tiny.yaml"
+ENV = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+
+
+def _write(tmp_path, text, name="s.yaml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+BASE = f"base_problem: {ROOT / 'problems' / 'gr001_paper.yaml'}\n"
+
+
+# -- the sweep file -----------------------------------------------------------------------------------
+@pytest.mark.parametrize("body, needle", [
+    ("axes:\n  - {field: goal.nope, values: [1]}\n", "goal.nope: no such field"),
+    ("axes:\n  - {field: goal.position, values: [1]}\n", "not a single value"),
+    ("axes:\n  - {field: ball.mass, values: [heavy]}\n", "numeric field"),
+    ("axes:\n  - {field: robot.name, values: [1.0]}\n", "text field"),
+    ("axes:\n  - {field: ball.mass}\n", "exactly one of values and range"),
+    ("axes:\n  - {field: ball.mass, range: {start: 0, stop: 1}}\n", "exactly one of num and step"),
+    ("axes: []\n", "axes"),
+    ("combine: zip\naxes:\n  - {field: ball.mass, values: [1, 2]}\n  - {field: goal.ahead, values: [0.2]}\n",
+     "equal length"),
+    ("metrics: [speed_of_light]\naxes:\n  - {field: ball.mass, values: [0.01]}\n", "unknown metric"),
+    ("axes:\n  - {field: ball.mass, values: [0.01]}\nbogus: 1\n", "bogus: unknown field"),
+])
+def test_bad_sweep_files_give_one_line_errors(tmp_path, body, needle):
+    p = _write(tmp_path, BASE + body)
+    with pytest.raises(ProblemFileError) as err:
+        load_sweep(p)
+    msg = str(err.value)
+    assert needle in msg and "\n" not in msg and str(p) in msg
+
+
+def test_missing_base_problem_and_missing_file(tmp_path):
+    p = _write(tmp_path, "base_problem: nowhere.yaml\naxes:\n  - {field: ball.mass, values: [0.01]}\n")
+    with pytest.raises(ProblemFileError, match="base_problem: no such problem file"):
+        load_sweep(p)
+    with pytest.raises(ProblemFileError, match="no such sweep file"):
+        load_sweep(tmp_path / "absent.yaml")
+
+
+def test_cli_bad_sweep_exit_2_no_traceback_nothing_written(tmp_path):
+    p = _write(tmp_path, BASE + "axes:\n  - {field: goal.nope, values: [1]}\n")
+    out = tmp_path / "out"
+    r = subprocess.run([sys.executable, "-m", "pedi_opt.cli", "sweep", str(p), "-o", str(out)],
+                       capture_output=True, text=True, env=ENV, cwd=tmp_path)
+    assert r.returncode == 2
+    assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert "goal.nope" in r.stderr
+    assert not out.exists()
+
+
+def test_goal_shorthands_by_geometry():
+    base = load_problem(ROOT / "problems" / "gr001_paper.yaml").model_dump()
+    pb = np.array(base["ball"]["position"])
+    d = apply_inputs(base, {"goal.distance": 0.3, "goal.direction": math.radians(30)})
+    g = np.array(d["goal"]["position"])
+    assert np.allclose(g[:2], pb[:2] + 0.3 * np.array([math.cos(math.radians(30)), math.sin(math.radians(30))]))
+    assert g[2] == base["goal"]["position"][2]
+    assert math.isclose(field_value(d, "goal.distance"), 0.3) and math.isclose(field_value(d, "goal.direction"),
+                                                                              math.radians(30))
+    d = apply_inputs(base, {"goal.ahead": 0.1, "goal.side": -0.05, "ball.position[0]": 0.1, "goal.z": 0.05})
+    assert d["goal"]["position"] == pytest.approx([0.2, pb[1] - 0.05, 0.05])
+    assert base["goal"]["position"] != d["goal"]["position"]  # the base is not modified
+
+
+def test_warm_start_tree_is_a_nearest_neighbour_tree_fixed_by_the_grid():
+    sweep = load_sweep(ROOT / "problems" / "sweeps" / "gr001_goal_map.yaml")
+    cases = sweep.cases
+    assert len(cases) == 210
+    by = {c.index: c for c in cases}
+    roots = [c for c in cases if c.parent is None]
+    assert len(roots) == 1
+    for c in cases:
+        if c.parent is not None:
+            p = by[c.parent]
+            assert p.order < c.order  # a parent is always started first
+            assert np.linalg.norm(np.subtract(c.coords, p.coords)) == pytest.approx(1.0)  # a lattice neighbour
+    again = expand_cases(sweep.spec)
+    assert [(c.parent, c.order) for c in again] == [(c.parent, c.order) for c in cases]
+
+
+# -- the table --------------------------------------------------------------------------------------------
+def test_store_ignores_and_cuts_a_truncated_last_line(tmp_path):
+    store = SweepStore(tmp_path)
+    store.create({"spec": {}, "base_problem": {}, "cases": []}, resume=False)
+    store.open_for_append()
+    store.append({"index": 1, "status": "success", "solve_time_s": 1.0}, {"x": [1.0, 2.0], "lam_g": [3.0],
+                                                                          "cost_scale": 2.0, "layout": {"nx": 2}})
+    store.append({"index": 0, "status": "failed", "solve_time_s": 2.0})
+    store.close()
+    with open(store.results_path, "ab") as fh:  # a write cut by kill -9
+        fh.write(b'{"index": 2, "status": "succ')
+    recs = read_results(store.results_path)
+    assert [r["index"] for r in recs] == [0, 1]
+    store.open_for_append()
+    store.append({"index": 2, "status": "success"})
+    store.close()
+    assert [r["index"] for r in read_results(store.results_path)] == [0, 1, 2]
+    assert store.read_state(1) == {"x": [1.0, 2.0], "lam_g": [3.0], "cost_scale": 2.0, "layout": {"nx": 2}}
+    assert store.read_state(0) is None
+    assert result_table(recs)[0] == {"index": 0, "status": "failed"}
+
+
+def test_store_refuses_another_sweep_and_results_without_resume(tmp_path):
+    store = SweepStore(tmp_path)
+    store.create({"spec": {"a": 1}, "base_problem": {}, "cases": []}, resume=False)
+    store.open_for_append()
+    store.append({"index": 0, "status": "success"})
+    store.close()
+    with pytest.raises(ProblemFileError, match="--resume"):
+        store.create({"spec": {"a": 1}, "base_problem": {}, "cases": []}, resume=False)
+    with pytest.raises(ProblemFileError, match="different sweep"):
+        store.create({"spec": {"a": 2}, "base_problem": {}, "cases": []}, resume=True)
+
+
+# -- real runs ----------------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """The tiny sweep, uninterrupted, on a local pool of 2 workers."""
+    out = tmp_path_factory.mktemp("sweep_ref")
+    sweep = load_sweep(TINY)
+    ex = make_executor("local", 2)
+    try:
+        res = run_sweep(sweep, out, ex, progress=False)
+    finally:
+        ex.close()
+    return out, res
+
+
+def test_reference_run_records_every_case(reference):
+    out, res = reference
+    recs = res.records
+    assert [r["index"] for r in recs] == [0, 1, 2, 3]
+    for r in recs[:3]:
+        assert r["status"] == "success", r["reason"]
+        # the record's figures are the solve's own re-check: landing within 0.5 % of the travel
+        assert r["landing_error_ratio"] <= 0.005
+        assert r["peak_speed_ratio"] <= 1.0 and r["min_zmp_margin"] >= 0.0
+        assert r["toe_speed"] == pytest.approx(np.linalg.norm(r["toe_velocity"]))
+        assert SweepStore(out).read_state(r["index"]) is not None
+    # a case that raises inside the solver is recorded as failed with the error, and the sweep went on
+    bad = recs[3]
+    assert bad["status"] == "failed" and "no_such_robot" in bad["reason"] and "\n" not in bad["reason"]
+    assert SweepStore(out).read_state(3) is None
+    # warm starts: from the root, which succeeded
+    assert recs[0]["warm_start_from"] is None and not recs[0]["warm_started"]
+    assert recs[1]["warm_start_from"] == 0 and recs[1]["warm_started"]
+    assert recs[2]["warm_start_from"] == 0 and recs[2]["warm_started"]
+    text = format_summary(recs, 4)
+    assert "failed 1" in text and "success 3" in text and "no_such_robot" in text
+
+
+def test_kill_9_then_resume_equals_an_uninterrupted_run(reference, tmp_path):
+    ref_dir, ref = reference
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "pedi_opt.cli", "sweep", str(TINY), "-o", str(out), "--workers", "1", "-q",
+           "--no-plots"]
+    proc = subprocess.Popen(cmd, env=ENV, cwd=tmp_path, start_new_session=True, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE)
+    results = out / "results.jsonl"
+    deadline = time.monotonic() + 600
+    try:
+        while time.monotonic() < deadline and proc.poll() is None:
+            if results.is_file() and len(read_results(results)) >= 1:
+                break
+            time.sleep(0.05)
+        assert proc.poll() is None, f"the sweep ended before it could be killed: {proc.stderr.read()}"
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)  # the CLI and its pool workers, no chance to clean up
+        proc.wait()
+    n_killed = len(read_results(results))
+    assert 1 <= n_killed < 4
+    r = subprocess.run(cmd + ["--resume"], env=ENV, cwd=tmp_path, capture_output=True, text=True)
+    assert r.returncode == 1, r.stderr  # 1: the sweep holds a failed case (the unknown robot)
+    resumed = read_results(results)
+    assert result_table(resumed) == result_table(ref.records)
+    # nothing was solved twice: the records written before the kill are the ones kept
+    lines = [json.loads(x) for x in results.read_text().splitlines()]
+    assert sorted(x["index"] for x in lines) == [0, 1, 2, 3]
+
+
+def test_dask_local_cluster_gives_the_same_table(reference, tmp_path):
+    _, ref = reference
+    ex = make_executor("dask", 2)
+    try:
+        assert "Dask cluster at tcp://127.0.0.1" in ex.describe()
+        res = run_sweep(load_sweep(TINY), tmp_path / "dask", ex, progress=False)
+    finally:
+        ex.close()
+    assert result_table(res.records) == result_table(ref.records)
+    assert len({r["worker"] for r in res.records}) >= 1
+
+
+def test_plots_frontier_and_plot_sweep_cli(reference, tmp_path):
+    out, res = reference
+    written = plot_sweep(res.records, tmp_path, "tiny")
+    assert {p.name for p in written} >= {"feasibility_map.png", "frontier.png", "peak_joint_speed.png"}
+    for p in written:
+        assert p.stat().st_size > 5000
+    rows = reachable_frontier(res.records)
+    best = max(r["max_distance"] or 0 for r in rows)
+    solved = [np.hypot(*(np.subtract(r["goal"][:2], r["ball"][:2]))) for r in res.records if r["status"] == "success"]
+    assert best == pytest.approx(max(solved))
+    r = subprocess.run([sys.executable, "-m", "pedi_opt.cli", "plot-sweep", str(out)], capture_output=True,
+                       text=True, env=ENV)
+    assert r.returncode == 0, r.stderr
+    assert (out / "feasibility_map.png").is_file() and (out / "frontier.json").is_file()
+    r = subprocess.run([sys.executable, "-m", "pedi_opt.cli", "plot-sweep", str(tmp_path / "nothing")],
+                       capture_output=True, text=True, env=ENV)
+    assert r.returncode == 2 and "no sweep.json" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_atlas_warm_start_picks_the_nearest_case_and_solves(reference):
+    out, _ = reference
+    from pedi_opt.solve import solve_kick
+    from pedi_opt.sweep import apply_inputs as apply
+    from pedi_opt.problem import problem_from_dict
+
+    base = load_problem(ROOT / "problems" / "gr001_paper.yaml")
+    prob = problem_from_dict(apply(base.model_dump(), {"goal.ahead": 0.208}))
+    state, case = atlas_lookup(out, prob)
+    assert case["index"] == 1 and case["atlas_distance"] == pytest.approx(0.002 / 0.02)
+    cold = solve_kick(prob)
+    warm, used = atlas_solve(prob, out)
+    assert used["index"] == 1
+    assert warm.status.success and cold.status.success
+    assert warm.status.iterations < cold.status.iterations
+    assert np.allclose(warm.ball.v0, cold.ball.v0, atol=1e-3)
