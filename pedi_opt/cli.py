@@ -204,6 +204,12 @@ def _cmd_sweep(args) -> int:
     if args.limit is not None and args.limit < 1:
         raise PediOptError(f"--limit: must be >= 1 (got {args.limit})")
     outdir = Path(args.output) if args.output else Path("out") / "sweeps" / sweep.spec.name
+    import signal  # noqa: PLC0415
+
+    def _terminate(signum, frame):  # SIGTERM: stop like Ctrl-C, so that the workers are stopped too
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, _terminate)
     executor = make_executor(args.executor, args.workers, args.scheduler)
     try:
         if not args.quiet:
@@ -211,6 +217,10 @@ def _cmd_sweep(args) -> int:
                   file=sys.stderr)
         res = run_sweep(sweep, outdir, executor, resume=args.resume, progress=not args.quiet,
                         simulate=args.simulate or None)
+    except KeyboardInterrupt:
+        print(f"pedi-opt: sweep interrupted; finished cases are kept in {outdir / 'results.jsonl'} "
+              "(--resume finishes the rest)", file=sys.stderr)
+        return 130
     finally:
         executor.close()
     if not args.no_plots:

@@ -162,7 +162,45 @@ def _finish(sol: KickSolution, robot, problem, traj: dict, method: str, iteratio
     return sol
 
 
+SAMPLED_CONSTRAINTS = frozenset({"ZMP margin", "kicking sole height", "joint torque", "support friction ratio",
+                                 "support normal force", "ball clearance before impact"})
+"""Re-checked constraints the NLP enforces only at its samples (the joint position and speed
+limits hold everywhere by the B-splines' convex hull)."""
+MAX_REFINEMENTS = 2
+REFINE_FACTOR = 1.6
+"""When a converged plan attains its goals but the dense re-check finds a sampled constraint
+violated between samples, the NLP is solved again with this many times more samples per phase
+(at most :data:`MAX_REFINEMENTS` times): mesh refinement."""
+
+
 def _nlp(problem, sol, robot, q_ik, warm_start, t0, progress: bool = False) -> KickSolution:
+    ball, impact = sol.ball, sol.impact
+    refinements = []
+    while True:
+        out = _nlp_once(problem, sol, robot, q_ik, warm_start, t0, progress, ball, impact)
+        ex = out.status.extra
+        violated = set(ex["violated_constraints"])
+        between_samples = (not out.status.success and ex.get("optimal") and ex["gamma"] <= GAMMA_SUCCESS
+                           and violated and violated <= SAMPLED_CONSTRAINTS)
+        if not between_samples or len(refinements) >= MAX_REFINEMENTS:
+            break
+        n_old = problem.motion.samples_per_phase
+        n_new = int(np.ceil(REFINE_FACTOR * n_old))
+        refinements.append({"samples_per_phase": n_old, "violated": sorted(violated)})
+        problem = problem.with_updates({"motion.samples_per_phase": n_new})
+        warm_start = None  # the lifted samples change size: start the finer NLP afresh
+    out.status.extra["refinements"] = refinements
+    out.status.extra["samples_per_phase"] = problem.motion.samples_per_phase
+    if refinements:
+        out.status.message += (f" (after {len(refinements)} mesh refinement(s): "
+                               + "; ".join(f"{r['samples_per_phase']} samples per phase violated "
+                                           f"{', '.join(r['violated'])} between samples" for r in refinements)
+                               + f"; solved with {problem.motion.samples_per_phase})")
+    return out
+
+
+def _nlp_once(problem, sol, robot, q_ik, warm_start, t0, progress, ball, impact) -> KickSolution:
+    sol.ball, sol.impact = ball, impact
     nlp = KickNLP(problem, robot, sol.ball, sol.impact, q_ik, warm_start=warm_start,
                   q_rest_guess=rest_configuration(robot, problem))
     res = nlp.solve(problem.solver.ipopt, progress=progress)

@@ -514,10 +514,14 @@ class LocalExecutor:
     def describe(self) -> str:
         return f"local process pool, {self.workers} worker(s)"
 
-    def close(self):
+    def close(self, kill: bool = False):
+        """Shut the pool down; ``kill``: terminate the workers now (an interrupted sweep)."""
         import os  # noqa: PLC0415
 
-        self._pool.shutdown(wait=True, cancel_futures=True)
+        if kill:
+            for proc in list(getattr(self._pool, "_processes", {}).values()):
+                proc.terminate()
+        self._pool.shutdown(wait=not kill, cancel_futures=True)
         for k, v in self._saved_env.items():
             if v is None:
                 os.environ.pop(k, None)
@@ -544,11 +548,14 @@ class DaskExecutor:
         except (OSError, TimeoutError) as err:
             raise PediOptError(f"--scheduler {scheduler}: cannot connect to the Dask scheduler ({err})") from None
         self.scheduler = scheduler or self.client.scheduler.address
-        self.workers = workers
+        self.workers = len(self.client.scheduler_info().get("workers", {})) or workers
+        self._futures: set = set()
 
     def submit(self, payload):
-        return self.client.submit(solve_case, payload, pure=False, key=f"pedi-opt-case-{payload['index']}-"
-                                  f"{time.monotonic_ns()}")
+        fut = self.client.submit(solve_case, payload, pure=False,
+                                 key=f"pedi-opt-case-{payload['index']}-{time.monotonic_ns()}")
+        self._futures.add(fut)
+        return fut
 
     def wait_any(self, futures):
         from distributed import wait  # noqa: PLC0415
@@ -559,7 +566,10 @@ class DaskExecutor:
         n = len(self.client.scheduler_info().get("workers", {}))
         return f"Dask cluster at {self.scheduler}, {n} worker(s)"
 
-    def close(self):
+    def close(self, kill: bool = False):
+        """Disconnect (and stop the LocalCluster); ``kill``: cancel this sweep's running cases first."""
+        if kill and self._futures:
+            self.client.cancel(list(self._futures))
         self.client.close()
         if self.cluster is not None:
             self.cluster.close()
@@ -652,6 +662,7 @@ def run_sweep(sweep: LoadedSweep, outdir: str | Path, executor=None, resume: boo
                 break
             for fut in sorted(executor.wait_any(in_flight), key=lambda f: in_flight[f]):
                 idx = in_flight.pop(fut)
+                getattr(executor, "_futures", set()).discard(fut)
                 try:
                     rec, state = fut.result()
                 except Exception as err:  # noqa: BLE001 - a dead worker fails its case, not the sweep
@@ -662,14 +673,19 @@ def run_sweep(sweep: LoadedSweep, outdir: str | Path, executor=None, resume: boo
                 done[idx] = rec
                 new += 1
                 _tick(bar, rec)
-    finally:
+    except BaseException:  # interrupted (Ctrl-C, SIGTERM): stop the running cases, keep the table
         store.close()
         if bar is not None:
             bar.close()
-        if own:
-            executor.close()
-    return SweepResult(Path(outdir), store.records(), new, time.perf_counter() - t_start,
-                       executor.describe() if hasattr(executor, "describe") else "")
+        executor.close(kill=True)
+        raise
+    store.close()
+    if bar is not None:
+        bar.close()
+    desc = executor.describe()
+    if own:
+        executor.close()
+    return SweepResult(Path(outdir), store.records(), new, time.perf_counter() - t_start, desc)
 
 
 def _annotate(rec: dict, case: Case, sweep: LoadedSweep) -> dict:

@@ -1,0 +1,108 @@
+"""Benchmark: sweep throughput and atlas warm starts.
+
+Measures, on a small GR-001 sweep (default ``tests/data/sweep_small.yaml``, 6 goals around the
+paper's), the median over ``--runs`` runs of:
+
+- cases per second, cold (no warm starts) with 1 worker: the baseline;
+- cases per second, warm-started from the neighbour tree, with 1 and with 2 workers;
+- the re-solve of a moved goal from the sweep's atlas (``pedi_opt.sweep.atlas_solve``) against a
+  cold solve of the same goal (``solve_kick``), over ``--goals`` random goals inside the swept area.
+
+Ratios are against the baselines measured in the same process. Run:
+``python bench/bench_sweep.py [--runs 3] [--goals 4] [--sweep tests/data/sweep_small.yaml]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pedi_opt.problem import problem_from_dict
+from pedi_opt.solve import solve_kick
+from pedi_opt.sweep import apply_inputs, atlas_solve, expand_cases, load_sweep, make_executor, run_sweep
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _throughput(sweep, workers: int, warm: bool) -> tuple[float, dict]:
+    spec = sweep.spec.model_copy(update={"warm_start": warm})
+    sw = dataclasses.replace(sweep, spec=spec, cases=expand_cases(spec))
+    ex = make_executor("local", workers)
+    try:
+        # start the workers (spawn + imports) before the clock: an invalid case fails at once
+        for fut in [ex.submit({"index": -1, "problem": {}}) for _ in range(workers)]:
+            fut.result()
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            res = run_sweep(sw, tmp, ex, progress=False)
+            dt = time.perf_counter() - t0
+    finally:
+        ex.close()
+    counts = res.counts()
+    its = statistics.median(r.get("iterations") or 0 for r in res.records)
+    return len(res.records) / dt, {"counts": counts, "median_iterations": its}
+
+
+def _atlas(sweep, outdir: Path, n_goals: int, seed: int) -> tuple[list[float], list[float], list[int], list[int]]:
+    rng = np.random.default_rng(seed)
+    axes = {a.field: a.points() for a in sweep.spec.axes}
+    t_atlas, t_cold, it_atlas, it_cold = [], [], [], []
+    for _ in range(n_goals):
+        inputs = {f: float(rng.uniform(min(p), max(p))) for f, p in axes.items()}
+        prob = problem_from_dict(apply_inputs(sweep.base.model_dump(), inputs))
+        t0 = time.perf_counter()
+        cold = solve_kick(prob)
+        t_cold.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        warm, _ = atlas_solve(prob, outdir)
+        t_atlas.append(time.perf_counter() - t0)
+        it_cold.append(cold.status.iterations)
+        it_atlas.append(warm.status.iterations)
+    return t_atlas, t_cold, it_atlas, it_cold
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--sweep", default=str(ROOT / "tests" / "data" / "sweep_small.yaml"), help="sweep file")
+    ap.add_argument("--runs", type=int, default=3, help="runs of each sweep configuration (median reported)")
+    ap.add_argument("--goals", type=int, default=4, help="random goals for the atlas vs cold comparison")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the random atlas goals")
+    args = ap.parse_args()
+    sweep = load_sweep(args.sweep)
+    n = len(sweep.cases)
+    rows = []
+    for label, workers, warm in (("cold, 1 worker (baseline)", 1, False), ("warm tree, 1 worker", 1, True),
+                                 ("warm tree, 2 workers", 2, True)):
+        rates, info = [], None
+        for _ in range(args.runs):
+            r, info = _throughput(sweep, workers, warm)
+            rates.append(r)
+        rows.append((label, statistics.median(rates), info))
+    base = rows[0][1]
+    print(f"sweep {sweep.spec.name}: {n} cases, {args.runs} run(s) each, medians")
+    print(f"{'configuration':<28} {'cases/s':>9} {'s/case':>8} {'x baseline':>11} {'median its':>11}  statuses")
+    for label, rate, info in rows:
+        print(f"{label:<28} {rate:9.4f} {1 / rate:8.2f} {rate / base:11.2f} {info['median_iterations']:11.0f}  "
+              f"{info['counts']}")
+    with tempfile.TemporaryDirectory() as tmp:
+        ex = make_executor("local", 2)
+        try:
+            run_sweep(sweep, tmp, ex, progress=False)
+        finally:
+            ex.close()
+        ta, tc, ia, ic = _atlas(sweep, Path(tmp), args.goals, args.seed)
+    ma, mc = statistics.median(ta), statistics.median(tc)
+    print(f"\natlas re-solve vs cold solve, {args.goals} random goals inside the swept area, medians")
+    print(f"{'solve':<28} {'time [s]':>9} {'x cold':>8} {'median its':>11}")
+    print(f"{'cold (solve_kick)':<28} {mc:9.2f} {1.0:8.2f} {statistics.median(ic):11.0f}")
+    print(f"{'atlas (atlas_solve)':<28} {ma:9.2f} {ma / mc:8.2f} {statistics.median(ia):11.0f}")
+
+
+if __name__ == "__main__":
+    main()
