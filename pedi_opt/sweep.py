@@ -476,10 +476,13 @@ def _simulate(sol) -> dict:
         rep = simulate_solution(sol, None, plots=False)
     except PediOptError as err:
         return {"sim_error": _one_line(err)}
-    pct = rep.get("landing_error_pct")
-    return {"sim_landing_error": rep.get("landing_error"),
-            "sim_landing_error_ratio": None if pct is None else float(pct) / 100.0,
-            "sim_apex_ratio": rep.get("apex_ratio"), "sim_upright": rep.get("upright")}
+    def num(key, scale=1.0):
+        v = rep.get(key)
+        return None if v is None or not np.isfinite(v) else float(v) * scale
+
+    return {"sim_landing_error": num("landing_error"), "sim_landing_error_ratio": num("landing_error_pct", 0.01),
+            "sim_apex_ratio": num("apex_ratio"),
+            "sim_upright": None if rep.get("upright") is None else bool(rep["upright"])}
 
 
 # -- executors ------------------------------------------------------------------------------------------

@@ -255,3 +255,14 @@ def test_atlas_warm_start_picks_the_nearest_case_and_solves(reference):
     assert warm.status.success and cold.status.success
     assert warm.status.iterations < cold.status.iterations
     assert np.allclose(warm.ball.v0, cold.ball.v0, atol=1e-3)
+
+
+def test_sweep_simulate_records_the_mujoco_landing_error(tmp_path):
+    """--simulate: every successful plan is also flown in MuJoCo; its landing error joins the record."""
+    res = run_sweep(load_sweep(TINY), tmp_path, None, progress=False, simulate=True, limit=1)
+    (rec,) = res.records
+    assert rec["status"] == "success"
+    # MuJoCo's landing point differs from the plan's by soft contact and tracking, but lands near the goal
+    assert 0.0 < rec["sim_landing_error_ratio"] < 0.05
+    assert rec["sim_landing_error"] == pytest.approx(rec["sim_landing_error_ratio"] * 0.2, rel=0.05)
+    assert rec["sim_upright"] is True and 0.8 < rec["sim_apex_ratio"] < 1.2
