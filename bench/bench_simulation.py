@@ -1,6 +1,7 @@
 """Measurements of the MuJoCo validation quoted in docs/simulation.md.
 
-Run: ``python bench/bench_simulation.py``. Not part of the test suite (about a minute).
+Run: ``python bench/bench_simulation.py [out/gr001_paper/solution.json]``. Not part of the test
+suite (about a minute; the GR-001 factor table, with a solution path, about 4 more).
 """
 
 from __future__ import annotations
@@ -81,8 +82,55 @@ def talos_kick_timesteps():
         break  # only the default lift: the plan is fixed
 
 
+#: The factor table of docs/simulation.md ("GR-001: what the launch error came from"):
+#: each row overrides the simulate_solution defaults.
+GR001_FACTORS = [
+    ("defaults", {}),
+    ("old defaults (analogue PD, dynamic toe-ball contact, 2 us steps everywhere)",
+     {"ball_robot_solreffriction": None, "digital_servo": False, "switch_after_contact": False,
+      "fine_distance": None, "timestep": 2e-6}),
+    ("dynamic toe-ball contact (MuJoCo's default friction reference)", {"ball_robot_solreffriction": None}),
+    ("dynamic toe-ball contact, impratio 100", {"ball_robot_solreffriction": None, "impratio": 100}),
+    ("stick rate 3/T", {"ball_robot_solreffriction": (-0.0, -3e4)}),
+    ("stick rate 30/T", {"ball_robot_solreffriction": (-0.0, -3e5)}),
+    ("condim 4", {"ball_robot_condim": 4}),
+    ("condim 6", {"ball_robot_condim": 6}),
+    ("analogue servo", {"digital_servo": False}),
+    ("switch at the first tick", {"switch_after_contact": False}),
+    ("dt 2 us", {"timestep": 2e-6}),
+    ("dt 0.5 us", {"timestep": 5e-7}),
+    ("contact 0.05 ms", {"contact_time": 5e-5}),
+    ("contact 0.25 ms", {"contact_time": 2.5e-4}),
+    ("noslip 0", {"noslip_iterations": 0}),
+    ("no kicking-foot floor contact", {"kicking_foot_floor": False}),
+]
+
+
+def gr001_factors(solution="out/gr001_paper/solution.json"):
+    """The GR-001 factor table: solve first with ``pedi-opt solve problems/gr001_paper.yaml -o out/gr001_paper``."""
+    from pedi_opt.simulate_solution import simulate_solution
+
+    print(f"== GR-001 closed loop, {solution}")
+
+    def angles(v):
+        return np.arctan2(v[2], np.hypot(v[0], v[1])), np.arctan2(v[1], v[0])
+
+    for label, opts in GR001_FACTORS:
+        r = simulate_solution(solution, None, plots=False, **opts)
+        v0, pv = np.asarray(r["launch_v0"]), np.asarray(r["planned_v0"])
+        de = 1e3 * (np.asarray(angles(v0)) - np.asarray(angles(pv)))
+        print(f"{label}: landing {r['landing_error_pct']:.3f} % apex {100 * r['apex_ratio']:.2f} % toe "
+              f"{r['toe_velocity_error_pct']:.3f} % |v0| {100 * (np.linalg.norm(v0) / np.linalg.norm(pv) - 1):+.3f} % "
+              f"elevation {de[0]:+.2f} mrad heading {de[1]:+.2f} mrad spin {r['launch_omega0']} "
+              f"wall {r['total_wall_time']:.1f} s")
+
+
 if __name__ == "__main__":
+    import sys
+
     drop_tests()
     flights()
     toe_ball()
     talos_kick_timesteps()
+    if len(sys.argv) > 1:
+        gr001_factors(sys.argv[1])

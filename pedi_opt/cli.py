@@ -153,6 +153,9 @@ def _cmd_solve(args) -> int:
     if args.warm_start and args.atlas:
         raise PediOptError("--warm-start and --atlas: give one of them")
     warm = read_solution_json(args.warm_start) if args.warm_start else None
+    outdir = Path(args.output) if args.output else Path("out") / problem.name
+    if outdir.exists() and not outdir.is_dir():
+        raise PediOptError(f"{outdir}: output path exists and is not a directory")
     if args.atlas:
         from .sweep import atlas_solve  # noqa: PLC0415
 

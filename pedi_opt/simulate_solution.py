@@ -41,8 +41,17 @@ DEFAULT_GAINS = {
     "talos": (8000.0, 500.0, 5e-4),
     "talos_legs": (8000.0, 500.0, 5e-4),
 }
+#: Robots simulated with digital servos by default (PD computed at each control tick and held):
+#: GR-001's RS303MR. Talos keeps the analogue PD: its 8000/500 gains held over a 0.5 ms coarse
+#: step chatter at the torque limits (43 % of the time saturated).
+DIGITAL_SERVO_ROBOTS = ("gr001",)
 #: Gains for robots not in DEFAULT_GAINS: the paper's (Section X).
 PAPER_GAINS = (8000.0, 500.0, 5e-4)
+
+#: Tangential slip decay rate of the toe-ball contact, in 1/contact_time: the slip of the
+#: soft contact dies within a tenth of the contact, so the toe sticks to the ball as the
+#: plan's impact law assumes (docs/simulation.md, "toe-ball friction").
+STICK_RATE = 10.0
 
 #: The paper's OpenHRP3 figures (Section X), for the report.
 PAPER_FIGURES = {"landing_error_pct": 0.52, "apex_ratio": 0.888, "toe_velocity_error_pct": 1.17}
@@ -288,6 +297,12 @@ def simulate_solution(
     t_after: float = 0.2,
     settle: float = 0.2,
     plots: bool = True,
+    impratio: float = 1.0,
+    ball_robot_solreffriction="stick",
+    ball_robot_condim: int = 3,
+    fine_distance=5e-3,
+    digital_servo=None,
+    switch_after_contact: bool = True,
 ) -> dict:
     """Simulate a planned kick in MuJoCo and compare it with the plan (paper Section X).
 
@@ -348,7 +363,14 @@ def simulate_solution(
     kp0, kd0, coarse0 = DEFAULT_GAINS.get(name, PAPER_GAINS)
     kp = kp0 if kp is None else kp
     kd = kd0 if kd is None else kd
-    timestep = contact_time / 50.0 if timestep is None else float(timestep)
+    timestep = contact_time / 100.0 if timestep is None else float(timestep)
+    if digital_servo is None:
+        digital_servo = name in DIGITAL_SERVO_ROBOTS
+    if isinstance(ball_robot_solreffriction, str):
+        if ball_robot_solreffriction != "stick":
+            raise ValueError(f"ball_robot_solreffriction must be 'stick', None or a pair (got {ball_robot_solreffriction!r})")
+        # slip decays with time constant contact_time / STICK_RATE: sticking, as the plan's impact law
+        ball_robot_solreffriction = (-0.0, -STICK_RATE / contact_time)
     coarse = coarse0 if coarse_timestep is None else coarse_timestep
     bp = problem["ball"]
     ball = SimBall.from_any(bp)
@@ -419,7 +441,10 @@ def simulate_solution(
         gravity=gravity, armature=dict(zip(plan["joint_names"], robot.armature)),
         sole_ball_contact=sole_ball, floor_solref=floor_solref, floor_solimp=floor_solimp,
         stop_at_landing=False, impact_switch=impact_switch, noslip_iterations=noslip_iterations,
-        floor_torsion=floor_torsion, flight_timestep=flight_timestep, floor_friction=float(problem.get("motion", {}).get("ground_friction", 1.0)),
+        floor_torsion=floor_torsion, flight_timestep=flight_timestep,
+        impratio=impratio, ball_robot_solreffriction=ball_robot_solreffriction, ball_robot_condim=ball_robot_condim,
+        fine_distance=fine_distance, digital_servo=digital_servo,
+        switch_after_contact=switch_after_contact, floor_friction=float(problem.get("motion", {}).get("ground_friction", 1.0)),
     )
     _say(progress, f"simulated in {rep['wall_time']:.1f} s")
     # ---- extra diagnostics

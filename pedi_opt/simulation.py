@@ -663,6 +663,9 @@ def build_kick_model(
     sole_ball_contact: bool = True,
     floor_solimp=None,
     floor_torsion: float | None = None,
+    ball_robot_solreffriction=None,
+    ball_robot_condim: int = 3,
+    digital_servo: bool = False,
 ) -> KickModel:
     """Robot (from a URDF, floating base) + floor plane + free ball, with PD servos.
 
@@ -711,6 +714,21 @@ def build_kick_model(
         floor_torsion: None: sole-floor contacts are condim 3 (no torsional friction:
             a foot whose pressure sits on one corner spins freely about it). A length
             [m]: condim 4 with this torsional friction (torque limit = it x normal force).
+        ball_robot_solreffriction: None: the ball-robot contacts are ordinary (dynamic)
+            contacts, whose friction rows use the ball's ``solref`` damping. A pair
+            (MuJoCo ``solreffriction``, e.g. the direct form ``(-0, -b_t)``): every
+            robot geom that can touch the ball gets an explicit contact pair with the
+            ball (same friction, solref and solimp as the ball; the dynamic contacts
+            of those bodies with the ball are excluded) whose friction rows use this
+            reference instead, i.e. a tangential slip decay rate b_t [1/s]. Large b_t
+            enforces sticking, as the rigid impact law assumes (docs/simulation.md).
+        ball_robot_condim: condim of those pairs (3: sliding friction only, as a rigid
+            point contact; 4: + torsional; 6: + rolling). Only with
+            ``ball_robot_solreffriction``.
+        digital_servo: False: the PD is part of the actuator (``general``, affine
+            bias) and acts at every physics step. True: plain torque motors (clipped
+            to the effort); :func:`simulate_kick` computes the PD torque at each
+            control tick and holds it until the next one, as a digital servo does.
     """
     mujoco = _mujoco()
     ball = SimBall.from_any(ball)
@@ -788,6 +806,31 @@ def build_kick_model(
         friction=[ball.friction, 0, 0], solref=list(contact.solref), solimp=list(contact.solimp),
         contype=1 if ball_floor_contact else 0, conaffinity=2,
     )
+    n_pairs = 0
+    if ball_robot_solreffriction is not None:
+        # explicit toe-ball pairs: their friction rows get their own reference (solreffriction)
+        condim = int(ball_robot_condim)
+        if condim not in (3, 4, 6):
+            raise ValueError(f"ball_robot_condim must be 3, 4 or 6 (got {condim})")
+        excluded = set()
+        for gname in robot_geom_names:
+            g = spec.geom(gname)
+            if not (g.contype & 2):
+                continue
+            body = g.parent.name if hasattr(g, "parent") and g.parent is not None else None
+            pr = spec.add_pair(geomname1=gname, geomname2="ball")
+            pr.name = f"ball_pair_{gname}"
+            pr.condim = condim
+            # torsional / rolling coefficients of the ball (x radius): a small patch
+            pr.friction = [ball.friction, ball.friction, 0.0, 0.0, 0.0] if condim == 3 else [
+                ball.friction, ball.friction, ball.friction * 0.1 * r, ball.friction * 0.01 * r, ball.friction * 0.01 * r]
+            pr.solref = list(contact.solref)
+            pr.solimp = list(contact.solimp)
+            pr.solreffriction = list(np.asarray(ball_robot_solreffriction, float))
+            n_pairs += 1
+            if body and body not in excluded:
+                spec.add_exclude(bodyname1=body, bodyname2="ball")
+                excluded.add(body)
 
     # servos
     model_joints = [j.name for j in spec.joints if j.type != mujoco.mjtJoint.mjJNT_FREE]
@@ -825,9 +868,13 @@ def build_kick_model(
     for k, n in enumerate(servo_joints):
         act = spec.add_actuator(name=f"servo_{n}", target=n, trntype=mujoco.mjtTrn.mjTRN_JOINT)
         act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
-        act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
-        act.gainprm[0] = kp_all[k]
-        act.biasprm[0:3] = [0.0, -kp_all[k], -kd_all[k]]
+        if digital_servo:
+            act.biastype = mujoco.mjtBias.mjBIAS_NONE
+            act.gainprm[0] = 1.0
+        else:
+            act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+            act.gainprm[0] = kp_all[k]
+            act.biasprm[0:3] = [0.0, -kp_all[k], -kd_all[k]]
         act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
         if np.isfinite(effort[k]) and effort[k] > 0:
             act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
@@ -860,7 +907,7 @@ def build_kick_model(
         base_body=mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, base.name),
         ball_qpos_adr=int(m.jnt_qposadr[ball_jnt]),
         ball_qvel_adr=int(m.jnt_dofadr[ball_jnt]),
-        info={"robot_weight": float(sum(m.body_mass[1:]) - ball.mass) * GRAVITY, "dropped_meshes": dropped, "base_name": base.name, "kp": kp_all, "kd": kd_all},
+        info={"robot_weight": float(sum(m.body_mass[1:]) - ball.mass) * GRAVITY, "dropped_meshes": dropped, "base_name": base.name, "kp": kp_all, "kd": kd_all, "digital_servo": bool(digital_servo)},
     )
 
 
@@ -997,6 +1044,12 @@ def simulate_kick(
     switch_window: float = 0.01,
     noslip_iterations: int = 0,
     flight_timestep: float | None = None,
+    impratio: float = 1.0,
+    ball_robot_solreffriction=None,
+    ball_robot_condim: int = 3,
+    fine_distance: float | None = None,
+    digital_servo: bool = False,
+    switch_after_contact: bool = False,
 ) -> dict:
     """Track a planned kick with PD servos in MuJoCo and measure what the ball does.
 
@@ -1062,10 +1115,28 @@ def simulate_kick(
             plan must then hold the pre-impact state at the last sample with
             ``t <= impact_time`` and the post-impact state after it.
         switch_window: Longest extension of the pre-impact reference [s].
+        switch_after_contact: With ``impact_switch``: False switches at the first
+            control tick after the contact starts (which may fall inside the
+            contact); True at the first tick after the first contact episode ends.
         flight_timestep: Physics timestep of the ball's free flight (after the launch,
             farther than ``switch_distance`` from the toe) [s]; None: ``timestep``.
         noslip_iterations: MuJoCo's ``opt.noslip_iterations``: removes the slow creep
             that soft friction allows (a foot under a sustained torsion slowly spins).
+        impratio: MuJoCo's ``opt.impratio`` (friction-to-normal impedance ratio of the
+            elliptic cones; > 1 makes friction harder, i.e. less regularised).
+        ball_robot_solreffriction: Friction reference of the ball-robot contacts (None:
+            the ball's solref); see :func:`build_kick_model`.
+        ball_robot_condim: condim of the ball-robot contacts with
+            ``ball_robot_solreffriction`` (3, 4 or 6).
+        fine_distance: None: ``timestep`` wherever physics is fine (above). A distance
+            [m]: ``timestep`` only while the ball touches the robot or the toe site is
+            closer than this to the ball's surface; elsewhere in the fine zone the step
+            is ``flight_timestep`` (or ``coarse_timestep``), and a resting ball keeps
+            the safe contact of the coarse mode. This makes micro-steps (1 us) cheap.
+        digital_servo: False: analogue PD acting at every physics step (the servo
+            damping then also acts during the sub-millisecond toe-ball contact). True:
+            the PD torque is computed at each control tick (``control_dt``) and held
+            in between, as a digital servo; see :func:`build_kick_model`.
 
     Returns:
         Report dict (see :func:`format_report` and ``docs/simulation.md``); arrays of
@@ -1092,10 +1163,13 @@ def simulate_kick(
         timestep=timestep, package_dirs=package_dirs, ball_floor_contact=ball_floor_contact,
         armature=armature, sole_ball_contact=sole_ball_contact, floor_solref=floor_solref,
         floor_solimp=floor_solimp, floor_torsion=floor_torsion, floor_friction=floor_friction,
+        ball_robot_solreffriction=ball_robot_solreffriction, ball_robot_condim=ball_robot_condim,
+        digital_servo=digital_servo,
     )
     m, d = km.model, km.data
     m.opt.gravity[:] = (0, 0, -gravity)
     m.opt.noslip_iterations = int(noslip_iterations)
+    m.opt.impratio = float(impratio)
     nj = len(joint_names)
     bq, bv = km.ball_qpos_adr, km.ball_qvel_adr
     ball_geom, floor_geom = km.ball_geom, km.floor_geom
@@ -1130,9 +1204,11 @@ def simulate_kick(
     t_stop = t_end_plan + t_after
 
     safe_solref = None
-    if coarse_timestep is not None:
-        safe_solref = np.array([max(2.5 * coarse_timestep, 1e-3), 1.0])
+    mid_step = flight_timestep if flight_timestep is not None else (coarse_timestep or timestep)
+    if coarse_timestep is not None or fine_distance is not None:
+        safe_solref = np.array([max(2.5 * max(coarse_timestep or 0.0, mid_step), 1e-3), 1.0])
     fine_solref = m.geom_solref[ball_geom].copy()
+    fine_pair_solref = m.pair_solref.copy() if m.npair else None
 
     # ---- records
     rec_ball = {"t": [], "p": [], "v": [], "omega": []}
@@ -1173,7 +1249,10 @@ def simulate_kick(
         # ---- control tick
         if tc >= next_ctrl - 1e-12:
             if not switched:
-                if episodes:
+                if episodes and (episodes[0][1] is not None or not switch_after_contact):
+                    # the post-impact plan starts once the impact is over: a servo switched
+                    # to the post-impact velocities during the contact brakes the toe
+                    # while it still pushes the ball
                     switched, shift = True, episodes[0][0] - t_imp_sim
                 elif tc - t_imp_sim > switch_window:
                     switched, shift = True, float(switch_window)
@@ -1189,8 +1268,13 @@ def simulate_kick(
                     k = min(int(np.searchsorted(t - t[0], tc - shift, side="right")) - 1, len(t) - 1)
                     ff = tau_ff[max(k, 0)]
             u = np.empty(m.nu)
-            u[:nj] = qr + (kd_all[:nj] * vr + ff) / kp_all[:nj]
-            u[nj:] = hold_other
+            if digital_servo:
+                qa, va = d.qpos[km.qpos_adr], d.qvel[km.qvel_adr]
+                u[:nj] = kp_all[:nj] * (qr - qa[:nj]) + kd_all[:nj] * (vr - va[:nj]) + ff
+                u[nj:] = kp_all[nj:] * (hold_other - qa[nj:]) - kd_all[nj:] * va[nj:]
+            else:
+                u[:nj] = qr + (kd_all[:nj] * vr + ff) / kp_all[:nj]
+                u[nj:] = hold_other
             d.ctrl[:] = u
             next_ctrl += control_dt
             _record_robot(km, d, rec_rob, tc, qr, ra, sole_by_geom, floor_geom, f6)
@@ -1209,17 +1293,32 @@ def simulate_kick(
             fine = near_impact or near_toe or (impact_time is None and km.toe_site < 0)
             if landed is not None:
                 fine = False
+        stiff = fine  # the ball's own (stiff) contact parameters are on
         if fine:
             m.opt.timestep = timestep
-            if flight_timestep is not None and launch is not None and landed is None and not in_contact:
-                if km.toe_site < 0 or np.linalg.norm(d.site_xpos[km.toe_site] - d.qpos[bq : bq + 3]) - ball.radius > switch_distance:
+            if not in_contact and km.toe_site >= 0 and (
+                (fine_distance is not None and landed is None)
+                or (flight_timestep is not None and launch is not None and landed is None)
+            ):
+                gap = np.linalg.norm(d.site_xpos[km.toe_site] - d.qpos[bq : bq + 3]) - ball.radius
+                if fine_distance is not None and gap > fine_distance:
+                    # toe still far from the ball: the robot alone needs no micro-steps
+                    m.opt.timestep = mid_step
+                    stiff = launch is not None  # a resting ball keeps the safe contact
+                elif flight_timestep is not None and launch is not None and gap > switch_distance:
                     m.opt.timestep = flight_timestep
-            m.geom_solref[ball_geom] = fine_solref
             n_fine += 1
         else:
             m.opt.timestep = coarse_timestep
-            m.geom_solref[ball_geom] = safe_solref
             n_coarse += 1
+        if stiff or safe_solref is None:
+            m.geom_solref[ball_geom] = fine_solref
+            if fine_pair_solref is not None:
+                m.pair_solref[:] = fine_pair_solref
+        else:
+            m.geom_solref[ball_geom] = safe_solref
+            if fine_pair_solref is not None:
+                m.pair_solref[:] = safe_solref
         dt = m.opt.timestep
         p_prev, v_prev, _ = ball_state()
         prev_toe = toe_state() if (fine and km.toe_site >= 0) else prev_toe

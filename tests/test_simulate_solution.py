@@ -1,7 +1,7 @@
 """Tests of pedi_opt.simulate_solution (``pedi-opt simulate``): bad inputs and a closed-loop GR-001 kick.
 
-The closed-loop test solves problems/gr001_paper.yaml itself (whole-kick NLP, ~45-70 s) in a
-module-scoped fixture, then simulates the plan (~20-25 s). The rest takes well under 1 s.
+The closed-loop test solves problems/gr001_paper.yaml itself (whole-kick NLP, ~15-70 s) in a
+module-scoped fixture, then simulates the plan (~10 s). The rest takes well under 1 s.
 """
 
 from __future__ import annotations
@@ -151,23 +151,26 @@ def gr001_plan():
 def test_closed_loop_gr001(gr001_plan, tmp_path):
     """Tracking the plan in MuJoCo lands the ball near the goal (paper Section X: 0.52 %).
 
-    Every contact is on (the kicking foot's floor contact included): the NLP now keeps the
-    kicking sole 2 mm above the floor through the impact, so the heel no longer scuffs.
-    Measured: landing error 1.78 %, apex 95.1 %, toe speed error 0.20 %, upright. The brief's
-    1 % landing / 5 % apex targets are NOT met: the friction impulse of the soft toe-ball
-    contact (~1 % of the normal one) launches the ball ~9 mrad low (docs/simulation.md).
+    Every contact is on. With the defaults (toe-ball friction that sticks as the plan's impact
+    law assumes, digital servos, reference switched after the contact, 1 us steps in a 0.1 ms
+    contact) this plan measured: landing error 0.12 % (0.25 mm), apex 100.1 %, toe speed
+    error 0.24 %, |v0| +0.08 %, launch direction within 0.8 mrad, upright; about 10 s
+    (docs/simulation.md, factor table). The bounds leave margin for the NLP's plan varying
+    a little with the machine.
     """
     rep = simulate_solution(copy.deepcopy(gr001_plan), tmp_path)
     text = format_simulation_report(rep)
     assert "landing error" in text
     assert rep["landed"], text
-    assert rep["landing_error_pct"] < 3.5, text
-    assert abs(rep["apex_ratio"] - 1.0) < 0.08, text
+    assert rep["landing_error_pct"] < 1.0, text
+    assert abs(rep["apex_ratio"] - 1.0) < 0.03, text
     assert rep["toe_velocity_error_pct"] < 1.0, text
+    assert rep["v0_error_pct"] < 1.0, text
     assert abs(rep["impact_time_offset"]) < 1e-3, text
     assert rep["upright"], text
     assert rep["max_base_rotation_error_deg"] < 2.0, text
     assert rep["wedging_ratio"] < 0.05, text
+    assert np.linalg.norm(rep["launch_omega0"]) < 1.0, text  # no friction-made spin
     for name in ("simulation.json", "sim_ball_trajectory.png", "sim_toe_trajectory.png"):
         assert (tmp_path / name).stat().st_size > 0
     data = json.loads((tmp_path / "simulation.json").read_text())

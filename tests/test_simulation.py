@@ -183,3 +183,26 @@ def test_clear_errors(talos, tmp_path):
     with pytest.raises(PlanShapeError, match="t must"):
         simulate_kick(talos.urdf, t[::-1], q, v, names, ball_start=(0.3, 0))
     assert issubclass(UrdfLoadError, PediOptError)
+
+
+@pytest.mark.skipif(not os.path.isfile(GR001_URDF), reason="GR-001 URDF not written yet")
+def test_sticking_toe_ball_pairs_and_digital_servos():
+    """The toe-ball friction option makes explicit pairs (own solreffriction) and excludes the
+    dynamic contacts of those bodies with the ball; digital servos are plain torque motors."""
+    import mujoco
+
+    from pedi_opt.simulation import build_kick_model
+
+    km = build_kick_model(GR001_URDF, ["r_knee_joint"], ball=SimBall(), ball_position=(0.2, 0.0, None),
+                          ball_robot_solreffriction=(-0.0, -1e5), digital_servo=True)
+    m = km.model
+    assert m.npair > 0 and m.nexclude > 0
+    ball = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "ball")
+    assert np.all(m.pair_geom2 == ball)
+    np.testing.assert_allclose(m.pair_solreffriction, np.tile([-0.0, -1e5], (m.npair, 1)))
+    np.testing.assert_allclose(m.pair_solref, np.tile(m.geom_solref[ball], (m.npair, 1)))
+    assert np.all(m.pair_dim == 3)
+    assert np.all(m.actuator_biastype == mujoco.mjtBias.mjBIAS_NONE)
+    assert np.all(m.actuator_gainprm[:, 0] == 1.0)
+    km0 = build_kick_model(GR001_URDF, ["r_knee_joint"], ball=SimBall(), ball_position=(0.2, 0.0, None))
+    assert km0.model.npair == 0 and km0.model.nexclude == 0
