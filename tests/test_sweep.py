@@ -266,3 +266,70 @@ def test_sweep_simulate_records_the_mujoco_landing_error(tmp_path):
     assert 0.0 < rec["sim_landing_error_ratio"] < 0.05
     assert rec["sim_landing_error"] == pytest.approx(rec["sim_landing_error_ratio"] * 0.2, rel=0.05)
     assert rec["sim_upright"] is True and 0.8 < rec["sim_apex_ratio"] < 1.2
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_cli_dask_executor_on_a_running_scheduler(tmp_path):
+    """--executor dask --scheduler: a real `dask scheduler` and `dask worker` started apart."""
+    port = _free_port()
+    addr = f"tcp://127.0.0.1:{port}"
+    dask_cli = [sys.executable, "-m", "distributed.cli.dask_scheduler"]
+    sched = subprocess.Popen(dask_cli + ["--host", "127.0.0.1", "--port", str(port), "--dashboard-address", ":0"],
+                             env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", addr, "--nthreads", "1",
+                               "--nworkers", "1", "--no-dashboard"], env=ENV, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        out = tmp_path / "out"
+        r = None
+        for _ in range(3):  # the worker may take a few seconds to register
+            r = subprocess.run([sys.executable, "-m", "pedi_opt.cli", "sweep", str(DATA / "sweep_one_failure.yaml"),
+                                "-o", str(out), "--executor", "dask", "--scheduler", addr, "--no-plots"],
+                               capture_output=True, text=True, env=ENV, cwd=tmp_path, timeout=120)
+            if "cannot connect" not in r.stderr:
+                break
+            time.sleep(2)
+        assert f"Dask cluster at {addr}" in r.stderr, r.stderr
+        assert r.returncode == 1  # the case failed (and was recorded), the sweep itself ran
+        (rec,) = read_results(out / "results.jsonl")
+        assert rec["status"] == "failed" and "no_such_robot" in rec["reason"]
+    finally:
+        for p in (worker, sched):
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+
+
+def test_cli_dask_scheduler_unreachable_is_a_one_line_error(tmp_path):
+    addr = f"tcp://127.0.0.1:{_free_port()}"
+    out = tmp_path / "out"
+    r = subprocess.run([sys.executable, "-m", "pedi_opt.cli", "sweep", str(DATA / "sweep_one_failure.yaml"), "-o",
+                        str(out), "--executor", "dask", "--scheduler", addr], capture_output=True, text=True, env=ENV,
+                       timeout=120)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert f"--scheduler {addr}: cannot connect" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+def test_cli_solve_atlas(reference, tmp_path):
+    out, _ = reference
+    prob = tmp_path / "p.yaml"
+    text = (ROOT / "problems" / "gr001_paper.yaml").read_text().replace("position: [0.29, 0.0, 0.0243]",
+                                                                         "position: [0.297, 0.0, 0.0243]")
+    assert text != (ROOT / "problems" / "gr001_paper.yaml").read_text()
+    prob.write_text(text)
+    r = subprocess.run([sys.executable, "-m", "pedi_opt.cli", "solve", str(prob), "-o", str(tmp_path / "sol"),
+                        "--atlas", str(out), "--no-plots"], capture_output=True, text=True, env=ENV)
+    assert r.returncode == 0, r.stderr
+    assert "warm start from sweep case #1" in r.stderr
+    sol = json.loads((tmp_path / "sol" / "solution.json").read_text())
+    assert sol["status"]["atlas_case"] == 1 and sol["status"]["atlas_warm_started"] is True
+    r = subprocess.run([sys.executable, "-m", "pedi_opt.cli", "solve", str(prob), "--atlas", str(tmp_path / "none")],
+                       capture_output=True, text=True, env=ENV)
+    assert r.returncode == 2 and "no sweep.json" in r.stderr and "Traceback" not in r.stderr
