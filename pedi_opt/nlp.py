@@ -34,6 +34,8 @@ impact model too.
 
 from __future__ import annotations
 
+import ctypes
+import os
 import sys
 import time
 from dataclasses import dataclass, field
@@ -55,6 +57,7 @@ __all__ = [
     "BaseFromSupport",
     "KickNLP",
     "NLPResult",
+    "SampledDerivatives",
     "ball_goal_errors",
     "rpy_matrix",
     "zmp_constraints",
@@ -177,15 +180,24 @@ class KickNLP:
         expr: Useful expressions: ``toe_impact``, ``toe_velocity_impact``, ``v_RP``,
             ``landing_error``, ``approach_error``, ``spin_residuals``, ``N_R`` ...
         cost: The default cost expression (already passed to ``opti.minimize``).
+
+    ``derivatives``: ``"sampled"`` (default, see :class:`SampledDerivatives`) or ``"casadi"``
+    (CasADi's own AD of the MX graph, or of its SX expansion with ``expand=True``).
     """
 
     def __init__(self, problem: KickProblem, robot: RobotModel, launch, impact, q_impact_guess: np.ndarray | None,
-                 warm_start: dict | None = None, q_rest_guess: np.ndarray | None = None, expand: bool = False):
+                 warm_start: dict | None = None, q_rest_guess: np.ndarray | None = None, expand: bool = False,
+                 derivatives: str = "sampled"):
         t_build = time.perf_counter()
         self.problem, self.robot = problem, robot
         self._last: NLPResult | None = None
         self._warm_cost_scale: float | None = None
         self.expand = expand
+        if derivatives not in ("sampled", "casadi"):
+            raise ValueError(f"derivatives must be 'sampled' or 'casadi', not {derivatives!r}")
+        self.derivatives = derivatives
+        self._sampled: tuple | None = None  # (problem signature, SampledDerivatives)
+        self.derivative_time_s = 0.0  # time spent deriving SampledDerivatives [s]
         rs, mo, b = problem.robot, problem.motion, problem.ball
         d = robot.description
         # -- reduced model: legs only --------------------------------------------------------------
@@ -315,6 +327,7 @@ class KickNLP:
 
         # -- samples of both phases -----------------------------------------------------------------
         mapped = self.sample_fn.map(N)
+        self._sample_calls: list = []  # (inputs, outputs) of each mapped sample call, for SampledDerivatives
         cost_terms = []
         self._lifts = []
         for C, T, ph in ((Ck, T1, "kick"), (Cr, T2, "rec")):
@@ -331,6 +344,7 @@ class KickNLP:
             L = opti.variable(6, N)
             var[f"lam_{ph}"] = L
             out = mapped(Q, dQ, ddQ, L)
+            self._sample_calls.append(((Q, dQ, ddQ, L), out))
             zmp, fz, fric, tau, sole_z, toe_s, front, attitude, balance = out
             add("base_balance", balance, "==0")
             add("waist_attitude", np.cos(mo.max_waist_tilt) - attitude[0, :])
@@ -518,6 +532,11 @@ class KickNLP:
     def solve(self, ipopt_options: dict[str, Any] | None = None, progress: bool = False) -> NLPResult:
         """Solve with IPOPT (MUMPS). Never raises on an infeasible problem: see ``success``.
 
+        With ``derivatives="sampled"`` (the default) IPOPT gets the constraint Jacobian and the
+        Lagrangian Hessian from :class:`SampledDerivatives` (derived once per objective and
+        constraint set, about 1 s, and about 4x faster to evaluate than CasADi's MX AD);
+        ``derivatives="casadi"`` or ``expand=True`` leave them to CasADi.
+
         Args:
             ipopt_options: IPOPT options (``max_iter``, ``tol``, ``print_level`` ...).
             progress: Print the iteration count on stderr as IPOPT runs.
@@ -540,9 +559,10 @@ class KickNLP:
                                                       "warm_start_slack_bound_frac")})
         for k, v in (ipopt_options or {}).items():
             opts[k if "." in k or k in ("print_time", "expand") else f"ipopt.{k}"] = v
-        key = repr(sorted(opts.items()))
+        key = repr(sorted(opts.items())) + repr(self._problem_signature())
         if key != getattr(self, "_solver_key", None):
-            self.opti.solver("ipopt", opts)
+            _single_threaded_blas()
+            self.opti.solver("ipopt", {**opts, **self._derivative_options(opts)})
             self._solver_key = key
         t0 = time.perf_counter()
         if progress:
@@ -576,6 +596,32 @@ class KickNLP:
             stats={k: stats.get(k) for k in ("return_status", "iter_count", "t_wall_total", "success")},
         )
         return self._last
+
+    def _problem_signature(self) -> tuple:
+        """Identity of the current objective and constraints (changes when a user adds either)."""
+        o = self.opti
+        return int(o.nx), int(o.ng), int(o.np), hash(o.f), hash(o.g)
+
+    def _derivative_options(self, opts: dict) -> dict:
+        """``jac_g`` and ``hess_lag`` Functions for nlpsol (see :class:`SampledDerivatives`), or ``{}``
+        to let CasADi differentiate the NLP itself (``derivatives="casadi"``, ``expand``, or
+        derivative functions passed by the caller)."""
+        if self.derivatives != "sampled" or opts.get("expand") or "jac_g" in opts or "hess_lag" in opts:
+            return {}
+        sig = self._problem_signature()
+        if self._sampled is None or self._sampled[0] != sig:
+            o = self.opti
+            try:
+                sd = SampledDerivatives(o.x, o.p, o.f, o.g, self.sample_fn, self._sample_calls, map_mode=_map_mode())
+            except ValueError:  # sample inputs rewritten by the caller: CasADi's own AD still applies
+                return {}
+            self._sampled = sig, sd
+            self.derivative_time_s = sd.construction_time_s
+        sd = self._sampled[1]
+        out = {"jac_g": sd.jac_g}
+        if opts.get("ipopt.hessian_approximation", "exact") == "exact":
+            out["hess_lag"] = sd.hess_lag
+        return out
 
     def set_goal(self, position, approach_angle: float, omega_f=(0.0, 0.0, 0.0)) -> None:
         """Move the goal [m], approach angle [rad] and spin [rad/s] without rebuilding the NLP."""
@@ -653,3 +699,184 @@ class KickNLP:
             "impact_index": samples_per_phase - 1, "impact_time": T1, "v_post_impact": v_post,
             "base": np.array(qs)[:, :7],
         }
+
+
+# -----------------------------------------------------------------------------------------------
+# Exact derivatives for IPOPT, differentiating the multibody sample function once (SX)
+# -----------------------------------------------------------------------------------------------
+_BLAS_LIMITED = False
+
+
+def _single_threaded_blas() -> None:
+    """Run the OpenBLAS that CasADi's MUMPS links against on one thread.
+
+    Its worker threads spin while MUMPS factorises the small KKT blocks of this NLP: about
+    as much system time as the whole solve and no speed-up on a shared 2-core machine; one
+    thread also makes the factorisation's rounding independent of the machine's core count.
+    An explicit ``OPENBLAS_NUM_THREADS`` in the environment is left alone.
+    """
+    global _BLAS_LIMITED
+    if _BLAS_LIMITED or "OPENBLAS_NUM_THREADS" in os.environ:
+        return
+    _BLAS_LIMITED = True
+    lib = os.path.join(os.path.dirname(ca.__file__), "libcasadi-tp-openblas.so.0")
+    try:
+        ctypes.CDLL(lib).openblas_set_num_threads(1)
+    except (OSError, AttributeError):  # another CasADi build (system BLAS, other OS): nothing to do
+        pass
+
+
+def _map_mode() -> tuple:
+    """``Function.map`` parallelisation of the sample functions: ``("thread", n)`` with ``n`` the
+    usable cores (at most 4; env ``PEDI_OPT_THREADS`` overrides, 1 = serial). Each sample is
+    evaluated on its own, so the results do not depend on the thread count."""
+    env = os.environ.get("PEDI_OPT_THREADS")
+    n = int(env) if env else min(4, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1)
+    return ("serial",) if n <= 1 else ("thread", n)
+
+
+def _triplet_matrix(nrow: int, ncol: int, rows: np.ndarray, cols: np.ndarray, values: ca.SX) -> ca.SX:
+    """Sparse SX matrix with ``values[i]`` at ``(rows[i], cols[i])`` (positions must be distinct)."""
+    order = np.lexsort((rows, cols))  # CasADi stores nonzeros column-major
+    sp = ca.Sparsity.triplet(nrow, ncol, rows[order].tolist(), cols[order].tolist())
+    if sp.nnz() != len(rows):
+        raise ValueError("repeated positions in a triplet matrix")
+    return ca.SX(sp, values[order.tolist()])
+
+
+def _x_indices(x: ca.MX, expr: ca.MX) -> np.ndarray:
+    """Positions in the decision vector ``x`` of the entries of ``expr`` (column-major), which
+    must be decision variables themselves (not expressions of them)."""
+    sel = ca.Function("select", [x], [ca.vec(expr)])
+    idx = np.array(sel(np.arange(x.numel(), dtype=float)), float).ravel()
+    if not np.array_equal(np.array(sel(2.0 * np.arange(x.numel())), float).ravel(), 2.0 * idx) \
+            or not np.array_equal(idx, np.round(idx)):
+        raise ValueError("sample inputs must be plain decision variables")
+    return idx.astype(int)
+
+
+class SampledDerivatives:
+    r"""Exact constraint Jacobian and Lagrangian Hessian of an NLP with mapped sample functions.
+
+    The NLP's constraints call one SX function :math:`y = s(z)` (the multibody sample) at
+    ``Ns`` columns :math:`z_k` of decision variables. Letting CasADi differentiate the whole
+    MX graph re-derives :math:`s` for every colour of the Hessian; here :math:`s` is
+    differentiated once, symbolically, on its own inputs (``sample_jac``, ``sample_hess``), and
+    the rest of the NLP, :math:`\ell(x, Y)` with the sample outputs ``Y`` replaced by symbols,
+    is expanded to SX and differentiated once. By the chain rule, with
+    :math:`J = \partial Y/\partial x` (one block per sample):
+
+    .. math::
+
+        \nabla^2_{xx} L = \ell_{xx} + \ell_{xY} J + J^T \ell_{Yx} + J^T \ell_{YY} J
+        + \sum_k P_k^T \nabla^2_{zz}\,(w_k^T s)(z_k) P_k, \qquad w = \ell_Y,
+
+    the same matrix as CasADi's own AD up to rounding. The sample functions are
+    evaluated with ``Function.map`` (``map_mode``: ``("serial",)`` or ``("thread", n_threads)``).
+
+    Args:
+        x, p: The NLP's decision vector and parameter vector (MX, as given to IPOPT).
+        f, g: Its objective and constraint expressions (MX).
+        sample_fn: The SX sample function :math:`s` (several inputs and outputs).
+        calls: ``(inputs, outputs)`` of each ``sample_fn.map(N)`` call inside ``f`` and ``g``;
+            every input must be a matrix of decision variables, one column per sample.
+        map_mode: ``Function.map`` arguments for the sample evaluations.
+
+    Attributes:
+        hess_lag, jac_g: The functions for ``nlpsol``'s options of the same names.
+        construction_time_s: Time to derive them [s] (about 1 s for GR-001).
+    """
+
+    def __init__(self, x: ca.MX, p: ca.MX, f: ca.MX, g: ca.MX, sample_fn: ca.Function, calls: list,
+                 map_mode: tuple = ("serial",)):
+        t0 = time.perf_counter()
+        self._derive(x, p, f, g, sample_fn, calls)
+        self.map_mode = map_mode
+        self.hess_lag, self.jac_g = self._nlp_functions(map_mode)
+        self.construction_time_s = time.perf_counter() - t0
+
+    def _derive(self, x, p, f, g, sample_fn, calls) -> None:
+        """Differentiate the sample function and the rest of the NLP (about 1 s for GR-001)."""
+        self.nx, self.np, self.ng = x.numel(), p.numel(), g.numel()
+        self._sample_functions(sample_fn)
+        idx = np.hstack([np.vstack([_x_indices(x, z).reshape(z.shape, order="F") for z in ins])
+                         for ins, _ in calls])  # (nz, Ns): x position of every sample input
+        self.idx, self.ns = idx, idx.shape[1]
+        # the NLP with the sample outputs as free symbols Y (ny, Ns)
+        Y = ca.MX.sym("Y", self.ny, self.ns)
+        old, new, col = [], [], 0
+        for _, outs in calls:
+            N, row = outs[0].shape[1], 0
+            for o in outs:
+                old.append(o)
+                new.append(Y[row:row + o.shape[0], col:col + N])
+                row += o.shape[0]
+            col += N
+        f_y, g_y = ca.graph_substitute([f, g], old, new)
+        core = ca.Function("nlp_core", [x, p, Y], [f_y, g_y]).expand()
+        self._core_functions(core)
+
+    def _sample_functions(self, fn: ca.Function) -> None:
+        """``s(z)`` with one stacked input and output, its Jacobian and its weighted Hessian (SX)."""
+        ins = [ca.SX.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(fn.n_in())]
+        z = ca.vertcat(*[ca.vec(v) for v in ins])
+        y = ca.vertcat(*[ca.vec(o) for o in fn(*ins)])
+        w = ca.SX.sym("w", y.shape[0])
+        J = ca.jacobian(y, z)
+        H = ca.triu(ca.hessian(ca.dot(w, y), z)[0])
+        self.nz, self.ny = z.shape[0], y.shape[0]
+        self.jac_sp, self.hess_sp = J.sparsity(), H.sparsity()
+        self.sample = ca.Function("sample", [z], [y])
+        self.sample_jac = ca.Function("sample_jac", [z], [ca.vertcat(*J.nonzeros())])
+        self.sample_hess = ca.Function("sample_hess", [z, w], [ca.vertcat(*H.nonzeros())])
+
+    def _scatter_jacobian(self, jnz: ca.SX) -> ca.SX:
+        """dY/dx (ny Ns, nx) from the per-sample Jacobian nonzeros ``jnz`` (nnz, Ns)."""
+        r, c = np.array(self.jac_sp.get_triplet())
+        k = np.repeat(np.arange(self.ns), len(r))
+        rows = (k * self.ny + np.tile(r, self.ns))
+        cols = self.idx[np.tile(c, self.ns), k]
+        return _triplet_matrix(self.ny * self.ns, self.nx, rows, cols, ca.vec(jnz))
+
+    def _scatter_hessian(self, hnz: ca.SX) -> ca.SX:
+        """Upper triangle (nx, nx) of the sum of the per-sample Hessians ``hnz`` (nnz, Ns)."""
+        r, c = np.array(self.hess_sp.get_triplet())
+        k = np.repeat(np.arange(self.ns), len(r))
+        a, b = self.idx[np.tile(r, self.ns), k], self.idx[np.tile(c, self.ns), k]
+        return _triplet_matrix(self.nx, self.nx, np.minimum(a, b), np.maximum(a, b), ca.vec(hnz))
+
+    def _core_functions(self, core: ca.Function) -> None:
+        """SX functions of the rest of the NLP: its constraint Jacobian, multiplier weights of the
+        samples and Lagrangian Hessian, given the samples' values and derivatives."""
+        x, p = ca.SX.sym("x", self.nx), ca.SX.sym("p", self.np)
+        lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", self.ng)
+        Y = ca.SX.sym("Y", self.ny, self.ns)
+        jnz = ca.SX.sym("jnz", self.jac_sp.nnz(), self.ns)
+        hnz = ca.SX.sym("hnz", self.hess_sp.nnz(), self.ns)
+        dYdx = self._scatter_jacobian(jnz)
+        f, g = core(x, p, Y)
+        jac = ca.jacobian(g, x) + ca.jacobian(g, ca.vec(Y)) @ dYdx
+        self.core_jac = ca.Function("core_jac", [x, p, Y, jnz], [g, jac])
+        lag = lam_f * f + ca.dot(lam_g, g)
+        self.core_weights = ca.Function("core_weights", [x, p, lam_f, lam_g, Y],
+                                        [ca.reshape(ca.gradient(lag, ca.vec(Y)), self.ny, self.ns)])
+        # l(x + dx, Y + J dx): its Hessian in dx at 0 is the first four terms of the chain rule
+        dx = ca.SX.sym("dx", self.nx)
+        f_d, g_d = core(x + dx, p, Y + ca.reshape(dYdx @ dx, self.ny, self.ns))
+        H = ca.hessian(lam_f * f_d + ca.dot(lam_g, g_d), dx)[0]
+        H = ca.substitute(ca.triu(H), dx, ca.DM.zeros(self.nx)) + self._scatter_hessian(hnz)
+        self.core_hess = ca.Function("core_hess", [x, p, lam_f, lam_g, Y, jnz, hnz], [H])
+
+    def _nlp_functions(self, mode: tuple) -> tuple[ca.Function, ca.Function]:
+        """IPOPT's ``hess_lag`` (x, p, lam_f, lam_g) -> triu H and ``jac_g`` (x, p) -> (g, dg/dx)."""
+        x, p = ca.MX.sym("x", self.nx), ca.MX.sym("p", self.np)
+        lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", self.ng)
+        Z = ca.reshape(x[self.idx.ravel(order="F").tolist()], self.nz, self.ns)
+        Y = self.sample.map(self.ns, *mode)(Z)
+        jnz = self.sample_jac.map(self.ns, *mode)(Z)
+        w = self.core_weights(x, p, lam_f, lam_g, Y)
+        hnz = self.sample_hess.map(self.ns, *mode)(Z, w)
+        hess = ca.Function("nlp_hess_l", [x, p, lam_f, lam_g], [self.core_hess(x, p, lam_f, lam_g, Y, jnz, hnz)],
+                           ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
+        jac = ca.Function("nlp_jac_g", [x, p], self.core_jac(x, p, Y, jnz), ["x", "p"], ["g", "jac_g_x"])
+        return hess, jac

@@ -130,3 +130,32 @@ def test_full_size_robot_problem_solves(name):
     assert d["status"]["max_velocity_ratio"] <= 1.0 + 1e-9
     assert d["status"]["min_zmp_margin"] >= 0.0
     assert d["robot"]["effective_mass"] > 0.5
+
+
+def test_sampled_derivatives_match_casadi_ad(robot):
+    """The hand-assembled Jacobian and Hessian (one SX derivation of the multibody sample) equal
+    CasADi's AD of the MX graph at a perturbed point, and are rebuilt when a constraint is added."""
+    import casadi as ca
+
+    from pedi_opt.nlp import KickNLP, SampledDerivatives
+    from pedi_opt.solve import solve_ball_side
+
+    sol = solve_ball_side(PAPER)
+    nlp = KickNLP(PAPER, robot, sol.ball, sol.impact, None)
+    o = nlp.opti
+    sd = SampledDerivatives(o.x, o.p, o.f, o.g, nlp.sample_fn, nlp._sample_calls, map_mode=("thread", 2))
+    rng = np.random.default_rng(1)
+    x0 = np.array(o.debug.value(o.x, o.initial())).ravel() * (1 + 0.01 * rng.standard_normal(o.nx))
+    p0 = np.array(o.value(o.p)).ravel()
+    lam_g = rng.standard_normal(o.ng)
+    lf, lg = ca.MX.sym("lf"), ca.MX.sym("lg", o.ng)
+    H_ref = ca.Function("h", [o.x, o.p, lf, lg], [ca.triu(ca.hessian(lf * o.f + ca.dot(lg, o.g), o.x)[0])])
+    J_ref = ca.Function("j", [o.x, o.p], [o.g, ca.jacobian(o.g, o.x)])
+    H, H0 = np.array(ca.densify(sd.hess_lag(x0, p0, 0.7, lam_g))), np.array(ca.densify(H_ref(x0, p0, 0.7, lam_g)))
+    np.testing.assert_allclose(H, H0, rtol=0, atol=1e-10 * np.abs(H0).max())
+    (g, J), (g0, J0) = sd.jac_g(x0, p0), J_ref(x0, p0)
+    np.testing.assert_array_equal(np.array(g), np.array(g0))
+    np.testing.assert_allclose(np.array(ca.densify(J)), np.array(ca.densify(J0)), rtol=0, atol=1e-12)
+    sig = nlp._problem_signature()
+    o.subject_to(nlp.var["T_kick"] <= 0.5)
+    assert nlp._problem_signature() != sig
