@@ -51,7 +51,8 @@ __all__ = ["SweepSpec", "Case", "load_sweep", "expand_cases", "warm_start_parent
 METRICS = (
     "gamma", "landing_error", "landing_error_ratio", "peak_joint_speed", "peak_speed_ratio", "peak_speed_joint",
     "min_zmp_margin", "max_torque_ratio", "toe_speed", "toe_velocity", "effective_mass", "impact_time",
-    "kick_duration", "recovery_duration", "iterations", "violated", "at_limit", "limiting_constraint",
+    "kick_duration", "recovery_duration", "iterations", "samples_per_phase", "refinements", "violated", "at_limit",
+    "limiting_constraint",
     "sim_landing_error", "sim_landing_error_ratio", "sim_apex_ratio", "sim_upright",
 )
 """Per-case figures a sweep can keep (``metrics:`` in the sweep file). Units: m, rad/s, s, kg;
@@ -311,7 +312,7 @@ def expand_cases(spec: SweepSpec) -> list[Case]:
         idx = [tuple([i] * len(pts)) for i in range(len(pts[0]))]
     cases = []
     for n, ii in enumerate(idx):
-        inputs = {f: pts[a][i] for a, (f, i) in enumerate(zip(fields, ii))}
+        inputs = {f: pts[a][i] for a, (f, i) in enumerate(zip(fields, ii, strict=True))}
         if spec.combine == "grid":  # lattice position
             coords = tuple(float(i) for a, i in enumerate(ii) if numeric[a])
         else:  # values scaled by their axis's span
@@ -438,6 +439,7 @@ def _figures(problem: KickProblem, sol) -> dict:
         "effective_mass": (sol.robot or {}).get("effective_mass"), "impact_time": sol.impact_robot.get("time"),
         "kick_duration": ex.get("kick_duration"), "recovery_duration": ex.get("recovery_duration"),
         "violated": list(ex.get("violated_constraints", [])),
+        "samples_per_phase": ex.get("samples_per_phase"), "refinements": len(ex.get("refinements", [])),
     }
     at = _at_limit(problem, out)
     out["at_limit"] = at
@@ -486,7 +488,7 @@ def _simulate(sol) -> dict:
 
 
 # -- executors ------------------------------------------------------------------------------------------
-WORKER_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+WORKER_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "PEDI_OPT_THREADS": "1"}
 """One thread per worker process, as Dask's nanny sets by default: besides avoiding
 oversubscription, multithreaded BLAS sums in another order and changes the last digits of
 a solve, and a sweep's table must not depend on the executor."""
@@ -539,7 +541,8 @@ class DaskExecutor:
         try:
             from distributed import Client, LocalCluster  # noqa: PLC0415
         except ImportError:  # pragma: no cover - dask is a dependency
-            raise PediOptError("--executor dask needs the 'distributed' package (pip install 'dask[distributed]')")
+            raise PediOptError("--executor dask needs the 'distributed' package (pip install "
+                               "'dask[distributed]')") from None
         self.cluster = None
         try:
             if scheduler:
@@ -604,6 +607,7 @@ class SweepResult:
     executor: str = ""
 
     def counts(self) -> dict[str, int]:
+        """Cases per status."""
         out: dict[str, int] = {}
         for r in self.records:
             out[r["status"]] = out.get(r["status"], 0) + 1
@@ -710,7 +714,12 @@ def _payload(sweep: LoadedSweep, case: Case, done: dict, by_index: dict, store: 
                 source = p
                 break
         p = by_index[p].parent
-    return {"index": case.index, "problem": _case_problem(sweep, case), "warm": warm, "warm_start_from": source,
+    problem = _case_problem(sweep, case)
+    n_warm = (warm or {}).get("layout", {}).get("samples_per_phase")
+    if n_warm and n_warm > problem["motion"]["samples_per_phase"]:
+        # the parent needed a finer mesh (mesh refinement): start on it, so that its state fits
+        problem["motion"]["samples_per_phase"] = int(n_warm)
+    return {"index": case.index, "problem": problem, "warm": warm, "warm_start_from": source,
             "retry_cold": sweep.spec.retry_cold, "simulate": simulate}
 
 

@@ -104,7 +104,7 @@ def _feasibility_map(records, path, title):
     plt, fig, axes = _panels(len(groups))
     colours = _limit_colours(records)
     handles = {}
-    for ax, (ang, recs) in zip(axes, groups.items()):
+    for ax, (ang, recs) in zip(axes, groups.items(), strict=True):
         ball = np.asarray(recs[0]["ball"], float)
         ax.plot(ball[0], ball[1], marker="o", ms=9, mfc="white", mec="k", ls="none")
         for r in recs:
@@ -141,7 +141,7 @@ def _contours(records, key, label, path, title):
     vals = [r[key] * scale for v in usable.values() for r in v]
     levels = np.linspace(min(vals), max(vals) + 1e-12, 12)
     cs = None
-    for ax, (ang, recs) in zip(axes, usable.items()):
+    for ax, (ang, recs) in zip(axes, usable.items(), strict=True):
         if len(recs) >= 3:
             x = np.array([r["goal"][0] for r in recs])
             y = np.array([r["goal"][1] for r in recs])

@@ -152,12 +152,14 @@ class SweepStore:
         os.fsync(self._fh.fileno())
 
     def close(self) -> None:
+        """Close results.jsonl (every record is already on disk)."""
         if self._fh is not None:
             self._fh.close()
             self._fh = None
 
     # -- warm-start states ----------------------------------------------------------------------
     def state_path(self, index: int) -> Path:
+        """Where the NLP state of case ``index`` is stored."""
         return self.states_dir / f"{index:05d}.npz"
 
     def write_state(self, index: int, state: dict) -> None:

@@ -1,5 +1,8 @@
-"""Mesh refinement: a plan whose sampled constraints hold at the NLP's samples but fail between
-them (the dense Pinocchio re-check) is solved again on a finer mesh, and reported as such."""
+"""Mesh refinement of the whole-kick NLP.
+
+A plan whose sampled constraints hold at the NLP's samples but fail between them (the dense
+Pinocchio re-check) is solved again on a finer mesh, and reported as such.
+"""
 
 from __future__ import annotations
 

@@ -1,5 +1,7 @@
-"""Sweeps: the sweep file, the case grid and its warm-start tree, the append-only table,
-kill -9 and resume, the local pool against a real Dask LocalCluster, failures, plots and atlas."""
+"""Sweeps: file, case grid, warm-start tree, table, kill -9 and resume, pool vs Dask, plots, atlas.
+
+Real runs use tests/data/sweep_tiny.yaml: three GR-001 goals and one unknown robot.
+"""
 
 from __future__ import annotations
 
@@ -17,8 +19,8 @@ import pytest
 
 from pedi_opt.exceptions import ProblemFileError
 from pedi_opt.problem import load_problem
-from pedi_opt.sweep import (apply_inputs, atlas_lookup, atlas_solve, expand_cases, field_value, format_summary, load_sweep,
-                            make_executor, run_sweep)
+from pedi_opt.sweep import (apply_inputs, atlas_lookup, atlas_solve, expand_cases, field_value, format_summary,
+                            load_sweep, make_executor, run_sweep)
 from pedi_opt.sweep_plots import plot_sweep, reachable_frontier
 from pedi_opt.sweep_store import SweepStore, read_results, result_table
 
