@@ -49,25 +49,29 @@ def _throughput(sweep, workers: int, warm: bool) -> tuple[float, dict]:
     return len(res.records) / dt, {"counts": counts, "median_iterations": its}
 
 
-def _atlas(sweep, outdir: Path, n_goals: int, seed: int) -> tuple[list[float], list[float], list[int], list[int]]:
+def _atlas(sweep, outdir: Path, n_goals: int, seed: int) -> dict:
+    """Cold solve and atlas re-solve of random goals inside the swept area, in alternating order."""
     rng = np.random.default_rng(seed)
     axes = {a.field: a.points() for a in sweep.spec.axes}
-    t_atlas, t_cold, it_atlas, it_cold = [], [], [], []
-    for _ in range(n_goals):
+    out = {"atlas": [], "cold": [], "atlas_its": [], "cold_its": [], "fitted": 0}
+    solve_kick(sweep.base)  # warm-up: robot loading and function caches, outside the clock
+    for k in range(n_goals):
         inputs = {f: float(rng.uniform(min(p), max(p))) for f, p in axes.items()}
         prob = problem_from_dict(apply_inputs(sweep.base.model_dump(), inputs))
-        t0 = time.perf_counter()
-        cold = solve_kick(prob)
-        t_cold.append(time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        warm, _ = atlas_solve(prob, outdir)
-        t_atlas.append(time.perf_counter() - t0)
-        it_cold.append(cold.status.iterations)
-        it_atlas.append(warm.status.iterations)
-    return t_atlas, t_cold, it_atlas, it_cold
+        for kind in (("cold", "atlas") if k % 2 == 0 else ("atlas", "cold")):
+            t0 = time.perf_counter()
+            if kind == "cold":
+                sol = solve_kick(prob)
+            else:
+                sol, _ = atlas_solve(prob, outdir)
+                out["fitted"] += bool(sol.status.extra["atlas_warm_started"])
+            out[kind].append(time.perf_counter() - t0)
+            out[f"{kind}_its"].append(sol.status.iterations)
+    return out
 
 
 def main() -> None:
+    """Run the benchmark and print its tables."""
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sweep", default=str(ROOT / "tests" / "data" / "sweep_small.yaml"), help="sweep file")
     ap.add_argument("--runs", type=int, default=3, help="runs of each sweep configuration (median reported)")
@@ -96,12 +100,13 @@ def main() -> None:
             run_sweep(sweep, tmp, ex, progress=False)
         finally:
             ex.close()
-        ta, tc, ia, ic = _atlas(sweep, Path(tmp), args.goals, args.seed)
-    ma, mc = statistics.median(ta), statistics.median(tc)
-    print(f"\natlas re-solve vs cold solve, {args.goals} random goals inside the swept area, medians")
+        at = _atlas(sweep, Path(tmp), args.goals, args.seed)
+    ma, mc = statistics.median(at["atlas"]), statistics.median(at["cold"])
+    print(f"\natlas re-solve vs cold solve, {args.goals} random goals inside the swept area, medians "
+          f"({at['fitted']} of {args.goals} atlas states fitted the NLP)")
     print(f"{'solve':<28} {'time [s]':>9} {'x cold':>8} {'median its':>11}")
-    print(f"{'cold (solve_kick)':<28} {mc:9.2f} {1.0:8.2f} {statistics.median(ic):11.0f}")
-    print(f"{'atlas (atlas_solve)':<28} {ma:9.2f} {ma / mc:8.2f} {statistics.median(ia):11.0f}")
+    print(f"{'cold (solve_kick)':<28} {mc:9.2f} {1.0:8.2f} {statistics.median(at['cold_its']):11.0f}")
+    print(f"{'atlas (atlas_solve)':<28} {ma:9.2f} {ma / mc:8.2f} {statistics.median(at['atlas_its']):11.0f}")
 
 
 if __name__ == "__main__":

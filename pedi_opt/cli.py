@@ -100,7 +100,9 @@ def _parser() -> argparse.ArgumentParser:
     w.add_argument("--limit", type=int, default=None, metavar="N",
                    help="stop after N new cases (a trial run; --resume finishes the rest)")
     w.add_argument("--no-plots", action="store_true", help="write the table only, no PNG plots")
-    w.add_argument("-q", "--quiet", action="store_true", help="no progress bar and no summary (for logs)")
+    w.add_argument("-q", "--quiet", action="store_true",
+                   help="no progress (for logs): only the summary at the end. Without -q and with stderr not a "
+                   "terminal, progress is one line every 2 %% of the cases or every minute")
 
     ps = sub.add_parser("plot-sweep", help="redraw a sweep's plots and summary from its stored table",
                         description="Redraw feasibility_map.png, peak_joint_speed.png, zmp_margin.png and "
@@ -161,8 +163,11 @@ def _cmd_solve(args) -> int:
 
         sol, case = atlas_solve(problem, args.atlas, progress=not args.quiet)
         if not args.quiet:
-            print(f"warm start from sweep case #{case['index']} ({_inputs(case)}; scaled distance "
-                  f"{case['atlas_distance']:.3g})", file=sys.stderr)
+            ex = sol.status.extra
+            how = "warm start" if ex["atlas_warm_started"] else "NOT warm-started (its state does not fit; cold)"
+            mesh = "".join(f", {k} = {v} as the sweep" for k, v in ex["atlas_mesh_adopted"].items())
+            print(f"{how} from sweep case #{case['index']} ({_inputs(case)}; scaled distance "
+                  f"{case['atlas_distance']:.3g}{mesh})", file=sys.stderr)
     else:
         sol = solve_kick(problem, warm_start=warm, ball_only=args.ball_only, progress=not args.quiet)
     outdir.mkdir(parents=True, exist_ok=True)
@@ -213,6 +218,10 @@ def _cmd_sweep(args) -> int:
         raise KeyboardInterrupt
 
     signal.signal(signal.SIGTERM, _terminate)
+    from .sweep import manifest  # noqa: PLC0415
+    from .sweep_store import SweepStore  # noqa: PLC0415
+
+    SweepStore(outdir).create(manifest(sweep), args.resume)  # refuse a wrong OUTDIR before starting workers
     executor = make_executor(args.executor, args.workers, args.scheduler)
     try:
         if not args.quiet:
@@ -228,8 +237,8 @@ def _cmd_sweep(args) -> int:
         executor.close()
     if not args.no_plots:
         _sweep_plots(outdir, res.records, sweep.spec.name)
+    print(format_summary(res.records, len(sweep.cases), res.wall_time_s))
     if not args.quiet:
-        print(format_summary(res.records, len(sweep.cases), res.wall_time_s))
         print(f"wrote {outdir / 'results.jsonl'}")
     complete = len(res.records) == len(sweep.cases)
     return EXIT_OK if complete and not any(r["status"] == "failed" for r in res.records) else EXIT_UNSUCCESSFUL

@@ -147,15 +147,20 @@ def _finish(sol: KickSolution, robot, problem, traj: dict, method: str, iteratio
     elif success:
         code, msg = KickStatus.OK, f"{method}: plan found; every constraint holds when re-checked with Pinocchio"
     elif not solver_ok:
-        code = KickStatus.MAX_ITER if "Maximum" in solver_message else KickStatus.NLP_INFEASIBLE
+        if "Maximum" in solver_message:
+            code = KickStatus.MAX_ITER
+        elif "Infeasible" in solver_message:
+            code = KickStatus.NLP_INFEASIBLE
+        else:
+            code = KickStatus.SOLVER_FAILED
         msg = f"{method}: solver did not converge ({solver_message}); best compromise returned"
         if violated:
             msg += f"; violated: {', '.join(violated)}"
     elif not goals_ok:
         code, msg = KickStatus.NLP_INFEASIBLE, (f"{method}: ball goals relaxed (gamma = {gamma:.3g}, landing error "
                                                 f"{report['landing_error']:.4g} m): infeasible within the limits")
-    else:
-        code = KickStatus.NLP_INFEASIBLE
+    else:  # the NLP holds its constraints at its samples; the dense re-check disagrees
+        code = KickStatus.RECHECK_FAILED
         msg = f"{method}: plan violates {', '.join(violated)} when re-checked with Pinocchio"
     sol.status = SolveStatus(success, code, msg, method, sol.status.iterations + iterations,
                              time.perf_counter() - t0, extra)
@@ -176,9 +181,12 @@ violated between samples, the NLP is solved again with this many times more samp
 def _nlp(problem, sol, robot, q_ik, warm_start, t0, progress: bool = False) -> KickSolution:
     ball, impact = sol.ball, sol.impact
     refinements = []
+    warm_fit = None
     while True:
         out = _nlp_once(problem, sol, robot, q_ik, warm_start, t0, progress, ball, impact)
         ex = out.status.extra
+        if warm_fit is None:
+            warm_fit = ex["warm_start_fit"]
         violated = set(ex["violated_constraints"])
         between_samples = (not out.status.success and ex.get("optimal") and ex["gamma"] <= GAMMA_SUCCESS
                            and violated and violated <= SAMPLED_CONSTRAINTS)
@@ -189,6 +197,7 @@ def _nlp(problem, sol, robot, q_ik, warm_start, t0, progress: bool = False) -> K
         refinements.append({"samples_per_phase": n_old, "violated": sorted(violated)})
         problem = problem.with_updates({"motion.samples_per_phase": n_new})
         warm_start = None  # the lifted samples change size: start the finer NLP afresh
+    out.status.extra["warm_start_fit"] = warm_fit
     out.status.extra["refinements"] = refinements
     out.status.extra["samples_per_phase"] = problem.motion.samples_per_phase
     if refinements:
@@ -221,6 +230,8 @@ def _nlp_once(problem, sol, robot, q_ik, warm_start, t0, progress, ball, impact)
                   v["v0"], res.gamma, max(violations.values()))
     out.status.extra.update({"ipopt_status": res.return_status, "build_time_s": nlp.build_time_s,
                              "nlp_violations": violations,
+                             "warm_start_fit": bool(warm_start and nlp.layout() == (warm_start.get("nlp_state") or {})
+                                                    .get("layout")),
                              "kick_duration": float(v["T_kick"]), "recovery_duration": float(v["T_rec"])})
     return out
 

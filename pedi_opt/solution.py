@@ -31,7 +31,8 @@ class KickStatus(str, enum.Enum):
     IMPACT_UNREACHABLE = "impact_unreachable"  # IK at impact fails
     NLP_INFEASIBLE = "infeasible"              # whole-kick NLP: constraints cannot hold
     MAX_ITER = "max_iter"
-    SOLVER_FAILED = "failed"
+    RECHECK_FAILED = "recheck_failed"          # converged, goals attained, but the dense re-check found a violation
+    SOLVER_FAILED = "failed"                   # IPOPT stopped on an error (restoration failure, bad numbers ...)
 
 
 @dataclass

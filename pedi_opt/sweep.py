@@ -59,9 +59,12 @@ METRICS = (
 ``*_ratio`` are dimensionless (peak/limit, error/planned distance)."""
 
 CORE_FIELDS = ("index", "inputs", "goal", "ball", "approach_angle", "status", "code", "reason", "warm_start_from",
-               "warm_started", "retried_cold")
+               "warm_started", "retried_cold", "limiting_constraint", "at_limit", "sim_error")
 GOAL_SHORTHANDS = ("goal.ahead", "goal.side", "goal.distance", "goal.direction", "goal.x", "goal.y", "goal.z")
 INFEASIBLE_CODES = ("infeasible", "goal_unreachable", "spin_unattainable", "impact_unreachable")
+"""Codes of a kick that does not exist within the limits. ``recheck_failed`` (the NLP converged
+and attained its goals, but the dense re-check found a violation), ``max_iter`` and ``failed``
+are solver failures: the goal may still be reachable."""
 NEIGHBOUR_WARM_IPOPT = {"mu_init": 0.1, "warm_start_bound_push": 1e-6, "warm_start_mult_bound_push": 1e-6,
                         "warm_start_slack_bound_push": 1e-3, "warm_start_bound_frac": 1e-3,
                         "warm_start_slack_bound_frac": 1e-3}
@@ -206,13 +209,27 @@ def load_sweep(path: str | Path) -> LoadedSweep:
             base = problem_from_dict(apply_inputs(base.model_dump(), spec.set), source=f"{path}: set")
         except KeyError as err:
             raise ProblemFileError(f"{path}: set: {err.args[0]}") from None
+    if base.robot is None or base.solver.method != "nlp":
+        raise ProblemFileError(f"{path}: base_problem: a sweep solves every case with the whole-kick NLP: the "
+                               f"problem needs a robot and solver.method nlp (got {base.solver.method})")
+    fields = {_alias(a.field) for a in spec.axes}
+    if "solver.method" in fields:
+        raise ProblemFileError(f"{path}: axes: solver.method cannot vary: a sweep uses the whole-kick NLP")
+    cart = fields & {"goal.ahead", "goal.side", "goal.position[0]", "goal.position[1]"}
+    polar = fields & {"goal.distance", "goal.direction"}
+    if cart and polar:
+        raise ProblemFileError(f"{path}: axes: {sorted(cart)[0]} and {sorted(polar)[0]} both move the goal in the "
+                               "ground plane; use offsets (ahead/side) or polar (distance/direction), not both")
     base_dict = base.model_dump()
+    spec = _numeric_strings(spec, base_dict)
     for a in spec.axes:
         try:
             current = field_value(base_dict, a.field)
         except KeyError as err:
             raise ProblemFileError(f"{path}: axes: {err.args[0]}") from None
         for v in a.points():
+            if isinstance(v, float) and not math.isfinite(v):
+                raise ProblemFileError(f"{path}: axes: {a.field}: values must be finite (got {v})")
             if isinstance(current, (int, float)) and not isinstance(current, bool) and isinstance(v, str):
                 raise ProblemFileError(f"{path}: axes: {a.field}: numeric field, got the string {v!r}")
             if isinstance(current, str) and not isinstance(v, str):
@@ -220,6 +237,27 @@ def load_sweep(path: str | Path) -> LoadedSweep:
     loaded = LoadedSweep(spec, base, path)
     loaded.cases = expand_cases(spec)
     return loaded
+
+
+def _numeric_strings(spec: SweepSpec, base: dict) -> SweepSpec:
+    """YAML 1.1 reads ``1e-3`` as text: turn such values of numeric fields into numbers."""
+    axes = []
+    for a in spec.axes:
+        try:
+            current = field_value(base, a.field)
+        except KeyError:
+            axes.append(a)
+            continue
+        if a.values is not None and isinstance(current, (int, float)) and not isinstance(current, bool):
+            vals = []
+            for v in a.values:
+                try:
+                    vals.append(float(v) if isinstance(v, str) else v)
+                except ValueError:
+                    vals.append(v)  # reported as a string for a numeric field below
+            a = a.model_copy(update={"values": vals})
+        axes.append(a)
+    return spec.model_copy(update={"axes": axes})
 
 
 # -- field paths --------------------------------------------------------------------------------------
@@ -376,12 +414,16 @@ def solve_case(payload: dict) -> tuple[dict, Optional[dict]]:
         problem = problem_from_dict(payload["problem"], source=f"case {payload['index']}")
         sol, warm_used = _solve(problem, payload.get("warm"))
         rec["warm_started"] = warm_used
+        its = 0
         if warm_used and not sol.status.success and payload.get("retry_cold"):
             cold, _ = _solve(problem, None)
             rec["retried_cold"] = True
-            if cold.status.success or not sol.status.success:
-                sol = cold
+            if _rank(_figures(problem, cold)["status"]) > _rank(_figures(problem, sol)["status"]):
+                sol, its = cold, sol.status.iterations
+            else:
+                its = cold.status.iterations
         rec.update(_figures(problem, sol))
+        rec["iterations"] += its  # every solve of the case
         state = sol.nlp_state
         if payload.get("simulate") and sol.status.success and sol.trajectory is not None:
             rec.update(_simulate(sol))
@@ -404,6 +446,10 @@ def solve_case(payload: dict) -> tuple[dict, Optional[dict]]:
     return rec, state
 
 
+def _rank(status: str) -> int:
+    return {"success": 2, "infeasible": 1}.get(status, 0)
+
+
 def _one_line(err: BaseException) -> str:
     return " ".join(str(err).split()) or type(err).__name__
 
@@ -414,9 +460,7 @@ def _solve(problem: KickProblem, warm: Optional[dict], progress: bool = False):
     if warm:  # the problem's own IPOPT options win
         problem = problem.with_updates({"solver.ipopt": {**NEIGHBOUR_WARM_IPOPT, **problem.solver.ipopt}})
     sol = solve_kick(problem, warm_start={"nlp_state": warm} if warm else None, progress=progress)
-    layout = (sol.nlp_state or {}).get("layout")
-    used = bool(warm) and layout is not None and warm.get("layout") == layout
-    return sol, used
+    return sol, bool(warm) and bool(sol.status.extra.get("warm_start_fit"))
 
 
 def _figures(problem: KickProblem, sol) -> dict:
@@ -476,8 +520,8 @@ def _simulate(sol) -> dict:
 
     try:
         rep = simulate_solution(sol, None, plots=False)
-    except PediOptError as err:
-        return {"sim_error": _one_line(err)}
+    except Exception as err:  # noqa: BLE001 - the plan stands; the simulation's failure is recorded
+        return {"sim_error": f"{type(err).__name__}: {_one_line(err)}"}
     def num(key, scale=1.0):
         v = rep.get(key)
         return None if v is None or not np.isfinite(v) else float(v) * scale
@@ -516,6 +560,14 @@ class LocalExecutor:
         done, _ = self._cf.wait(list(futures), return_when=self._cf.FIRST_COMPLETED)
         return done
 
+    def restart_if_broken(self) -> None:
+        """A worker that died (segfault, OOM killer) breaks the whole pool: start a new one."""
+        import multiprocessing as mp  # noqa: PLC0415
+
+        if getattr(self._pool, "_broken", False):
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool = self._cf.ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"))
+
     def describe(self) -> str:
         return f"local process pool, {self.workers} worker(s)"
 
@@ -551,7 +603,7 @@ class DaskExecutor:
                 self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                             host="127.0.0.1", dashboard_address=None, env=dict(WORKER_ENV))
                 self.client = Client(self.cluster)
-        except (OSError, TimeoutError) as err:
+        except (OSError, TimeoutError, ValueError) as err:
             raise PediOptError(f"--scheduler {scheduler}: cannot connect to the Dask scheduler ({err})") from None
         self.scheduler = scheduler or self.client.scheduler.address
         self.workers = len(self.client.scheduler_info().get("workers", {})) or workers
@@ -567,6 +619,9 @@ class DaskExecutor:
         from distributed import wait  # noqa: PLC0415
 
         return wait(list(futures), return_when="FIRST_COMPLETED").done
+
+    def restart_if_broken(self) -> None:
+        """Dask reschedules the cases of a lost worker itself."""
 
     def describe(self) -> str:
         n = len(self.client.scheduler_info().get("workers", {}))
@@ -643,6 +698,9 @@ def run_sweep(sweep: LoadedSweep, outdir: str | Path, executor=None, resume: boo
         progress: A progress bar with rate and ETA on stderr.
         simulate: Also simulate every successful plan in MuJoCo (default: the sweep file's ``simulate``).
         limit: Stop after this many new cases (tests, trial runs); the rest stays for ``--resume``.
+
+    On an interrupt (KeyboardInterrupt, also raised by the CLI on SIGTERM) the executor is
+    stopped at once, its running cases killed, and the exception re-raised; finished cases are kept.
     """
     t_start = time.perf_counter()
     store = SweepStore(outdir)
@@ -655,9 +713,10 @@ def run_sweep(sweep: LoadedSweep, outdir: str | Path, executor=None, resume: boo
     own = executor is None
     executor = executor or make_executor("local")
     store.open_for_append()
-    bar = _progress_bar(len(sweep.cases), len(done), progress)
+    bar = _progress_bar(len(sweep.cases), list(done.values()), progress)
     in_flight: dict[Any, int] = {}
     waiting = list(todo)
+    crashes: dict[int, int] = {}
     new = 0
     try:
         while waiting or in_flight:
@@ -672,9 +731,14 @@ def run_sweep(sweep: LoadedSweep, outdir: str | Path, executor=None, resume: boo
                 getattr(executor, "_futures", set()).discard(fut)
                 try:
                     rec, state = fut.result()
-                except Exception as err:  # noqa: BLE001 - a dead worker fails its case, not the sweep
+                except Exception as err:  # noqa: BLE001 - a dead worker (segfault, OOM) must not end the sweep
+                    executor.restart_if_broken()
+                    crashes[idx] = crashes.get(idx, 0) + 1
+                    if crashes[idx] < 2:  # a pool breaks for every case in flight: give each a second try
+                        waiting.insert(0, by_index[idx])
+                        continue
                     rec, state = {"index": idx, "status": "failed", "code": "worker_died",
-                                  "reason": f"worker died: {type(err).__name__}: {_one_line(err)}"}, None
+                                  "reason": f"worker died twice: {type(err).__name__}: {_one_line(err)}"}, None
                 rec = _annotate(rec, by_index[idx], sweep)
                 store.append(_keep(rec, sweep.spec.metrics), state if rec["status"] == "success" else None)
                 done[idx] = rec
@@ -706,36 +770,70 @@ def _annotate(rec: dict, case: Case, sweep: LoadedSweep) -> dict:
 
 def _payload(sweep: LoadedSweep, case: Case, done: dict, by_index: dict, store: SweepStore, simulate: bool) -> dict:
     warm, source = None, None
+    problem = _case_problem(sweep, case)
+    mesh = (problem["motion"]["samples_per_phase"], problem["motion"]["control_points"])
     p = case.parent
-    while p is not None:  # nearest successful ancestor
+    while p is not None:  # the nearest successful ancestor solved on this case's mesh
         if done.get(p, {}).get("status") == "success":
-            warm = store.read_state(p)
-            if warm is not None:
-                source = p
+            st = store.read_state(p)
+            lay = (st or {}).get("layout", {})
+            if st is not None and (lay.get("samples_per_phase"), lay.get("control_points")) == mesh:
+                warm, source = st, p
                 break
         p = by_index[p].parent
-    problem = _case_problem(sweep, case)
-    n_warm = (warm or {}).get("layout", {}).get("samples_per_phase")
-    if n_warm and n_warm > problem["motion"]["samples_per_phase"]:
-        # the parent needed a finer mesh (mesh refinement): start on it, so that its state fits
-        problem["motion"]["samples_per_phase"] = int(n_warm)
     return {"index": case.index, "problem": problem, "warm": warm, "warm_start_from": source,
             "retry_cold": sweep.spec.retry_cold, "simulate": simulate}
 
 
-def _progress_bar(total: int, initial: int, enabled: bool):
+class _LineProgress:
+    """Progress for logs (stderr not a terminal): one line every ``every`` cases or 60 s."""
+
+    def __init__(self, total: int, initial: int, every: int):
+        self.total, self.n, self.every = total, initial, every
+        self.t0, self.start, self.last = time.perf_counter(), initial, time.perf_counter()
+        self.postfix = ""
+
+    def set_postfix_str(self, text: str, refresh: bool = False) -> None:
+        self.postfix = text
+
+    def update(self, k: int) -> None:
+        import sys  # noqa: PLC0415
+
+        self.n += k
+        now = time.perf_counter()
+        if (self.n - self.start) % self.every and self.n < self.total and now - self.last < 60:
+            return
+        self.last = now
+        rate = (self.n - self.start) / max(now - self.t0, 1e-9)
+        eta = (self.total - self.n) / rate if rate > 0 else float("nan")
+        print(f"sweep: {self.n}/{self.total} cases, {rate:.3g} case/s, ETA {eta / 60:.1f} min, {self.postfix}",
+              file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        pass
+
+
+def _progress_bar(total: int, done: list[dict], enabled: bool):
+    import sys  # noqa: PLC0415
+
     if not enabled:
         return None
-    from tqdm import tqdm  # noqa: PLC0415
+    if sys.stderr.isatty():
+        from tqdm import tqdm  # noqa: PLC0415
 
-    return tqdm(total=total, initial=initial, unit="case", dynamic_ncols=True, desc="sweep",
-                bar_format="{desc}: {n_fmt}/{total_fmt} |{bar}| {rate_fmt} ETA {remaining} {postfix}")
+        bar = tqdm(total=total, initial=len(done), unit="case", dynamic_ncols=True, desc="sweep",
+                   bar_format="{desc}: {n_fmt}/{total_fmt} |{bar}| {rate_fmt} ETA {remaining} {postfix}")
+    else:
+        bar = _LineProgress(total, len(done), every=max(1, total // 50))
+    bar.counts = {}
+    for r in done:  # the counts include the cases finished before a --resume
+        bar.counts[r["status"]] = bar.counts.get(r["status"], 0) + 1
+    return bar
 
 
 def _tick(bar, rec: dict) -> None:
     if bar is None:
         return
-    bar.counts = getattr(bar, "counts", {})
     bar.counts[rec["status"]] = bar.counts.get(rec["status"], 0) + 1
     bar.set_postfix_str(" ".join(f"{k} {v}" for k, v in sorted(bar.counts.items())), refresh=False)
     bar.update(1)
@@ -820,10 +918,13 @@ def atlas_lookup(outdir: str | Path, problem: KickProblem) -> tuple[Optional[dic
 def atlas_solve(problem: KickProblem, outdir: str | Path, progress: bool = False):
     """Solve ``problem`` warm-started from the nearest solved case of the sweep in ``outdir``.
 
+    The problem is solved on the stored case's mesh (``control_points``, ``samples_per_phase``)
+    when it differs, so that the case's state fits; ``status.extra["atlas_mesh_adopted"]`` says so.
+
     Returns:
         (KickSolution, the sweep record used, with ``atlas_distance``). The solution's
         ``status.extra["atlas_case"]`` names the case and ``atlas_warm_started`` says whether
-        its state fitted the NLP (a different discretisation or robot falls back to a cold start).
+        its state fitted the NLP (another robot falls back to a cold start).
 
     Raises:
         ProblemFileError: OUTDIR is not a sweep folder, or it has no solved case.
@@ -831,7 +932,13 @@ def atlas_solve(problem: KickProblem, outdir: str | Path, progress: bool = False
     state, case = atlas_lookup(outdir, problem)
     if state is None:
         raise ProblemFileError(f"{outdir}: the sweep has no solved case to start from")
+    lay = state.get("layout", {})
+    mesh = {"motion.samples_per_phase": lay.get("samples_per_phase"),
+            "motion.control_points": lay.get("control_points")}
+    adopted = {k: v for k, v in mesh.items() if v is not None and v != field_value(problem.model_dump(), k)}
+    if adopted:  # solve on the stored case's mesh, so that its state fits
+        problem = problem.with_updates(adopted)
     sol, used = _solve(problem, state, progress=progress)
     sol.status.extra.update({"atlas_case": case["index"], "atlas_distance": case["atlas_distance"],
-                             "atlas_warm_started": used})
+                             "atlas_warm_started": used, "atlas_mesh_adopted": adopted})
     return sol, case

@@ -53,15 +53,14 @@ def reachable_frontier(records: list[dict], bins: int | None = None) -> list[dic
             dists.append(float(np.hypot(*d)))
             ok.append(r["status"] == "success")
         heads, dists, ok = np.array(heads), np.array(dists), np.array(ok)
-        nbins = bins
+        nbins = bins  # per approach angle: one group's choice must not leak into the next
         if nbins is None and len(np.unique(np.round(heads, 3))) > max(12, 2 * math.sqrt(len(heads))):
             nbins = 12  # a Cartesian goal grid: every goal has its own heading, so bin them
         if nbins:
-            bins = nbins
-            edges = np.linspace(heads.min(), heads.max() + 1e-12, bins + 1)
-            keys = np.clip(np.digitize(heads, edges) - 1, 0, bins - 1)
+            edges = np.linspace(heads.min(), heads.max() + 1e-12, nbins + 1)
+            keys = np.clip(np.digitize(heads, edges) - 1, 0, nbins - 1)
             centres = 0.5 * (edges[:-1] + edges[1:])
-            key_val = {k: float(centres[k]) for k in range(bins)}
+            key_val = {k: float(centres[k]) for k in range(nbins)}
         else:
             keys = np.round(heads, 3)
             key_val = {k: float(k) for k in np.unique(keys)}

@@ -74,6 +74,19 @@ def result_table(records: list[dict], drop_timing: bool = True) -> list[dict]:
     return rows
 
 
+def _finite(x):
+    """NaN and infinities -> None, so that the table is strict JSON (jq and others reject NaN)."""
+    if isinstance(x, float):
+        return x if np.isfinite(x) else None
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_finite(v) for v in x]
+    if isinstance(x, np.generic):
+        return _finite(x.item())
+    return x
+
+
 class SweepStore:
     """The files of one sweep in ``outdir`` (see the module docstring)."""
 
@@ -146,7 +159,7 @@ class SweepStore:
         """Store one finished case: its state first (atomic rename), then its record (one fsync'ed line)."""
         if state is not None:
             self.write_state(int(record["index"]), state)
-        line = (json.dumps(record, sort_keys=True, allow_nan=True) + "\n").encode()
+        line = (json.dumps(_finite(record), sort_keys=True, allow_nan=False) + "\n").encode()
         self._fh.write(line)
         self._fh.flush()
         os.fsync(self._fh.fileno())
@@ -170,6 +183,8 @@ class SweepStore:
             np.savez_compressed(tmp, x=np.asarray(state["x"], float), lam_g=np.asarray(state["lam_g"], float),
                                 cost_scale=np.asarray(float(state.get("cost_scale") or 0.0)),
                                 layout=np.asarray(json.dumps(state["layout"], sort_keys=True)))
+            with open(tmp, "rb+") as fh:  # on disk before the record that points at it
+                os.fsync(fh.fileno())
             os.replace(tmp, self.state_path(index))
         except BaseException:
             if os.path.exists(tmp):

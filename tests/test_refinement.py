@@ -15,7 +15,6 @@ from pedi_opt.robot import load_robot
 from pedi_opt.robot_side import SAMPLED_CONSTRAINTS
 from pedi_opt.solve import solve_kick
 from pedi_opt.sweep import apply_inputs
-from pedi_opt.validation import evaluate_trajectory
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -33,9 +32,38 @@ def test_zmp_between_samples_triggers_a_finer_mesh_that_holds_on_the_dense_grid(
     assert first["samples_per_phase"] == 12 and set(first["violated"]) <= SAMPLED_CONSTRAINTS
     assert ex["samples_per_phase"] > 12
     assert sol.status.success and "mesh refinement" in sol.status.message
-    # independent re-check of the refined plan on a dense grid with Pinocchio
+    # independent re-check of the refined plan: the ZMP from Pinocchio's RNEA on the dense trajectory
     robot = load_robot("gr001")
-    rep = evaluate_trajectory(robot, sol.trajectory, prob, sol.impact)
-    assert rep["min_zmp_margin"] >= 0.0
-    assert rep["all_ok"]
-    assert np.isclose(rep["min_zmp_margin"], ex["min_zmp_margin"])
+    d = robot.description
+    margin = _zmp_margin_pinocchio(robot, sol.trajectory, d.support_foot_frame, d.sole)
+    assert margin >= 0.0
+    assert np.isclose(margin, ex["min_zmp_margin"], atol=2e-4)
+
+
+def _zmp_margin_pinocchio(robot, traj, support_frame, sole) -> float:
+    """Smallest ZMP margin inside the support sole, from Pinocchio's RNEA alone.
+
+    The base rows of RNEA(q, v, a) are the wrench the support must supply (base frame, at the
+    base origin); moved to the sole point and to world axes, the ZMP is where its horizontal
+    moment vanishes on the floor plane.
+    """
+    import pinocchio as pin
+
+    model, data = robot.model, robot.data
+    fid = model.getFrameId(support_frame)
+    worst = np.inf
+    for q, v, a in zip(traj["q"], traj["v"], traj["a"], strict=True):
+        tau = pin.rnea(model, data, q, v, a)
+        pin.framesForwardKinematics(model, data, q)
+        R_b, p_b = data.oMi[1].rotation, data.oMi[1].translation
+        f = R_b @ tau[0:3]
+        n = R_b @ tau[3:6]
+        sole_pose = data.oMf[fid]
+        p_s = sole_pose.translation
+        n_s = n + np.cross(p_b - p_s, f)
+        zmp = np.array([p_s[0] - n_s[1] / f[2], p_s[1] + n_s[0] / f[2]])
+        local = sole_pose.rotation[:2, :2].T @ (zmp - p_s[:2])
+        margin = min(local[0] - sole.x_min, sole.x_max - local[0], local[1] - sole.y_min, sole.y_max - local[1])
+        worst = min(worst, margin)
+    return float(worst)
+

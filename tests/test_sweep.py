@@ -52,6 +52,10 @@ BASE = f"base_problem: {ROOT / 'problems' / 'gr001_paper.yaml'}\n"
      "equal length"),
     ("metrics: [speed_of_light]\naxes:\n  - {field: ball.mass, values: [0.01]}\n", "unknown metric"),
     ("axes:\n  - {field: ball.mass, values: [0.01]}\nbogus: 1\n", "bogus: unknown field"),
+    ("axes:\n  - {field: goal.ahead, values: [0.2]}\n  - {field: goal.distance, values: [0.3]}\n", "not both"),
+    ("axes:\n  - {field: ball.mass, values: [.nan]}\n", "finite"),
+    ("axes:\n  - {field: solver.method, values: [nlp, sequential]}\n", "cannot vary"),
+    ("set: {solver.method: sequential}\naxes:\n  - {field: ball.mass, values: [0.01]}\n", "whole-kick NLP"),
 ])
 def test_bad_sweep_files_give_one_line_errors(tmp_path, body, needle):
     p = _write(tmp_path, BASE + body)
@@ -59,6 +63,12 @@ def test_bad_sweep_files_give_one_line_errors(tmp_path, body, needle):
         load_sweep(p)
     msg = str(err.value)
     assert needle in msg and "\n" not in msg and str(p) in msg
+
+
+def test_yaml_exponent_strings_are_numbers(tmp_path):
+    # YAML 1.1 reads 1e-2 (no dot) as text; a numeric field takes it as the number it means
+    sweep = load_sweep(_write(tmp_path, BASE + "axes:\n  - {field: ball.mass, values: [1e-2, 2.0e-2]}\n"))
+    assert [c.inputs["ball.mass"] for c in sweep.cases] == [0.01, 0.02]
 
 
 def test_missing_base_problem_and_missing_file(tmp_path):
@@ -161,7 +171,7 @@ def reference(tmp_path_factory):
 def test_reference_run_records_every_case(reference):
     out, res = reference
     recs = res.records
-    assert [r["index"] for r in recs] == [0, 1, 2, 3]
+    assert [r["index"] for r in recs] == [0, 1, 2, 3, 4]
     for r in recs[:3]:
         assert r["status"] == "success", r["reason"]
         # the record's figures are the solve's own re-check: landing within 0.5 % of the travel
@@ -169,16 +179,19 @@ def test_reference_run_records_every_case(reference):
         assert r["peak_speed_ratio"] <= 1.0 and r["min_zmp_margin"] >= 0.0
         assert r["toe_speed"] == pytest.approx(np.linalg.norm(r["toe_velocity"]))
         assert SweepStore(out).read_state(r["index"]) is not None
-    # a case that raises inside the solver is recorded as failed with the error, and the sweep went on
-    bad = recs[3]
-    assert bad["status"] == "failed" and "no_such_robot" in bad["reason"] and "\n" not in bad["reason"]
-    assert SweepStore(out).read_state(3) is None
+    # cases that raise inside the solver are recorded as failed with the error, and the sweep went on
+    ipopt_err, robot_err = recs[3], recs[4]
+    assert ipopt_err["status"] == "failed" and ipopt_err["code"] == "error"
+    assert "RuntimeError" in ipopt_err["reason"] and "\n" not in ipopt_err["reason"]
+    assert robot_err["status"] == "failed" and "no_such_robot" in robot_err["reason"]
+    assert "\n" not in robot_err["reason"]
+    assert SweepStore(out).read_state(3) is None and SweepStore(out).read_state(4) is None
     # warm starts: from the root, which succeeded
     assert recs[0]["warm_start_from"] is None and not recs[0]["warm_started"]
     assert recs[1]["warm_start_from"] == 0 and recs[1]["warm_started"]
     assert recs[2]["warm_start_from"] == 0 and recs[2]["warm_started"]
-    text = format_summary(recs, 4)
-    assert "failed 1" in text and "success 3" in text and "no_such_robot" in text
+    text = format_summary(recs, 5)
+    assert "failed 2" in text and "success 3" in text and "no_such_robot" in text
 
 
 def test_kill_9_then_resume_equals_an_uninterrupted_run(reference, tmp_path):
@@ -192,22 +205,28 @@ def test_kill_9_then_resume_equals_an_uninterrupted_run(reference, tmp_path):
     deadline = time.monotonic() + 600
     try:
         while time.monotonic() < deadline and proc.poll() is None:
-            if results.is_file() and len(read_results(results)) >= 1:
+            # the first solved kick (the root, whose state its neighbours start from), then kill
+            if results.is_file() and any(r["status"] == "success" for r in read_results(results)):
                 break
             time.sleep(0.05)
         assert proc.poll() is None, f"the sweep ended before it could be killed: {proc.stderr.read()}"
     finally:
         os.killpg(proc.pid, signal.SIGKILL)  # the CLI and its pool workers, no chance to clean up
         proc.wait()
-    n_killed = len(read_results(results))
-    assert 1 <= n_killed < 4
+    killed = read_results(results)
+    assert any(r["status"] == "success" for r in killed) and len(killed) < 5
+    with open(results, "ab") as fh:  # as if the kill had cut a record in half
+        fh.write(b'{"index": 1, "status": "succ')
     r = subprocess.run(cmd + ["--resume"], env=ENV, cwd=tmp_path, capture_output=True, text=True)
     assert r.returncode == 1, r.stderr  # 1: the sweep holds a failed case (the unknown robot)
     resumed = read_results(results)
     assert result_table(resumed) == result_table(ref.records)
     # nothing was solved twice: the records written before the kill are the ones kept
     lines = [json.loads(x) for x in results.read_text().splitlines()]
-    assert sorted(x["index"] for x in lines) == [0, 1, 2, 3]
+    assert sorted(x["index"] for x in lines) == [0, 1, 2, 3, 4]
+    assert sorted(lines[:len(killed)], key=lambda x: x["index"]) == killed  # kept as written, not redone
+    # the resumed cases were warm-started from the state stored before the kill
+    assert all(x["warm_started"] for x in lines if x["index"] in (1, 2))
 
 
 def test_dask_local_cluster_gives_the_same_table(reference, tmp_path):
@@ -308,15 +327,15 @@ def test_cli_dask_executor_on_a_running_scheduler(tmp_path):
             p.wait()
 
 
-def test_cli_dask_scheduler_unreachable_is_a_one_line_error(tmp_path):
-    addr = f"tcp://127.0.0.1:{_free_port()}"
+@pytest.mark.parametrize("addr", [f"tcp://127.0.0.1:{_free_port()}", "http://127.0.0.1:8787"])
+def test_cli_dask_scheduler_unreachable_is_a_one_line_error(tmp_path, addr):
     out = tmp_path / "out"
     r = subprocess.run([sys.executable, "-m", "pedi_opt.cli", "sweep", str(DATA / "sweep_one_failure.yaml"), "-o",
                         str(out), "--executor", "dask", "--scheduler", addr], capture_output=True, text=True, env=ENV,
                        timeout=120)
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert f"--scheduler {addr}: cannot connect" in r.stderr and len(r.stderr.strip().splitlines()) == 1
-    assert not out.exists()
+    assert not (out / "results.jsonl").exists()
 
 
 def test_cli_solve_atlas(reference, tmp_path):

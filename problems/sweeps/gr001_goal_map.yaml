@@ -9,9 +9,10 @@ axes:
   - {field: goal.ahead, range: {start: 0.05, stop: 0.5, num: 10}}       # [m] along world x from the ball
   - {field: goal.side, range: {start: -0.2, stop: 0.2, num: 7}}         # [m] along world y from the ball
 combine: grid
-# 20 constraint samples per phase, not the paper problem's 12: with 12, goals straight ahead of the
-# ball passed the NLP but their ZMP left the sole by 0.9 mm between samples in the dense re-check
-# (t = 0.52 s, just before the impact); with 20 the re-checked margin stays positive.
-set: {motion.samples_per_phase: 20}
+# 32 constraint samples per phase, not the paper problem's 12: with 12 (and 20), goals straight ahead
+# of the ball passed the NLP but their ZMP left the sole by up to 0.9 mm between samples in the dense
+# re-check (t = 0.52 s, just before the impact), which the mesh refinement then fixed by re-solving
+# with 32; starting at 32 solves them once (6 s instead of 13 s for the goal 0.25 m straight ahead).
+set: {motion.samples_per_phase: 32}
 warm_start: true
 retry_cold: true
