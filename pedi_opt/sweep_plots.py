@@ -118,7 +118,7 @@ def _feasibility_map(records, path, title):
             handles.setdefault(lab, h)
         ax.set_title(f"approach angle {math.degrees(ang):.1f} deg")
         ax.set_xlabel("goal x [m]")
-        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_aspect("equal", adjustable="box")
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("goal y [m]")
     fig.legend(list(handles.values()), list(handles.keys()), loc="lower center", ncol=min(4, len(handles)),
@@ -155,7 +155,7 @@ def _contours(records, key, label, path, title):
             ax.scatter([r["goal"][0] for r in bad], [r["goal"][1] for r in bad], marker="x", c="grey", s=18)
         ax.set_title(f"approach angle {math.degrees(ang):.1f} deg")
         ax.set_xlabel("goal x [m]")
-        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_aspect("equal", adjustable="box")
     axes[0].set_ylabel("goal y [m]")
     if cs is not None:
         fig.colorbar(cs, ax=list(axes), label=label, shrink=0.85)

@@ -354,3 +354,22 @@ def test_cli_solve_atlas(reference, tmp_path):
     r = subprocess.run([sys.executable, "-m", "pedi_opt.cli", "solve", str(prob), "--atlas", str(tmp_path / "none")],
                        capture_output=True, text=True, env=ENV)
     assert r.returncode == 2 and "no sweep.json" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_plots_with_several_approach_angles_and_statuses(tmp_path):
+    """Panels share axes (one per approach angle); every status and limiting constraint gets drawn."""
+    recs = []
+    rng = np.random.default_rng(1)
+    for k, (ang, x, y) in enumerate((a, x, y) for a in (-0.5, -0.2) for x in (0.2, 0.3, 0.4) for y in (-0.1, 0, 0.1)):
+        status = "success" if x < 0.35 else ("infeasible" if y <= 0 else "failed")
+        recs.append({"index": k, "goal": [x, y, 0.02], "ball": [0.1, 0.0, 0.02], "approach_angle": ang,
+                     "status": status, "limiting_constraint": "joint speed" if status == "infeasible" else None,
+                     "peak_speed_ratio": float(rng.uniform(0.3, 1.0)), "min_zmp_margin": 0.002})
+    written = plot_sweep(recs, tmp_path, "synthetic")
+    assert [p.name for p in written] == ["feasibility_map.png", "peak_joint_speed.png", "zmp_margin.png",
+                                         "frontier.png"]
+    rows = reachable_frontier(recs)
+    for ang in (-0.5, -0.2):
+        # straight ahead (direction 0): goals at 0.1 and 0.2 m solved, 0.3 m not
+        ahead = [r for r in rows if r["approach_angle"] == ang and abs(r["direction"]) < 1e-9]
+        assert ahead and ahead[0]["max_distance"] == pytest.approx(0.2)
