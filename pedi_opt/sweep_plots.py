@@ -14,6 +14,7 @@ import numpy as np
 __all__ = ["plot_sweep", "reachable_frontier"]
 
 STATUS_STYLE = {"success": ("tab:green", "o"), "failed": ("black", "x")}
+FAIL_COLOURS = ["black", "tab:grey", "tab:blue", "tab:purple"]
 LIMIT_COLOURS = ["tab:red", "tab:orange", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan", "tab:blue"]
 
 
@@ -30,7 +31,7 @@ def _panels(n):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt  # noqa: PLC0415
 
-    fig, axes = plt.subplots(1, n, figsize=(4.6 * n + 0.8, 4.6), squeeze=False, sharex=True, sharey=True)
+    fig, axes = plt.subplots(1, n, figsize=(4.6 * n + 0.8, 5.0), squeeze=False, sharex=True, sharey=True)
     return plt, fig, axes[0]
 
 
@@ -102,6 +103,9 @@ def _feasibility_map(records, path, title):
     groups = _by_angle(records)
     plt, fig, axes = _panels(len(groups))
     colours = _limit_colours(records)
+    fails = sorted({r.get("limiting_constraint") or r.get("code") or "error" for r in records
+                    if r["status"] == "failed"})
+    fail_colours = {n: FAIL_COLOURS[i % len(FAIL_COLOURS)] for i, n in enumerate(fails)}
     handles = {}
     for ax, (ang, recs) in zip(axes, groups.items(), strict=True):
         ball = np.asarray(recs[0]["ball"], float)
@@ -111,6 +115,10 @@ def _feasibility_map(records, path, title):
             if r["status"] == "infeasible":
                 lab = f"infeasible: {r.get('limiting_constraint') or 'unknown'}"
                 c, mk = colours[r.get("limiting_constraint") or "unknown"], "s"
+            elif r["status"] == "failed":
+                why = r.get("limiting_constraint") or r.get("code") or "error"
+                lab = f"failed ({r.get('code')}): {why}"
+                c, mk = fail_colours[why], "x"
             else:
                 lab = r["status"]
                 c, mk = STATUS_STYLE.get(r["status"], ("grey", "^"))
@@ -121,10 +129,10 @@ def _feasibility_map(records, path, title):
         ax.set_aspect("equal", adjustable="box")
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("goal y [m]")
-    fig.legend(list(handles.values()), list(handles.keys()), loc="lower center", ncol=min(4, len(handles)),
-               fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0.12, 1, 0.95))
+    fig.legend(list(handles.values()), list(handles.keys()), loc="lower center", bbox_to_anchor=(0.5, 0.0),
+               ncol=min(3, len(handles)), fontsize=8, frameon=False)
     fig.suptitle(f"{title} feasibility map (white circle: ball)".strip())
-    fig.tight_layout(rect=(0, 0.08, 1, 0.95))
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
