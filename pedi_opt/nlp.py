@@ -7,7 +7,7 @@ is here one NLP:
   phase and for the recovery phase (``C_kick``, ``C_rec``, shape (n_ctrl, nj)), the
   phase durations ``T_kick``, ``T_rec`` [s] (free within the problem's bounds), the
   launch velocity ``v0`` [m/s], the impact coordinates ``phi0``, ``theta0`` [rad], the
-  goal-attain slack ``gamma`` [-], and the impact's KKT unknowns ``Y`` (nv, 3) and
+  goal-attain slack ``gamma`` [-], and the impact's KKT unknowns ``Y`` (nv of the full model, 3) and
   ``Lam`` (6, 3) that give :math:`N_R = J_{RP} Y` without a symbolic matrix inverse;
 * the floating base is *not* a decision variable: the support foot is held exactly at
   its pose, so the base pose is the support leg's forward kinematics inverted, and the
@@ -215,6 +215,10 @@ class KickNLP:
         self.full_q_index = np.array([robot.q_index(n) for n in self.active])
         self.full_v_index = np.array([robot.v_index(n) for n in self.active])
         self.crobot = CasadiRobot(self.model, arm)
+        # The impact sees the whole robot: the locked joints are held by servos that cannot act within a
+        # sub-millisecond contact, so they are free during the impact (full model's mass matrix, eqs 27-28).
+        self.crobot_full = CasadiRobot(robot.model, np.asarray(robot.model.armature, float))
+        self.impact_v_index = np.r_[np.arange(6), self.full_v_index].astype(int)
         nj, nv = self.model.nv - 6, self.model.nv
         self.nj = nj
         qj_stand = self.q_stand_full[self.full_q_index]
@@ -246,7 +250,7 @@ class KickNLP:
             "C_kick": opti.variable(n, nj), "C_rec": opti.variable(n, nj),
             "T_kick": opti.variable(), "T_rec": opti.variable(),
             "v0": opti.variable(3), "phi0": opti.variable(), "theta0": opti.variable(), "gamma": opti.variable(),
-            "Y": opti.variable(nv, 3), "Lam": opti.variable(6, 3),
+            "Y": opti.variable(robot.model.nv, 3), "Lam": opti.variable(6, 3),
         }
         Ck, Cr, T1, T2 = var["C_kick"], var["C_rec"], var["T_kick"], var["T_rec"]
         v0, phi, theta, gamma = var["v0"], var["phi0"], var["theta0"], var["gamma"]
@@ -430,18 +434,37 @@ class KickNLP:
         R, p = self.crobot.frame_placement(d.kicking_foot_frame)(q)
         return ca.Function("kicking_foot_pose", [qj], [ca.vertcat(p, R[0, 2], R[1, 2], R[1, 0])])
 
+    def _full_configuration(self, q):
+        """Full-model configuration from the reduced one: locked joints at their standing angles.
+
+        Works on numpy arrays and on CasADi expressions (1-DoF joints: nq = nv + 1).
+        """
+        nq = self.robot.model.nq
+        if isinstance(q, np.ndarray):
+            qf = self.q_stand_full.copy()
+            qf[:7] = q[:7]
+            qf[self.full_q_index] = q[7:]
+            return qf
+        src = {int(k): 7 + i for i, k in enumerate(self.full_q_index)}
+        return ca.vertcat(*[q[k] if k < 7 else (q[src[k]] if k in src else ca.DM(self.q_stand_full[k]))
+                            for k in range(nq)])
+
     def _impact_function(self, d) -> ca.Function:
-        cr, nj, nv = self.crobot, self.nj, self.crobot.nv
+        cr, crf, nj = self.crobot, self.crobot_full, self.nj
         qj, dqj = ca.SX.sym("qj", nj), ca.SX.sym("dqj", nj)
-        Y, Lam = ca.SX.sym("Y", nv, 3), ca.SX.sym("Lam", 6, 3)
+        Y, Lam = ca.SX.sym("Y", crf.nv, 3), ca.SX.sym("Lam", 6, 3)
         q, v, _ = self.base.function(qj, dqj, ca.DM.zeros(nj))
-        J_toe = cr.frame_jacobian(d.toe_frame)(q)[0:3, :]
-        Jc = cr.frame_jacobian(d.support_foot_frame)(q)
-        M = cr.mass_matrix()(q)
+        qf = self._full_configuration(q)
+        # KKT of the full robot with its support foot held (eqs 27-28): M Y + Jc^T Lam = J^T, Jc Y = 0
+        J_toe = crf.frame_jacobian(d.toe_frame)(qf)[0:3, :]
+        Jc = crf.frame_jacobian(d.support_foot_frame)(qf)
+        M = crf.mass_matrix()(qf)
         kkt = ca.vertcat(M @ Y + Jc.T @ Lam - J_toe.T, Jc @ Y)
         R_k, _ = cr.frame_placement(d.kicking_foot_frame)(q)
+        J_toe_red = cr.frame_jacobian(d.toe_frame)(q)[0:3, :]
+        dv_red = Y[self.impact_v_index.tolist(), :]  # the jump of the planned (unlocked) coordinates
         return ca.Function("kick_impact", [qj, dqj, Y, Lam],
-                           [cr.frame_position(d.toe_frame)(q), J_toe @ v, kkt, J_toe @ Y, Y, R_k[:, 1]],
+                           [cr.frame_position(d.toe_frame)(q), J_toe_red @ v, kkt, J_toe @ Y, dv_red, R_k[:, 1]],
                            ["qj", "dqj", "Y", "Lam"],
                            ["toe", "toe_velocity", "kkt", "N_R", "dv_per_impulse", "foot_lateral"])
 
@@ -451,10 +474,15 @@ class KickNLP:
         return np.array(q).ravel(), np.array(v).ravel(), np.array(a).ravel()
 
     def _kkt_numeric(self, q):
+        """Numeric impact KKT at the reduced configuration ``q``: full-model ``Y`` (nv_full, 3),
+        ``Lam``, N_R [1/kg], the reduced coordinates' velocity jump per impulse, and the reduced
+        toe and support Jacobians (for the initial joint velocities)."""
         d = self.robot.description
-        M, J_toe, Jc = impact_matrices(self.model, q, d.toe_frame, d.support_foot_frame)
+        M, J_toe, Jc = impact_matrices(self.robot.model, self._full_configuration(q), d.toe_frame,
+                                       d.support_foot_frame)
         Y, Lam = kkt_inverse_inertia(M, J_toe, Jc)
-        return Y, Lam, J_toe, Jc
+        _, J_red, Jc_red = impact_matrices(self.model, q, d.toe_frame, d.support_foot_frame)
+        return Y, Lam, J_toe @ Y, Y[self.impact_v_index], J_red, Jc_red
 
     def _initial_guess(self, launch, impact, q_impact_guess, warm_start, q_rest_guess=None):
         opti, var, mo, basis = self.opti, self.var, self.problem.motion, self.basis
@@ -464,17 +492,17 @@ class KickNLP:
         T1, T2 = mo.kick_duration.guess, mo.recovery_duration.guess
         qj_imp = self.qj_stand.copy() if q_impact_guess is None else q_impact_guess[self.full_q_index]
         q_imp, _, _ = self.numeric_state(qj_imp, np.zeros(self.nj), np.zeros(self.nj))
-        Y, Lam, J_toe, Jc = self._kkt_numeric(q_imp)
+        Y, Lam, N_R, dv_per_f, J_toe, Jc = self._kkt_numeric(q_imp)
         # joint velocity giving the paper's toe velocity with the support foot fixed
         from .robot_impact import slaved_base_map, toe_velocity  # noqa: PLC0415
 
         b = self.problem.ball
         N_B = np.array(ball_impact_functions()["N_B"](np.r_[b.position, impact.phi0, impact.theta0, 0],
                                                       b.mass, b.radius, b.rho))
-        v_RP = toe_velocity(impact.impulse, impact.normal, J_toe @ Y, N_B, b.restitution)
+        v_RP = toe_velocity(impact.impulse, impact.normal, N_R, N_B, b.restitution)
         G = slaved_base_map(Jc)
         dqj_imp = np.linalg.lstsq(J_toe @ G, v_RP, rcond=None)[0]
-        dqj_post = dqj_imp - (Y @ impact.impulse)[6:]
+        dqj_post = dqj_imp - (dv_per_f @ impact.impulse)[6:]
         slope_end = basis.D1[-1, -1]  # d/ds of the last segment: slope * (c[n-1] - c[n-2])
         q_rest = self.qj_stand if q_rest_guess is None else q_rest_guess[self.full_q_index]
         Ck = np.zeros((n, self.nj))
