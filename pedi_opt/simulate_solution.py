@@ -303,6 +303,7 @@ def simulate_solution(
     fine_distance=5e-3,
     digital_servo=None,
     switch_after_contact: bool = True,
+    kick_contact_calibration: bool = True,
 ) -> dict:
     """Simulate a planned kick in MuJoCo and compare it with the plan (paper Section X).
 
@@ -329,6 +330,13 @@ def simulate_solution(
         contact_time: Duration of the ball contacts [s] (sets the contact stiffness).
         floor_solref: solref of the sole-floor contacts.
         t_after: Simulated time after the end of the plan [s].
+        kick_contact_calibration: Calibrate the damping of the toe-ball contact pairs
+            on the kick's own contact (the robot at the planned impact state, gravity and
+            servos off; :func:`pedi_opt.simulation.calibrate_kick_contact`) so that its
+            normal-row CoR is the problem's ``e``; the ball-floor contact keeps the
+            drop-test calibration. False: the drop-test solref everywhere. Needs the
+            toe-ball pairs (``ball_robot_solreffriction``) and the plan's impact index
+            and normal; skipped otherwise.
         plots: Write the two plots (with ``outdir``).
 
     Returns:
@@ -337,8 +345,10 @@ def simulate_solution(
         peak joint speed and torque, min ZMP margin, upright, measured restitution,
         wedging ratio ...) plus ``robot``-independent keys ``robot_name``, ``kp``, ``kd``,
         ``feedforward``, ``solution_source``, ``kick_restitution`` (CoR of the toe-ball
-        impact measured along the planned normal), ``toe_velocity_at_impact_plan_time``
-        and ``files``.
+        impact measured along the planned normal), ``kick_row_cor`` (CoR of the contact's
+        normal row) and ``kick_first_step_penetration``, ``kick_contact_damping`` /
+        ``kick_contact_damping_drop`` / ``kick_contact_calibration_cor`` (with
+        ``kick_contact_calibration``), ``toe_velocity_at_impact_plan_time`` and ``files``.
 
     Raises:
         ProblemFileError: One line, for a missing or corrupt file, a solution without a
@@ -428,6 +438,12 @@ def simulate_solution(
     start = np.asarray(bp["position"], float)
     gravity = float(problem.get("gravity", 9.81))
     t_imp = plan["impact_time"]
+    kick_state = None
+    k_imp = plan["impact_index"]
+    normal_imp = np.asarray(imp.get("normal", [np.nan] * 3), float)
+    if (kick_contact_calibration and ball_robot_solreffriction is not None and k_imp is not None
+            and np.all(np.isfinite(normal_imp))):
+        kick_state = (plan["q"][k_imp], plan["v"][k_imp])
     _say(progress, f"simulating (kp {kp}, kd {kd}, dt {timestep:g}/{coarse:g} s, feed-forward {feedforward})")
     rep = simulate_kick(
         str(robot.urdf_path), t_r, q_r, v_r, plan["joint_names"],
@@ -444,7 +460,8 @@ def simulate_solution(
         floor_torsion=floor_torsion, flight_timestep=flight_timestep,
         impratio=impratio, ball_robot_solreffriction=ball_robot_solreffriction, ball_robot_condim=ball_robot_condim,
         fine_distance=fine_distance, digital_servo=digital_servo,
-        switch_after_contact=switch_after_contact, floor_friction=float(problem.get("motion", {}).get("ground_friction", 1.0)),
+        switch_after_contact=switch_after_contact, kick_contact_state=kick_state, kick_normal=normal_imp,
+        floor_friction=float(problem.get("motion", {}).get("ground_friction", 1.0)),
     )
     _say(progress, f"simulated in {rep['wall_time']:.1f} s")
     # ---- extra diagnostics
@@ -465,6 +482,15 @@ def simulate_solution(
         rep["toe_position_at_impact_plan_time"] = toe["p"][k]
     _posture_vs_plan(rep, t_r, q_r)
     rep["kick_restitution"] = _kick_restitution(rep, normal)
+    cal = rep.get("kick_contact_calibration")
+    if cal:
+        rep["kick_contact_damping"] = cal["damping"]
+        rep["kick_contact_damping_drop"] = cal["damping_drop"]
+        rep["kick_contact_calibration_cor"] = cal["cor"]
+    row = rep.get("kick_row_restitution")
+    if row:
+        rep["kick_row_cor"] = row["cor"]
+        rep["kick_first_step_penetration"] = row["first_step_penetration"]
     rep["paper_figures"] = dict(PAPER_FIGURES)
     files = []
     if outdir is not None:
@@ -597,6 +623,11 @@ def format_simulation_report(report: dict) -> str:
     for label, key, unit in (
         ("toe velocity at the planned impact time", "toe_velocity_at_impact_plan_time", "m/s"),
         ("toe-ball restitution (measured along n)", "kick_restitution", "-"),
+        ("toe-ball restitution (contact normal row)", "kick_row_cor", "-"),
+        ("  first step's penetration / step of approach", "kick_first_step_penetration", "-"),
+        ("toe-ball damping, kick calibration", "kick_contact_damping", "1/s"),
+        ("  (drop-test damping)", "kick_contact_damping_drop", "1/s"),
+        ("  CoR of the calibration (phase mean)", "kick_contact_calibration_cor", "-"),
         ("max base rotation error vs plan", "max_base_rotation_error_deg", "deg"),
         ("max base tilt of the plan itself", "plan_max_tilt_deg", "deg"),
         ("planned effective mass at the toe", "planned_effective_mass", "kg"),

@@ -53,6 +53,7 @@ __all__ = [
     "UnknownJointError",
     "UrdfLoadError",
     "ball_contact_solref",
+    "calibrate_kick_contact",
     "build_kick_model",
     "demo_swing_plan",
     "drop_test",
@@ -911,6 +912,204 @@ def build_kick_model(
     )
 
 
+_KICK_CONTACT_CACHE: dict = {}
+
+
+def _kick_contact_key(km, q_impact, v_impact, normal, e, phases, tol):
+    import hashlib  # noqa: PLC0415
+
+    m = km.model
+    h = hashlib.sha1()
+    for a in (q_impact, v_impact, normal, [e, tol, m.opt.timestep, m.opt.impratio, m.opt.noslip_iterations],
+              list(phases), m.body_mass, m.body_inertia, m.body_pos, m.body_quat, m.dof_armature, m.geom_size,
+              m.geom_pos, m.geom_quat, m.geom_solref, m.geom_solimp, m.geom_friction, m.pair_solref,
+              m.pair_solimp, m.pair_solreffriction, m.pair_friction, m.pair_dim, m.site_pos,
+              m.actuator_gainprm[:, :1], m.actuator_biasprm[:, :3]):
+        h.update(np.ascontiguousarray(np.asarray(a, float)).tobytes())
+    return h.hexdigest()
+
+
+def _set_impact_state(km, d, q_impact, v_impact):
+    """Robot at a plan state (q: base xyz, quat xyzw, joints; v: local base twist, joints), soles on z = 0."""
+    mujoco = _mujoco()
+    m = km.model
+    nj = len(km.joint_names)
+    root_j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "root")
+    ra, rv = m.jnt_qposadr[root_j], m.jnt_dofadr[root_j]
+    d.qpos[:] = m.qpos0
+    d.qvel[:] = 0.0
+    d.qpos[ra : ra + 3] = q_impact[:3]
+    quat = _xyzw_to_wxyz(q_impact[3:7])
+    d.qpos[ra + 3 : ra + 7] = quat / np.linalg.norm(quat)
+    d.qvel[rv : rv + 3] = _quat_wxyz_to_mat(quat) @ v_impact[:3]
+    d.qvel[rv + 3 : rv + 6] = v_impact[3:6]
+    d.qpos[km.qpos_adr[:nj]] = q_impact[7:]
+    d.qvel[km.qvel_adr[:nj]] = v_impact[6:]
+    mujoco.mj_kinematics(m, d)
+    if km.soles:
+        d.qpos[ra + 2] -= float(min(c[:, 2].min() for c in _sole_corners(km, d).values()))
+    mujoco.mj_forward(m, d)
+
+
+def _kick_row_cor(km, d, q_impact, v_impact, normal, phase, max_steps):
+    """One toe-ball contact from the impact state: CoR of the contact's normal row."""
+    mujoco = _mujoco()
+    m = km.model
+    bq, bv = km.ball_qpos_adr, km.ball_qvel_adr
+    r = float(m.geom_size[km.ball_geom][0])
+    _set_impact_state(km, d, q_impact, v_impact)
+    d.time = 0.0
+    v6 = np.zeros(6)
+    mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, km.toe_site, v6, 0)
+    vn = float(v6[3:] @ normal)
+    if vn <= 0:
+        raise SimulationError(f"the toe does not approach the ball along n at the impact state (v.n = {vn:.3g} m/s)")
+    # ball at rest, its surface (1 + phase) steps of approach in front of the toe
+    gap = (1.0 + phase) * vn * m.opt.timestep
+    d.qpos[bq : bq + 3] = d.site_xpos[km.toe_site] + (r + gap) * normal
+    d.qpos[bq + 3 : bq + 7] = (1.0, 0.0, 0.0, 0.0)
+    d.qvel[bv : bv + 6] = 0.0
+    robot_geoms = set(int(g) for g in km.robot_geoms)
+    jb, jr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+
+    def rel_normal_velocity(c):
+        mujoco.mj_jac(m, d, jb, None, c[0], m.geom_bodyid[km.ball_geom])
+        mujoco.mj_jac(m, d, jr, None, c[0], m.geom_bodyid[c[2]])
+        return float(c[1] @ ((jb - jr) @ d.qvel))  # > 0: separating
+
+    first = last = None
+    v_in = float("nan")
+    n_steps = 0
+    for _ in range(max_steps):
+        mujoco.mj_forward(m, d)
+        cur = None
+        for i in range(d.ncon):
+            c = d.contact[i]
+            other = c.geom2 if c.geom1 == km.ball_geom else c.geom1 if c.geom2 == km.ball_geom else -1
+            if other in robot_geoms and c.efc_address >= 0 and c.dist < 0:
+                nrm = c.frame[:3].copy()
+                if c.geom1 == km.ball_geom:
+                    nrm = -nrm  # from the robot to the ball
+                cur = (c.pos.copy(), nrm, int(other))
+                break
+        if cur is None and first is not None:
+            break
+        if cur is not None:
+            if first is None:
+                first = cur
+                v_in = rel_normal_velocity(cur)
+            last = cur
+            n_steps += 1
+        mujoco.mj_step(m, d)
+    if first is None or last is None or n_steps >= max_steps - 1:
+        raise SimulationError("kick-contact calibration: the toe-ball contact did not start or did not end")
+    mujoco.mj_forward(m, d)
+    v_out = rel_normal_velocity(last)
+    return -v_out / v_in, v_in, v_out, n_steps * m.opt.timestep
+
+
+def calibrate_kick_contact(
+    km: KickModel,
+    q_impact,
+    v_impact,
+    normal,
+    e: float,
+    tol: float = 1e-4,
+    phases=tuple((k + 0.5) / 8 for k in range(8)),
+    max_iter: int = 12,
+) -> dict:
+    """Damping of the toe-ball contact pairs for which the kick itself has the CoR ``e``.
+
+    :func:`ball_contact_solref` calibrates the ball's contact on a drop test against the
+    fixed floor. In the kick the normal row is coupled to the (sticking) friction rows
+    and to the robot's inertia, and MuJoCo's regularisation (``diagApprox``) differs, so
+    the same solref gives a different CoR (GR-001: 0.7425 instead of 0.74). This runs
+    the kick's contact alone: the robot at the planned impact state (``q_impact``, with
+    the pre-impact velocities ``v_impact``; soles on the floor), gravity and servos off,
+    the ball at rest touching the toe along ``normal``, the model's own (fine) timestep,
+    options and pairs. The CoR of the contact's normal row (relative normal velocity at
+    the contact point, out / in) is averaged over first-step ``phases`` (fractions of a
+    step of approach; the single-contact CoR depends on where the first step falls) and
+    the pairs' damping b of solref (-k, -b) is found by a secant iteration on it
+    (stiffness k unchanged) to ``tol``. Results are cached on the model's parameters
+    and the state. The model is restored on return (the caller sets the pairs' solref).
+
+    Returns:
+        dict with ``solref`` (the pairs' new (-k, -b)), ``damping`` b, ``damping_drop``
+        (the drop-test b), ``cor`` (the kick's normal-row CoR with ``solref``),
+        ``cor_drop`` (with the drop-test solref), ``cor_phases`` (per phase, with
+        ``solref``), ``v_in`` / ``v_out`` (normal relative velocities, first phase),
+        ``contact_duration``, ``iterations``, ``target_e``.
+    """
+    mujoco = _mujoco()
+    m = km.model
+    if not m.npair:
+        raise SimulationError("calibrate_kick_contact needs the explicit toe-ball pairs (ball_robot_solreffriction)")
+    if km.toe_site < 0:
+        raise SimulationError("calibrate_kick_contact needs the toe site")
+    q_impact = np.asarray(q_impact, float).reshape(-1)
+    v_impact = np.asarray(v_impact, float).reshape(-1)
+    normal = np.asarray(normal, float).reshape(3)
+    normal = normal / np.linalg.norm(normal)
+    key = _kick_contact_key(km, q_impact, v_impact, normal, float(e), phases, tol)
+    if key in _KICK_CONTACT_CACHE:
+        return dict(_KICK_CONTACT_CACHE[key])
+    saved = dict(
+        gravity=m.opt.gravity.copy(), pair_solref=m.pair_solref.copy(), contype=int(m.geom_contype[km.ball_geom]),
+        gain=m.actuator_gainprm[:, 0].copy(), bias=m.actuator_biasprm[:, :3].copy(),
+    )
+    d = mujoco.MjData(m)
+    k0, b0 = -float(saved["pair_solref"][0, 0]), -float(saved["pair_solref"][0, 1])
+    if k0 <= 0 or b0 <= 0:
+        raise SimulationError("calibrate_kick_contact needs the direct solref form (-k, -b) on the pairs")
+    contact_time = math.pi / math.sqrt(k0)
+    max_steps = int(20 * contact_time / m.opt.timestep) + 50
+    try:
+        m.opt.gravity[:] = 0.0
+        m.geom_contype[km.ball_geom] = 0  # no ball-floor contact: the toe-ball one alone
+        m.actuator_gainprm[:, 0] = 0.0  # servos off (zero torque)
+        m.actuator_biasprm[:, :3] = 0.0
+        d.ctrl[:] = 0.0
+
+        def measure(b):
+            m.pair_solref[:, 0] = -k0
+            m.pair_solref[:, 1] = -b
+            runs = [_kick_row_cor(km, d, q_impact, v_impact, normal, ph, max_steps) for ph in phases]
+            return float(np.mean([x[0] for x in runs])), runs
+
+        e_a, runs_a = measure(b0)
+        cor_drop = e_a
+        b_a = b0
+        best = (abs(e_a - e), b0, e_a, runs_a)
+        # more damping lowers the CoR; first guess from the linear model's slope
+        b_b = b0 * (1.0 + (e_a - e) / max(e * 0.5, 1e-3))
+        it = 1
+        while best[0] > tol and it < max_iter:
+            e_b, runs_b = measure(b_b)
+            it += 1
+            if abs(e_b - e) < best[0]:
+                best = (abs(e_b - e), b_b, e_b, runs_b)
+            if best[0] <= tol or e_b == e_a:
+                break
+            b_c = b_b + (e - e_b) * (b_b - b_a) / (e_b - e_a)
+            b_c = min(max(b_c, 0.5 * b_b), 2.0 * b_b)
+            b_a, e_a, b_b = b_b, e_b, b_c
+    finally:
+        m.opt.gravity[:] = saved["gravity"]
+        m.pair_solref[:] = saved["pair_solref"]
+        m.geom_contype[km.ball_geom] = saved["contype"]
+        m.actuator_gainprm[:, 0] = saved["gain"]
+        m.actuator_biasprm[:, :3] = saved["bias"]
+    _, b, cor, runs = best
+    out = {
+        "solref": (-k0, -b), "damping": b, "damping_drop": b0, "cor": cor, "cor_drop": cor_drop,
+        "cor_phases": [x[0] for x in runs], "v_in": runs[0][1], "v_out": runs[0][2],
+        "contact_duration": runs[0][3], "iterations": it, "target_e": float(e), "converged": best[0] <= tol,
+    }
+    _KICK_CONTACT_CACHE[key] = out
+    return dict(out)
+
+
 def _per_joint(x, nj, name, n_other):
     a = np.asarray(x, float).reshape(-1)
     if a.size == 1:
@@ -1050,6 +1249,8 @@ def simulate_kick(
     fine_distance: float | None = None,
     digital_servo: bool = False,
     switch_after_contact: bool = False,
+    kick_contact_state=None,
+    kick_normal=None,
 ) -> dict:
     """Track a planned kick with PD servos in MuJoCo and measure what the ball does.
 
@@ -1137,6 +1338,14 @@ def simulate_kick(
             damping then also acts during the sub-millisecond toe-ball contact). True:
             the PD torque is computed at each control tick (``control_dt``) and held
             in between, as a digital servo; see :func:`build_kick_model`.
+        kick_contact_state: None: the toe-ball pairs use ``contact`` (drop-test
+            calibration). A pair (q, v), the plan's configuration and pre-impact
+            velocities at the impact (q: base xyz, quat xyzw, joints; v: local base
+            twist, joints): the pairs' damping is calibrated on the kick's own contact
+            (:func:`calibrate_kick_contact`, needs ``ball_robot_solreffriction``) so
+            that its normal-row CoR is the ball's restitution; reported under
+            ``kick_contact_calibration``.
+        kick_normal: Impact normal (robot to ball) for ``kick_contact_state``.
 
     Returns:
         Report dict (see :func:`format_report` and ``docs/simulation.md``); arrays of
@@ -1171,6 +1380,12 @@ def simulate_kick(
     m.opt.noslip_iterations = int(noslip_iterations)
     m.opt.impratio = float(impratio)
     nj = len(joint_names)
+    kick_cal = None
+    if kick_contact_state is not None:
+        # toe-ball pairs calibrated on the kick's own contact (the ball's solref, from the
+        # drop test, stays on the ball-floor contact)
+        kick_cal = calibrate_kick_contact(km, kick_contact_state[0], kick_contact_state[1], kick_normal, ball.restitution)
+        m.pair_solref[:] = kick_cal["solref"]
     bq, bv = km.ball_qpos_adr, km.ball_qvel_adr
     ball_geom, floor_geom = km.ball_geom, km.floor_geom
     robot_geoms = set(int(g) for g in km.robot_geoms)
@@ -1227,6 +1442,8 @@ def simulate_kick(
     f6 = np.zeros(6)
     n_fine = n_coarse = 0
     ball_max_pen_before = 0.0
+    row_in = row_last = None
+    kick_row = None
 
     def ball_state():
         p = d.qpos[bq : bq + 3].copy()
@@ -1341,6 +1558,13 @@ def simulate_kick(
                     touching_robot = True
                     if launch is None:
                         impulse += f_world * dt
+                        if d.contact.efc_address[i] >= 0:
+                            # normal row of the first toe-ball contact (robot -> ball normal)
+                            nrm = frame[0] if g1[i] != ball_geom else -frame[0]
+                            row_last = (d.contact.pos[i].copy(), nrm.copy(), other)
+                            if row_in is None:
+                                row_in = (float(d.efc_vel[d.contact.efc_address[i]]),
+                                          -float(d.contact.dist[i]), dt)
                 elif other == floor_geom and episodes and launch is None:
                     floor_impulse_kick += f_world * dt
                 if other == floor_geom and not episodes:
@@ -1354,6 +1578,17 @@ def simulate_kick(
             if launch is None:
                 p_l, v_l, w_l = ball_state()
                 launch = {"time": float(d.time), "p": p_l, "v": v_l, "omega": w_l}
+                if row_in is not None and row_last is not None:
+                    jb, jr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+                    mujoco.mj_jac(m, d, jb, None, row_last[0], m.geom_bodyid[ball_geom])
+                    mujoco.mj_jac(m, d, jr, None, row_last[0], m.geom_bodyid[row_last[2]])
+                    v_out = float(row_last[1] @ ((jb - jr) @ d.qvel))
+                    kick_row = {
+                        "cor": -v_out / row_in[0] if row_in[0] < 0 else float("nan"),
+                        "v_in": row_in[0], "v_out": v_out,
+                        # penetration at the first active step, in steps of approach
+                        "first_step_penetration": row_in[1] / (abs(row_in[0]) * row_in[2]) if row_in[0] else float("nan"),
+                    }
         in_contact = touching_robot
         p_b, v_b, w_b = ball_state()
         rec_ball["t"].append(float(d.time))
@@ -1387,6 +1622,8 @@ def simulate_kick(
         ball=ball_arr, toe=toe_arr, robot=rob_arr,
         plan={"t": t - t[0], "q": q, "v": v, "toe": None if planned_toe is None else np.asarray(planned_toe, float)},
         joint_names=joint_names,
+        kick_contact_calibration=kick_cal,
+        kick_row_restitution=kick_row,
     )
     return report
 

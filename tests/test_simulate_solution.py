@@ -153,10 +153,11 @@ def test_closed_loop_gr001(gr001_plan, tmp_path):
 
     Every contact is on. With the defaults (toe-ball friction that sticks as the plan's impact
     law assumes, digital servos, reference switched after the contact, 1 us steps in a 0.1 ms
-    contact) this plan measured: landing error 0.12 % (0.25 mm), apex 100.1 %, toe speed
-    error 0.24 %, |v0| +0.08 %, launch direction within 0.8 mrad, upright; about 10 s
-    (docs/simulation.md, factor table). The bounds leave margin for the NLP's plan varying
-    a little with the machine.
+    contact, toe-ball pairs calibrated on the kick's own contact) this plan measured:
+    landing error 0.50 %, apex 100.6 %, toe speed error 0.06 %, |v0| +0.24 %, upright;
+    the run's normal-row CoR 0.7424 (its first step falls at the top of the 1 us phase
+    band, docs/simulation.md). The bounds leave margin for the NLP's plan varying a little
+    with the machine.
     """
     rep = simulate_solution(copy.deepcopy(gr001_plan), tmp_path)
     text = format_simulation_report(rep)
@@ -171,10 +172,61 @@ def test_closed_loop_gr001(gr001_plan, tmp_path):
     assert rep["max_base_rotation_error_deg"] < 2.0, text
     assert rep["wedging_ratio"] < 0.05, text
     assert np.linalg.norm(rep["launch_omega0"]) < 1.0, text  # no friction-made spin
+    # toe-ball pairs calibrated on the kick's own contact (phase mean = e); the run's own
+    # normal-row CoR stays within the 1 us step-phase band (0.7377-0.7425 for this contact)
+    cal = rep["kick_contact_calibration"]
+    assert cal["converged"] and abs(cal["cor"] - 0.74) <= 1e-4, cal
+    assert abs(rep["kick_contact_damping"] / rep["kick_contact_damping_drop"] - 1) < 0.02, cal
+    assert abs(rep["measured_restitution"] - 0.74) < 2e-3, text  # ball-floor: drop-test calibration
+    assert 0.735 < rep["kick_row_cor"] < 0.745, text
+    assert 0.0 < rep["kick_first_step_penetration"] <= 1.0 + 1e-6, text
     for name in ("simulation.json", "sim_ball_trajectory.png", "sim_toe_trajectory.png"):
         assert (tmp_path / name).stat().st_size > 0
     data = json.loads((tmp_path / "simulation.json").read_text())
     for key in ("landing_point", "landing_error_pct", "apex_ratio", "launch_v0", "planned_v0",
                 "toe_velocity_error_pct", "impact_time_offset", "peak_joint_speed", "peak_torque",
-                "min_zmp_margin", "upright", "measured_restitution", "wedging_ratio", "traces"):
+                "min_zmp_margin", "upright", "measured_restitution", "wedging_ratio", "traces",
+                "kick_contact_calibration", "kick_contact_damping", "kick_contact_calibration_cor",
+                "kick_row_cor", "kick_first_step_penetration"):
         assert key in data, key
+
+
+def test_kick_contact_calibration_gr001(gr001_plan):
+    """calibrate_kick_contact: the kick's own toe-ball contact (robot at the planned impact state,
+    gravity and servos off) reaches the CoR e to 1e-4, leaves the model as it was, and is cached."""
+    import mujoco
+
+    from pedi_opt.simulate_solution import _body_and_offset, _check, _sole_spec, _urdf_links_and_collisions
+    from pedi_opt.simulation import SimBall, ball_contact_solref, build_kick_model, calibrate_kick_contact
+
+    robot, plan, problem = _check(copy.deepcopy(gr001_plan), "plan")
+    links, _ = _urdf_links_and_collisions(robot.urdf_path)
+    desc = robot.description
+    toe_body, toe_pl = _body_and_offset(robot, desc.toe_frame, links)
+    ball = SimBall.from_any(problem["ball"])
+    contact = ball_contact_solref(ball.restitution, ball.mass, contact_time=1e-4, timestep=1e-6, radius=ball.radius)
+    km = build_kick_model(
+        str(robot.urdf_path), plan["joint_names"], ball=ball, contact=contact, timestep=1e-6,
+        soles=[_sole_spec(robot, desc.support_foot_frame, desc.sole, links, 0.004)],
+        toe_body=toe_body, toe_offset=tuple(toe_pl.translation), sole_ball_contact=False,
+        armature=dict(zip(plan["joint_names"], robot.armature)), ball_robot_solreffriction=(-0.0, -1e5),
+        digital_servo=True,
+    )
+    m = km.model
+    before = (m.pair_solref.copy(), m.opt.gravity.copy(), m.geom_contype.copy(), m.actuator_gainprm.copy())
+    k = plan["impact_index"]
+    normal = gr001_plan["impact"]["normal"]
+    cal = calibrate_kick_contact(km, plan["q"][k], plan["v"][k], normal, ball.restitution)
+    assert cal["converged"] and abs(cal["cor"] - ball.restitution) <= 1e-4, cal
+    assert cal["solref"][0] == pytest.approx(contact.solref[0])  # stiffness unchanged
+    # the toe approaches at the plan's speed along n; one contact of ~0.1 ms
+    v_rp = np.asarray(gr001_plan["impact"]["toe_velocity"]) @ np.asarray(normal)
+    assert abs(-cal["v_in"] / v_rp - 1) < 5e-3, cal
+    assert abs(cal["contact_duration"] - 1e-4) < 5e-6, cal
+    # single-contact CoR depends on the step phase, within a few 1e-3 of the mean
+    assert min(cal["cor_phases"]) < ball.restitution < max(cal["cor_phases"]), cal
+    assert max(cal["cor_phases"]) - min(cal["cor_phases"]) < 0.01, cal
+    for a, b in zip(before, (m.pair_solref, m.opt.gravity, m.geom_contype, m.actuator_gainprm)):
+        np.testing.assert_array_equal(a, b)
+    assert calibrate_kick_contact(km, plan["q"][k], plan["v"][k], normal, ball.restitution) == cal  # cached
+    assert mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "ball") == km.ball_geom
