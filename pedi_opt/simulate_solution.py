@@ -304,6 +304,7 @@ def simulate_solution(
     digital_servo=None,
     switch_after_contact: bool = True,
     kick_contact_calibration: bool = True,
+    contact_phase: float | None = 0.5,
 ) -> dict:
     """Simulate a planned kick in MuJoCo and compare it with the plan (paper Section X).
 
@@ -337,6 +338,10 @@ def simulate_solution(
             drop-test calibration. False: the drop-test solref everywhere. Needs the
             toe-ball pairs (``ball_robot_solreffriction``) and the plan's impact index
             and normal; skipped otherwise.
+        contact_phase: Phase lock of the toe-ball contact (penetration at its first
+            active step, in fine steps of approach; the step before is shortened) and
+            of its calibration; None: no lock (calibration averaged over 8 phases).
+            See :func:`pedi_opt.simulation.simulate_kick`.
         plots: Write the two plots (with ``outdir``).
 
     Returns:
@@ -461,6 +466,7 @@ def simulate_solution(
         impratio=impratio, ball_robot_solreffriction=ball_robot_solreffriction, ball_robot_condim=ball_robot_condim,
         fine_distance=fine_distance, digital_servo=digital_servo,
         switch_after_contact=switch_after_contact, kick_contact_state=kick_state, kick_normal=normal_imp,
+        contact_phase=contact_phase,
         floor_friction=float(problem.get("motion", {}).get("ground_friction", 1.0)),
     )
     _say(progress, f"simulated in {rep['wall_time']:.1f} s")
@@ -627,7 +633,7 @@ def format_simulation_report(report: dict) -> str:
         ("  first step's penetration / step of approach", "kick_first_step_penetration", "-"),
         ("toe-ball damping, kick calibration", "kick_contact_damping", "1/s"),
         ("  (drop-test damping)", "kick_contact_damping_drop", "1/s"),
-        ("  CoR of the calibration (phase mean)", "kick_contact_calibration_cor", "-"),
+        ("  CoR of the calibration (locked phase or phase mean)", "kick_contact_calibration_cor", "-"),
         ("max base rotation error vs plan", "max_base_rotation_error_deg", "deg"),
         ("max base tilt of the plan itself", "plan_max_tilt_deg", "deg"),
         ("planned effective mass at the toe", "planned_effective_mass", "kg"),

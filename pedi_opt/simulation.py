@@ -951,7 +951,56 @@ def _set_impact_state(km, d, q_impact, v_impact):
     mujoco.mj_forward(m, d)
 
 
-def _kick_row_cor(km, d, q_impact, v_impact, normal, phase, max_steps):
+def _contact_gap(km, d, geoms=None):
+    """Signed distance toe-ball (min over the robot geoms that can touch the ball) and the
+    closing speed along the nearest-point direction, at the current qpos / qvel."""
+    mujoco = _mujoco()
+    m = km.model
+    mujoco.mj_kinematics(m, d)
+    mujoco.mj_comPos(m, d)
+    if geoms is None:
+        geoms = [int(g) for g in m.pair_geom1] if m.npair else [int(g) for g in km.robot_geoms]
+    fromto = np.zeros(6)
+    best = (float("inf"), None, None)
+    for g in geoms:
+        dist = float(mujoco.mj_geomDistance(m, d, int(g), km.ball_geom, 0.01, fromto))
+        if dist < best[0]:
+            best = (dist, int(g), fromto.copy())
+    dist, g, ft = best
+    if g is None or not np.isfinite(dist) or dist >= 0.01:
+        return float("inf"), 0.0
+    a, b = ft[:3], ft[3:]
+    n = b - a
+    nn = np.linalg.norm(n)
+    if nn < 1e-12:
+        return dist, 0.0
+    n /= nn
+    if dist < 0:
+        n = -n
+    jb, jr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+    mujoco.mj_jac(m, d, jb, None, b, m.geom_bodyid[km.ball_geom])
+    mujoco.mj_jac(m, d, jr, None, a, m.geom_bodyid[g])
+    return dist, -float(n @ ((jb - jr) @ d.qvel))
+
+
+def _phase_lock_dt(km, d, timestep, phase):
+    """Step that makes the toe-ball contact start at a fixed step phase, or None.
+
+    With D the toe-ball gap and w the closing speed, s = D / (w dt) + phase steps are left
+    until the surfaces overlap by ``phase`` steps of approach (w dt). When s < 2 this step
+    is shortened to (s - 1) dt (s > 1) or s dt (s <= 1), so that the first step with an
+    active contact has exactly ``phase`` x w dt of penetration, whatever the approach.
+    """
+    dist, w = _contact_gap(km, d)
+    if not np.isfinite(dist) or w <= 0 or dist <= 0:
+        return None
+    s = dist / (w * timestep) + float(phase)
+    if s >= 2.0:
+        return None
+    return (s - 1.0) * timestep if s > 1.0 else s * timestep
+
+
+def _kick_row_cor(km, d, q_impact, v_impact, normal, phase, max_steps, lock_phase=None):
     """One toe-ball contact from the impact state: CoR of the contact's normal row."""
     mujoco = _mujoco()
     m = km.model
@@ -965,10 +1014,17 @@ def _kick_row_cor(km, d, q_impact, v_impact, normal, phase, max_steps):
     if vn <= 0:
         raise SimulationError(f"the toe does not approach the ball along n at the impact state (v.n = {vn:.3g} m/s)")
     # ball at rest, its surface (1 + phase) steps of approach in front of the toe
-    gap = (1.0 + phase) * vn * m.opt.timestep
+    # (phase-locked: 3 steps, the lock sets the phase)
+    dt0 = float(m.opt.timestep)
+    gap = (3.0 if lock_phase is not None else 1.0 + phase) * vn * dt0
     d.qpos[bq : bq + 3] = d.site_xpos[km.toe_site] + (r + gap) * normal
     d.qpos[bq + 3 : bq + 7] = (1.0, 0.0, 0.0, 0.0)
     d.qvel[bv : bv + 6] = 0.0
+    if lock_phase is not None:
+        dist, _ = _contact_gap(km, d)
+        if np.isfinite(dist) and dist < 2.5 * vn * dt0:
+            d.qpos[bq : bq + 3] += (3.0 * vn * dt0 - dist) * normal
+    locked = lock_phase is None
     robot_geoms = set(int(g) for g in km.robot_geoms)
     jb, jr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
 
@@ -978,7 +1034,7 @@ def _kick_row_cor(km, d, q_impact, v_impact, normal, phase, max_steps):
         return float(c[1] @ ((jb - jr) @ d.qvel))  # > 0: separating
 
     first = last = None
-    v_in = float("nan")
+    v_in = first_pen = float("nan")
     n_steps = 0
     for _ in range(max_steps):
         mujoco.mj_forward(m, d)
@@ -990,7 +1046,7 @@ def _kick_row_cor(km, d, q_impact, v_impact, normal, phase, max_steps):
                 nrm = c.frame[:3].copy()
                 if c.geom1 == km.ball_geom:
                     nrm = -nrm  # from the robot to the ball
-                cur = (c.pos.copy(), nrm, int(other))
+                cur = (c.pos.copy(), nrm, int(other), float(c.dist))
                 break
         if cur is None and first is not None:
             break
@@ -998,14 +1054,24 @@ def _kick_row_cor(km, d, q_impact, v_impact, normal, phase, max_steps):
             if first is None:
                 first = cur
                 v_in = rel_normal_velocity(cur)
+                first_pen = -float(cur[3]) / (abs(v_in) * dt0) if v_in else float("nan")
             last = cur
             n_steps += 1
+        if not locked and first is None:
+            dt1 = _phase_lock_dt(km, d, dt0, lock_phase)
+            if dt1 is not None:
+                locked = True
+                m.opt.timestep = dt1
+                mujoco.mj_step(m, d)
+                m.opt.timestep = dt0
+                continue
         mujoco.mj_step(m, d)
+    m.opt.timestep = dt0
     if first is None or last is None or n_steps >= max_steps - 1:
         raise SimulationError("kick-contact calibration: the toe-ball contact did not start or did not end")
     mujoco.mj_forward(m, d)
     v_out = rel_normal_velocity(last)
-    return -v_out / v_in, v_in, v_out, n_steps * m.opt.timestep
+    return -v_out / v_in, v_in, v_out, n_steps * m.opt.timestep, first_pen
 
 
 def calibrate_kick_contact(
@@ -1017,6 +1083,7 @@ def calibrate_kick_contact(
     tol: float = 1e-4,
     phases=tuple((k + 0.5) / 8 for k in range(8)),
     max_iter: int = 12,
+    lock_phase: float | None = None,
 ) -> dict:
     """Damping of the toe-ball contact pairs for which the kick itself has the CoR ``e``.
 
@@ -1033,6 +1100,12 @@ def calibrate_kick_contact(
     the pairs' damping b of solref (-k, -b) is found by a secant iteration on it
     (stiffness k unchanged) to ``tol``. Results are cached on the model's parameters
     and the state. The model is restored on return (the caller sets the pairs' solref).
+
+    ``lock_phase`` (penetration at the first active step, in steps of approach, e.g. 0.5):
+    the contact is phase-locked as in :func:`simulate_kick` with ``contact_phase`` (the
+    step before the contact is shortened, :func:`_phase_lock_dt`) and measured at that
+    single phase instead of the ``phases`` mean, so calibration and run have the same
+    first step by construction.
 
     Returns:
         dict with ``solref`` (the pairs' new (-k, -b)), ``damping`` b, ``damping_drop``
@@ -1051,7 +1124,9 @@ def calibrate_kick_contact(
     v_impact = np.asarray(v_impact, float).reshape(-1)
     normal = np.asarray(normal, float).reshape(3)
     normal = normal / np.linalg.norm(normal)
-    key = _kick_contact_key(km, q_impact, v_impact, normal, float(e), phases, tol)
+    if lock_phase is not None:
+        phases = (float(lock_phase),)
+    key = _kick_contact_key(km, q_impact, v_impact, normal, float(e), list(phases) + [-1.0 if lock_phase is None else 1.0], tol)
     if key in _KICK_CONTACT_CACHE:
         return dict(_KICK_CONTACT_CACHE[key])
     saved = dict(
@@ -1074,7 +1149,7 @@ def calibrate_kick_contact(
         def measure(b):
             m.pair_solref[:, 0] = -k0
             m.pair_solref[:, 1] = -b
-            runs = [_kick_row_cor(km, d, q_impact, v_impact, normal, ph, max_steps) for ph in phases]
+            runs = [_kick_row_cor(km, d, q_impact, v_impact, normal, ph, max_steps, lock_phase) for ph in phases]
             return float(np.mean([x[0] for x in runs])), runs
 
         e_a, runs_a = measure(b0)
@@ -1105,6 +1180,7 @@ def calibrate_kick_contact(
         "solref": (-k0, -b), "damping": b, "damping_drop": b0, "cor": cor, "cor_drop": cor_drop,
         "cor_phases": [x[0] for x in runs], "v_in": runs[0][1], "v_out": runs[0][2],
         "contact_duration": runs[0][3], "iterations": it, "target_e": float(e), "converged": best[0] <= tol,
+        "first_step_penetration": [x[4] for x in runs], "lock_phase": lock_phase,
     }
     _KICK_CONTACT_CACHE[key] = out
     return dict(out)
@@ -1251,6 +1327,7 @@ def simulate_kick(
     switch_after_contact: bool = False,
     kick_contact_state=None,
     kick_normal=None,
+    contact_phase: float | None = 0.5,
 ) -> dict:
     """Track a planned kick with PD servos in MuJoCo and measure what the ball does.
 
@@ -1346,6 +1423,12 @@ def simulate_kick(
             that its normal-row CoR is the ball's restitution; reported under
             ``kick_contact_calibration``.
         kick_normal: Impact normal (robot to ball) for ``kick_contact_state``.
+        contact_phase: None: the first toe-ball contact starts wherever the step grid
+            puts it. A fraction of a step (default 0.5): phase lock, the single fine
+            step before the toe reaches the ball is shortened (:func:`_phase_lock_dt`)
+            so that the first active step has exactly ``contact_phase`` steps of
+            approach of penetration; the kick-contact calibration is then done at that
+            same phase (``calibrate_kick_contact(lock_phase=contact_phase)``).
 
     Returns:
         Report dict (see :func:`format_report` and ``docs/simulation.md``); arrays of
@@ -1384,7 +1467,8 @@ def simulate_kick(
     if kick_contact_state is not None:
         # toe-ball pairs calibrated on the kick's own contact (the ball's solref, from the
         # drop test, stays on the ball-floor contact)
-        kick_cal = calibrate_kick_contact(km, kick_contact_state[0], kick_contact_state[1], kick_normal, ball.restitution)
+        kick_cal = calibrate_kick_contact(km, kick_contact_state[0], kick_contact_state[1], kick_normal, ball.restitution,
+                                          lock_phase=contact_phase)
         m.pair_solref[:] = kick_cal["solref"]
     bq, bv = km.ball_qpos_adr, km.ball_qvel_adr
     ball_geom, floor_geom = km.ball_geom, km.floor_geom
@@ -1444,6 +1528,7 @@ def simulate_kick(
     ball_max_pen_before = 0.0
     row_in = row_last = None
     kick_row = None
+    phase_locked = False
 
     def ball_state():
         p = d.qpos[bq : bq + 3].copy()
@@ -1536,6 +1621,13 @@ def simulate_kick(
             m.geom_solref[ball_geom] = safe_solref
             if fine_pair_solref is not None:
                 m.pair_solref[:] = safe_solref
+        if (contact_phase is not None and not phase_locked and launch is None and not in_contact and fine
+                and m.opt.timestep == timestep and km.toe_site >= 0
+                and np.linalg.norm(d.site_xpos[km.toe_site] - d.qpos[bq : bq + 3]) - ball.radius < 2e-3):
+            dt1 = _phase_lock_dt(km, d, timestep, contact_phase)
+            if dt1 is not None:
+                m.opt.timestep = dt1
+                phase_locked = True
         dt = m.opt.timestep
         p_prev, v_prev, _ = ball_state()
         prev_toe = toe_state() if (fine and km.toe_site >= 0) else prev_toe

@@ -154,32 +154,35 @@ def test_closed_loop_gr001(gr001_plan, tmp_path):
     Every contact is on. With the defaults (toe-ball friction that sticks as the plan's impact
     law assumes, digital servos, reference switched after the contact, 1 us steps in a 0.1 ms
     contact, toe-ball pairs calibrated on the kick's own contact) this plan measured:
-    landing error 0.50 %, apex 100.6 %, toe speed error 0.06 %, |v0| +0.24 %, upright;
-    the run's normal-row CoR 0.7424 (its first step falls at the top of the 1 us phase
-    band, docs/simulation.md). The bounds leave margin for the NLP's plan varying a little
-    with the machine.
+    landing error 0.25 %, apex 100.3 %, toe speed error 0.06 %, |v0| +0.11 %, upright;
+    the toe-ball contact phase-locked (first active step at 0.5 step of approach of
+    penetration, calibration at the same phase): the run's normal-row CoR 0.73996
+    (unlocked: 0.7424, the top of the 1 us phase band; docs/simulation.md). The bounds
+    leave margin for the NLP's plan varying a little with the machine.
     """
     rep = simulate_solution(copy.deepcopy(gr001_plan), tmp_path)
     text = format_simulation_report(rep)
     assert "landing error" in text
     assert rep["landed"], text
-    assert rep["landing_error_pct"] < 1.0, text
+    assert rep["landing_error_pct"] < 0.5, text
     assert abs(rep["apex_ratio"] - 1.0) < 0.03, text
     assert rep["toe_velocity_error_pct"] < 1.0, text
-    assert rep["v0_error_pct"] < 1.0, text
+    assert rep["v0_error_pct"] < 0.5, text
     assert abs(rep["impact_time_offset"]) < 1e-3, text
     assert rep["upright"], text
     assert rep["max_base_rotation_error_deg"] < 2.0, text
     assert rep["wedging_ratio"] < 0.05, text
     assert np.linalg.norm(rep["launch_omega0"]) < 1.0, text  # no friction-made spin
-    # toe-ball pairs calibrated on the kick's own contact (phase mean = e); the run's own
-    # normal-row CoR stays within the 1 us step-phase band (0.7377-0.7425 for this contact)
+    # toe-ball pairs calibrated on the kick's own contact at the locked phase (0.5); the run's
+    # contact starts at that phase, so its normal-row CoR is e (unlocked it roamed the 1 us
+    # step-phase band 0.7377-0.7425 of this contact)
     cal = rep["kick_contact_calibration"]
     assert cal["converged"] and abs(cal["cor"] - 0.74) <= 1e-4, cal
+    assert cal["lock_phase"] == 0.5 and abs(cal["first_step_penetration"][0] - 0.5) < 1e-3, cal
     assert abs(rep["kick_contact_damping"] / rep["kick_contact_damping_drop"] - 1) < 0.02, cal
     assert abs(rep["measured_restitution"] - 0.74) < 2e-3, text  # ball-floor: drop-test calibration
-    assert 0.735 < rep["kick_row_cor"] < 0.745, text
-    assert 0.0 < rep["kick_first_step_penetration"] <= 1.0 + 1e-6, text
+    assert abs(rep["kick_first_step_penetration"] - 0.5) < 1e-3, text
+    assert abs(rep["kick_row_cor"] - 0.74) < 1e-3, text
     for name in ("simulation.json", "sim_ball_trajectory.png", "sim_toe_trajectory.png"):
         assert (tmp_path / name).stat().st_size > 0
     data = json.loads((tmp_path / "simulation.json").read_text())
@@ -229,4 +232,15 @@ def test_kick_contact_calibration_gr001(gr001_plan):
     for a, b in zip(before, (m.pair_solref, m.opt.gravity, m.geom_contype, m.actuator_gainprm)):
         np.testing.assert_array_equal(a, b)
     assert calibrate_kick_contact(km, plan["q"][k], plan["v"][k], normal, ball.restitution) == cal  # cached
+    # phase-locked: one contact whose first active step has exactly the chosen penetration;
+    # its damping lies between the phase band's ends, and the model is restored as well
+    locked = calibrate_kick_contact(km, plan["q"][k], plan["v"][k], normal, ball.restitution, lock_phase=0.5)
+    assert locked["converged"] and abs(locked["cor"] - ball.restitution) <= 1e-4, locked
+    assert len(locked["cor_phases"]) == 1 and abs(locked["first_step_penetration"][0] - 0.5) < 1e-3, locked
+    assert abs(locked["contact_duration"] - 1e-4) < 5e-6, locked
+    assert abs(locked["damping"] / cal["damping"] - 1) < 0.02, (locked, cal)
+    assert locked != cal
+    for a, b in zip(before, (m.pair_solref, m.opt.gravity, m.geom_contype, m.actuator_gainprm)):
+        np.testing.assert_array_equal(a, b)
+    assert m.opt.timestep == 1e-6
     assert mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "ball") == km.ball_geom
