@@ -231,14 +231,23 @@ def load_problem(path: str | Path) -> KickProblem:
         ProblemFileError: missing or unreadable file, YAML syntax error, or invalid field.
     """
     path = Path(path)
+    return problem_from_dict(read_yaml(path, "problem"), source=str(path))
+
+
+def read_yaml(path: str | Path, kind: str = "problem") -> Any:
+    """The parsed YAML of a ``kind`` file (problem, sweep ...).
+
+    Raises:
+        ProblemFileError: one line: missing or unreadable file, or a YAML syntax error with its line.
+    """
+    path = Path(path)
     if not path.is_file():
-        raise ProblemFileError(f"{path}: no such problem file")
+        raise ProblemFileError(f"{path}: no such {kind} file")
     try:
-        data = yaml.safe_load(path.read_text())
+        return yaml.safe_load(path.read_text())
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         raise ProblemFileError(f"{path}: not valid YAML{where}: {getattr(err, 'problem', err)}") from None
     except (OSError, UnicodeDecodeError) as err:
         raise ProblemFileError(f"{path}: cannot be read: {err}") from None
-    return problem_from_dict(data, source=str(path))

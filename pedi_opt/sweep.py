@@ -38,11 +38,10 @@ from pathlib import Path
 from typing import Any, Literal, Optional, Union
 
 import numpy as np
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from .exceptions import PediOptError, ProblemFileError, UnreachableTarget
-from .problem import KickProblem, format_validation_error, load_problem, problem_from_dict
+from .problem import KickProblem, format_validation_error, load_problem, problem_from_dict, read_yaml
 from .sweep_store import SweepStore
 
 __all__ = ["SweepSpec", "Case", "load_sweep", "expand_cases", "warm_start_parents", "solve_case", "run_sweep",
@@ -185,14 +184,7 @@ def load_sweep(path: str | Path) -> LoadedSweep:
         ProblemFileError: one line naming the file and the field that is wrong.
     """
     path = Path(path)
-    if not path.is_file():
-        raise ProblemFileError(f"{path}: no such sweep file")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as err:
-        mark = getattr(err, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        raise ProblemFileError(f"{path}: not valid YAML{where}: {getattr(err, 'problem', err)}") from None
+    data = read_yaml(path, "sweep")
     if not isinstance(data, dict):
         raise ProblemFileError(f"{path}: the file must hold a mapping of fields")
     try:
