@@ -228,7 +228,7 @@ def _cmd_sweep(args) -> int:
             print(f"sweep {sweep.spec.name}: {len(sweep.cases)} cases -> {outdir} ({executor.describe()})",
                   file=sys.stderr)
         res = run_sweep(sweep, outdir, executor, resume=args.resume, progress=not args.quiet,
-                        simulate=args.simulate or None)
+                        simulate=args.simulate or None, limit=args.limit)
     except KeyboardInterrupt:
         print(f"pedi-opt: sweep interrupted; finished cases are kept in {outdir / 'results.jsonl'} "
               "(--resume finishes the rest)", file=sys.stderr)

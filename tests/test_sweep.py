@@ -373,3 +373,13 @@ def test_plots_with_several_approach_angles_and_statuses(tmp_path):
         # straight ahead (direction 0): goals at 0.1 and 0.2 m solved, 0.3 m not
         ahead = [r for r in rows if r["approach_angle"] == ang and abs(r["direction"]) < 1e-9]
         assert ahead and ahead[0]["max_distance"] == pytest.approx(0.2)
+
+
+def test_cli_limit_stops_after_n_new_cases(tmp_path):
+    out = tmp_path / "out"
+    base = [sys.executable, "-m", "pedi_opt.cli", "sweep", str(DATA / "sweep_tiny.yaml"), "-o", str(out), "-q",
+            "--no-plots", "--workers", "1"]
+    r = subprocess.run(base + ["--limit", "1"], capture_output=True, text=True, env=ENV)
+    assert r.returncode == 1, r.stderr  # 1: the sweep is not complete
+    assert [x["index"] for x in read_results(out / "results.jsonl")] == [0]  # the root of the warm-start tree
+    assert "cases: 1 of 5 finished" in r.stdout
