@@ -489,7 +489,10 @@ def simulate_solution(
     _posture_vs_plan(rep, t_r, q_r)
     rep["kick_restitution"] = _kick_restitution(rep, normal)
     cal = rep.get("kick_contact_calibration")
-    if cal:
+    if cal and "failed" in cal:
+        rep["kick_contact_calibration_failed"] = cal["failed"]
+        _say(progress, f"warning: {cal['failed']}; the toe-ball contact keeps the drop-test damping")
+    elif cal:
         rep["kick_contact_damping"] = cal["damping"]
         rep["kick_contact_damping_drop"] = cal["damping_drop"]
         rep["kick_contact_calibration_cor"] = cal["cor"]

@@ -1467,9 +1467,12 @@ def simulate_kick(
     if kick_contact_state is not None:
         # toe-ball pairs calibrated on the kick's own contact (the ball's solref, from the
         # drop test, stays on the ball-floor contact)
-        kick_cal = calibrate_kick_contact(km, kick_contact_state[0], kick_contact_state[1], kick_normal, ball.restitution,
-                                          lock_phase=contact_phase)
-        m.pair_solref[:] = kick_cal["solref"]
+        try:
+            kick_cal = calibrate_kick_contact(km, kick_contact_state[0], kick_contact_state[1], kick_normal,
+                                              ball.restitution, lock_phase=contact_phase)
+            m.pair_solref[:] = kick_cal["solref"]
+        except SimulationError as err:  # e.g. the foot's mesh meets the ball away from the toe: keep the drop test
+            kick_cal = {"failed": str(err)}
     bq, bv = km.ball_qpos_adr, km.ball_qvel_adr
     ball_geom, floor_geom = km.ball_geom, km.floor_geom
     robot_geoms = set(int(g) for g in km.robot_geoms)
