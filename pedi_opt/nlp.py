@@ -219,7 +219,7 @@ class KickNLP:
         # sub-millisecond contact, so they are free during the impact (full model's mass matrix, eqs 27-28).
         self.crobot_full = CasadiRobot(robot.model, np.asarray(robot.model.armature, float))
         self.impact_v_index = np.r_[np.arange(6), self.full_v_index].astype(int)
-        nj, nv = self.model.nv - 6, self.model.nv
+        nj = self.model.nv - 6
         self.nj = nj
         qj_stand = self.q_stand_full[self.full_q_index]
         self.qj_stand = qj_stand
