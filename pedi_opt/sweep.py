@@ -410,7 +410,7 @@ def solve_case(payload: dict) -> tuple[dict, Optional[dict]]:
         if warm_used and not sol.status.success and payload.get("retry_cold"):
             cold, _ = _solve(problem, None)
             rec["retried_cold"] = True
-            if _rank(_figures(problem, cold)["status"]) > _rank(_figures(problem, sol)["status"]):
+            if _rank(_status_of(cold)) > _rank(_status_of(sol)):
                 sol, its = cold, sol.status.iterations
             else:
                 its = cold.status.iterations
@@ -455,11 +455,18 @@ def _solve(problem: KickProblem, warm: Optional[dict], progress: bool = False):
     return sol, bool(warm) and bool(sol.status.extra.get("warm_start_fit"))
 
 
+def _status_of(sol) -> str:
+    """success / infeasible / failed of a solve (see :data:`INFEASIBLE_CODES`)."""
+    if sol.status.success:
+        return "success"
+    return "infeasible" if sol.status.code.value in INFEASIBLE_CODES else "failed"
+
+
 def _figures(problem: KickProblem, sol) -> dict:
     st = sol.status
     ex = st.extra
     code = st.code.value
-    status = "success" if st.success else ("infeasible" if code in INFEASIBLE_CODES else "failed")
+    status = _status_of(sol)
     travel = float(np.hypot(*(np.asarray(problem.goal.position[:2]) - np.asarray(problem.ball.position[:2]))))
     toe = sol.impact_robot.get("toe_velocity")
     landing = ex.get("landing_error")
@@ -736,16 +743,14 @@ def run_sweep(sweep: LoadedSweep, outdir: str | Path, executor=None, resume: boo
                 done[idx] = rec
                 new += 1
                 _tick(bar, rec)
+        desc = executor.describe()
     except BaseException:  # interrupted (Ctrl-C, SIGTERM): stop the running cases, keep the table
+        executor.close(kill=True)
+        raise
+    finally:
         store.close()
         if bar is not None:
             bar.close()
-        executor.close(kill=True)
-        raise
-    store.close()
-    if bar is not None:
-        bar.close()
-    desc = executor.describe()
     if own:
         executor.close()
     return SweepResult(Path(outdir), store.records(), new, time.perf_counter() - t_start, desc)
@@ -887,7 +892,7 @@ def atlas_lookup(outdir: str | Path, problem: KickProblem) -> tuple[Optional[dic
     best, best_d = None, math.inf
     spans = {}
     for a in axes:
-        pts = a["values"] if a.get("values") is not None else RangeSpec(**a["range"]).values()
+        pts = AxisSpec.model_validate(a).points()
         spans[a["field"]] = (max(pts) - min(pts)) if all(not isinstance(v, str) for v in pts) else None
     for r in recs:
         d2 = 0.0
