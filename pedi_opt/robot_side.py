@@ -19,7 +19,7 @@ from .nlp import GAMMA_SUCCESS, KickNLP, rpy_matrix
 from .problem import KickProblem
 from .robot import RobotModel, load_robot
 from .robot_impact import effective_mass, toe_velocity, velocity_jump
-from .solution import KickSolution, KickStatus, SolveStatus
+from .solution import KickSolution, KickStatus, MotionSplines, SolveStatus
 
 __all__ = ["impact_state", "rest_configuration", "solve_robot_side"]
 
@@ -225,6 +225,7 @@ def _nlp_once(problem, sol, robot, q_ik, warm_start, t0, progress, ball, impact)
     sol.ball = _launch_from_v0(sol.ball, v["v0"])
     sol.nlp_state = {"layout": nlp.layout(), "x": res.x.tolist(), "lam_g": res.lam_g.tolist(),
                      "cost_scale": nlp.cost_scale}
+    sol.splines = MotionSplines.from_nlp(nlp, v)  # the motion itself, for KickSolution.sample(t)
     violations = nlp.violations()
     out = _finish(sol, robot, problem, traj, "nlp", res.iterations, t0, res.success, res.return_status,
                   v["v0"], res.gamma, max(violations.values()))

@@ -19,7 +19,7 @@ from .ballistics import BallLaunch
 from .exceptions import ProblemFileError
 from .impact_point import ImpactSolution
 
-__all__ = ["KickSolution", "KickStatus", "SolveStatus", "read_solution_json", "write_json_atomic"]
+__all__ = ["KickSolution", "KickStatus", "MotionSplines", "SolveStatus", "read_solution_json", "write_json_atomic"]
 
 
 class KickStatus(str, enum.Enum):
@@ -71,6 +71,54 @@ class SolveStatus:
 
 
 @dataclass
+class MotionSplines:
+    """The planned joint motion exactly as the NLP chose it: one clamped uniform B-spline per phase.
+
+    A phase of duration :math:`\tau` is :math:`q_j(t) = \sum_i c_i B_i(t/\tau)` (paper Section VII-A,
+    basis in :mod:`pedi_opt.splines`); the kick phase runs over :math:`t \in [0, \tau_{kick}]` and ends
+    at the impact, the recovery over :math:`[\tau_{kick}, \tau_{kick} + \tau_{rec}]`. The other joints
+    stay in the standing posture and the floating base follows from the support foot held still.
+    Written under ``motion_splines`` in solution.json.
+
+    Attributes:
+        joint_names: The moving joints, one spline column each (the NLP's active joints).
+        kick: Control points of the kick phase [rad]. Shape (n_ctrl, len(joint_names)).
+        recovery: Control points of the recovery phase [rad]. Shape (n_ctrl, len(joint_names)).
+        kick_duration: :math:`\tau_{kick}` [s]; the impact is at this time.
+        recovery_duration: :math:`\tau_{rec}` [s].
+        degree: Spline degree (3: cubic).
+    """
+
+    joint_names: list[str]
+    kick: np.ndarray
+    recovery: np.ndarray
+    kick_duration: float
+    recovery_duration: float
+    degree: int = 3
+
+    @classmethod
+    def from_nlp(cls, nlp, values: dict) -> "MotionSplines":
+        """The splines of a solved :class:`~pedi_opt.nlp.KickNLP` (``values``: ``NLPResult.values``)."""
+        return cls(list(nlp.active), np.array(values["C_kick"], float), np.array(values["C_rec"], float),
+                   float(values["T_kick"]), float(values["T_rec"]), int(nlp.basis.degree))
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "MotionSplines":
+        return cls(list(d["joint_names"]), np.array(d["kick"], float), np.array(d["recovery"], float),
+                   float(d["kick_duration"]), float(d["recovery_duration"]), int(d["degree"]))
+
+    def to_dict(self) -> dict:
+        return {"joint_names": list(self.joint_names), "degree": self.degree,
+                "kick_duration": self.kick_duration, "recovery_duration": self.recovery_duration,
+                "kick": self.kick.tolist(), "recovery": self.recovery.tolist()}
+
+    @property
+    def duration(self) -> float:
+        """Whole motion, kick and recovery [s]."""
+        return self.kick_duration + self.recovery_duration
+
+
+@dataclass
 class KickSolution:
     """Everything a solve produced.
 
@@ -83,6 +131,8 @@ class KickSolution:
         impact_robot: Robot-side impact fields merged into ``impact`` (toe velocity ...).
         trajectory: Whole-kick trajectory (dict of arrays), or None.
         problem: The validated problem as a plain dict, for reproducibility.
+        nlp_state: The NLP's decision vector, multipliers and layout (for warm starts), or None.
+        splines: The motion's B-spline control points and phase durations (``method: nlp``), or None.
     """
 
     problem_name: str
@@ -94,16 +144,20 @@ class KickSolution:
     trajectory: Optional[dict] = None
     problem: Optional[dict] = None
     nlp_state: Optional[dict] = None
+    splines: Optional[MotionSplines] = None
 
     def to_dict(self) -> dict:
         """The nested plain-JSON form of solution.json."""
         impact = self.impact.to_dict()
+        impact["ball_side_solve"] = {"success": self.impact.success, "message": self.impact.message,
+                                     "iterations": self.impact.iterations,
+                                     "ipopt_status": self.impact.ipopt_status}
         impact.update(self.impact_robot)
         out = {
             "pedi_opt_version": _version(),
             "problem_name": self.problem_name,
             "status": self.status.to_dict(),
-            "ball": self.ball.to_dict(),
+            "ball": {**self.ball.to_dict(), "gravity": self.ball.gravity},
             "impact": impact,
         }
         if self.robot is not None:
@@ -114,7 +168,108 @@ class KickSolution:
             out["problem"] = self.problem
         if self.nlp_state is not None:
             out["nlp_state"] = self.nlp_state
+        if self.splines is not None:
+            out["motion_splines"] = self.splines.to_dict()
         return _plain(out)
+
+    @classmethod
+    def from_dict(cls, d: dict, source: str = "<dict>") -> "KickSolution":
+        """The solution a ``solution.json`` dict describes (the inverse of :meth:`to_dict`).
+
+        Raises:
+            ProblemFileError: one line naming ``source`` and the missing or malformed field.
+        """
+        return _solution_from_dict(d, source)
+
+    @classmethod
+    def from_json(cls, path: str | Path) -> "KickSolution":
+        """Read a solution.json written by ``pedi-opt solve`` or :func:`pedi_opt.solve` + ``to_json``.
+
+        Raises:
+            ProblemFileError: one line: missing file, not JSON, or a field missing or malformed.
+        """
+        return _solution_from_dict(read_solution_json(path), str(path))
+
+    def to_json(self, path: str | Path) -> Path:
+        """Write solution.json (atomically: a crash never leaves half a file) and return its path."""
+        path = Path(path)
+        write_json_atomic(path, self.to_dict())
+        return path
+
+    def sample(self, t):
+        """The planned state at time ``t`` [s] after the start of the motion, from the B-splines.
+
+        Evaluates the motion's spline control points (:attr:`splines`, not the stored trajectory
+        samples) at any ``t`` in ``[0, kick_duration + recovery_duration]``; the impact is at
+        ``t = kick_duration`` (the state there is the pre-impact one). ``t`` a scalar gives one
+        :class:`~pedi_opt.sampling.KickSample`; an array gives one with a leading time axis.
+
+        Returns:
+            :class:`~pedi_opt.sampling.KickSample`: ``q``, ``v``, ``a`` (full model, Pinocchio
+            convention), ``toe`` position and velocity, ``zmp``, and the ball's position, velocity
+            and angular velocity.
+
+        Raises:
+            PediOptError: the solution has no splines (ball-only, ``impact`` or ``sequential``
+                solve) or ``t`` is outside the motion.
+        """
+        if getattr(self, "_sampler", None) is None:
+            from .sampling import KickSampler  # noqa: PLC0415 (loads Pinocchio and the robot)
+
+            self._sampler = KickSampler.from_solution(self)
+        return self._sampler(t)
+
+
+_STATUS_KEYS = ("success", "code", "message", "method", "iterations", "solve_time_s")
+_IMPACT_KEYS = ("impulse", "normal", "point", "phi0", "theta0", "normal_impulse", "tangential_impulse",
+                "friction_ratio", "gamma", "spin_residuals", "omega_achieved")
+_BALL_KEYS = ("v0", "omega0", "flight_time", "launch_angle", "heading", "speed", "start", "goal", "approach_angle")
+_TRAJECTORY_LISTS = ("joint_names", "active_joints")
+
+
+def _solution_from_dict(d: dict, source: str) -> KickSolution:
+    def need(block: str, keys) -> dict:
+        sub = d.get(block)
+        if not isinstance(sub, dict):
+            raise ProblemFileError(f"{source}: field '{block}' missing or not a mapping")
+        for k in keys:
+            if k not in sub:
+                raise ProblemFileError(f"{source}: field '{block}.{k}' missing")
+        return sub
+
+    vec = lambda x: np.array(x, float)  # noqa: E731
+    st, im, b = need("status", _STATUS_KEYS), need("impact", _IMPACT_KEYS), need("ball", _BALL_KEYS)
+    if "problem_name" not in d:
+        raise ProblemFileError(f"{source}: field 'problem_name' missing")
+    try:
+        code = KickStatus(st["code"])
+    except ValueError:
+        raise ProblemFileError(f"{source}: field 'status.code': unknown code {st['code']!r}") from None
+    status = SolveStatus(bool(st["success"]), code, st["message"], st["method"], int(st["iterations"]),
+                         float(st["solve_time_s"]), {k: v for k, v in st.items() if k not in _STATUS_KEYS})
+    gravity = b.get("gravity", (d.get("problem") or {}).get("gravity", 9.81))
+    ball = BallLaunch(vec(b["v0"]), vec(b["omega0"]), float(b["flight_time"]), float(b["launch_angle"]),
+                      float(b["heading"]), float(b["speed"]), vec(b["start"]), vec(b["goal"]),
+                      float(b["approach_angle"]), float(gravity))
+    solve = im.get("ball_side_solve") or {}
+    impact = ImpactSolution(vec(im["impulse"]), float(im["phi0"]), float(im["theta0"]), vec(im["normal"]),
+                            vec(im["point"]), float(im["normal_impulse"]), vec(im["tangential_impulse"]),
+                            float(im["friction_ratio"]), float(im["gamma"]), vec(im["spin_residuals"]),
+                            vec(im["omega_achieved"]), bool(solve.get("success", st["success"])),
+                            str(solve.get("message", "")), int(solve.get("iterations", 0)),
+                            str(solve.get("ipopt_status", "")))
+    impact_robot = {k: v for k, v in im.items() if k not in _IMPACT_KEYS and k != "ball_side_solve"}
+    traj = d.get("trajectory")
+    if traj is not None:
+        traj = {k: (v if k in _TRAJECTORY_LISTS or not isinstance(v, list) else
+                    (None if v is None else np.array(v, float))) for k, v in traj.items()}
+    splines = d.get("motion_splines")
+    try:
+        splines = None if splines is None else MotionSplines.from_dict(splines)
+    except (KeyError, TypeError, ValueError) as err:
+        raise ProblemFileError(f"{source}: field 'motion_splines' malformed ({err})") from None
+    return KickSolution(d["problem_name"], ball, impact, status, robot=d.get("robot"), impact_robot=impact_robot,
+                        trajectory=traj, problem=d.get("problem"), nlp_state=d.get("nlp_state"), splines=splines)
 
 
 def _version() -> str:
