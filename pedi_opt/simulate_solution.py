@@ -22,14 +22,17 @@ from __future__ import annotations
 import math
 import sys
 import time
-from dataclasses import asdict, is_dataclass
+from dataclasses import asdict, dataclass, is_dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .exceptions import PediOptError, ProblemFileError
 
-__all__ = ["DEFAULT_GAINS", "format_simulation_report", "simulate_solution", "solution_feedforward"]
+__all__ = [
+    "DEFAULT_GAINS", "Perturbation", "TrialSpread", "format_simulation_report", "run_trials", "simulate_solution",
+    "solution_feedforward", "verdict",
+]
 
 #: Default servo gains per robot name: (kp [N m/rad], kd [N m s/rad], coarse timestep [s]).
 #: GR-001's servos give at most 0.637 N m, so the paper's 8000/500 would only switch
@@ -273,7 +276,118 @@ def _sole_spec(robot, frame, rect, links, thickness):
     return SoleSpec(body=body, length=rect.length, width=rect.width, offset=(cx, cy), thickness=thickness)
 
 
+# --------------------------------------------------------------------------- perturbations
+@dataclass(frozen=True)
+class Perturbation:
+    """One trial's departures from the nominal physics (the plan and controller unchanged).
+
+    Attributes:
+        restitution: Ball CoR e (foot-ball and floor-ball) [-]; None: the problem's.
+        ball_friction: Ball friction mu_s; None: the problem's.
+        floor_friction: Floor friction; None: the problem's ``motion.ground_friction``.
+        ball_mass: Ball mass [kg]; None: the problem's.
+        body_mass_scale: Factor on each robot body's mass and inertia (MuJoCo body order);
+            None: 1.
+        gain_scale: Factor on each joint's kp and kd (model joint order); None: 1.
+        servo_delay_ticks: Control ticks between a servo command and its application.
+    """
+
+    restitution: float | None = None
+    ball_friction: float | None = None
+    floor_friction: float | None = None
+    ball_mass: float | None = None
+    body_mass_scale: tuple | None = None
+    gain_scale: tuple | None = None
+    servo_delay_ticks: int = 0
+
+
+@dataclass(frozen=True)
+class TrialSpread:
+    """How much the robustness trials perturb (``pedi-opt simulate --trials N``).
+
+    Each trial draws, independently: e + N(0, sigma_e) (clipped to [0.05, 0.98]); mu_s and
+    the floor friction times exp(N(0, sigma_mu)); the ball mass and every robot body's mass
+    and inertia times exp(N(0, sigma_mass)); every joint's kp and kd times
+    exp(N(0, sigma_gain)) (one factor per joint); a servo delay of 0 .. delay_ticks
+    control ticks (uniform).
+
+    Attributes:
+        sigma_e: Standard deviation of the restitution [-].
+        sigma_mu: Log-standard deviation of the friction coefficients [-].
+        sigma_mass: Log-standard deviation of the masses [-].
+        sigma_gain: Log-standard deviation of the servo gains [-].
+        delay_ticks: Largest servo delay [control ticks].
+    """
+
+    sigma_e: float = 0.02
+    sigma_mu: float = 0.1
+    sigma_mass: float = 0.05
+    sigma_gain: float = 0.1
+    delay_ticks: int = 1
+
+    def draw(self, rng, e, mu_s, mu_floor, ball_mass, n_bodies, n_joints) -> Perturbation:
+        """One random :class:`Perturbation` around the nominal values."""
+        lognormal = lambda sigma, n=None: np.exp(rng.normal(0.0, sigma, n))  # noqa: E731
+        return Perturbation(
+            restitution=float(np.clip(e + rng.normal(0.0, self.sigma_e), 0.05, 0.98)),
+            ball_friction=float(mu_s * lognormal(self.sigma_mu)),
+            floor_friction=float(mu_floor * lognormal(self.sigma_mu)),
+            ball_mass=float(ball_mass * lognormal(self.sigma_mass)),
+            body_mass_scale=tuple(lognormal(self.sigma_mass, n_bodies)),
+            gain_scale=tuple(lognormal(self.sigma_gain, n_joints)),
+            servo_delay_ticks=int(rng.integers(0, self.delay_ticks + 1)),
+        )
+
+
 # --------------------------------------------------------------------------- main entry
+def _settle_and_resample(plan, robot, control_dt, settle, feedforward):
+    """The plan on the control grid with ``settle`` s of the resting first state before it,
+    the feed-forward torques and the planned toe path."""
+    import pinocchio as pin  # noqa: PLC0415
+
+    t_r, q_r, v_r, a_r = _resample(plan, control_dt)
+    tau_ff = solution_feedforward(robot, q_r, v_r, a_r) if feedforward else None
+    if settle > 0:
+        # hold the (resting) initial state so the floor contacts settle before the plan starts
+        ns = int(round(settle / control_dt))
+        t_r = np.concatenate([t_r[0] - control_dt * np.arange(ns, 0, -1), t_r])
+        q_r = np.vstack([np.repeat(q_r[:1], ns, axis=0), q_r])
+        v_r = np.vstack([np.zeros((ns, v_r.shape[1])), v_r])
+        a_r = np.vstack([np.zeros((ns, a_r.shape[1])), a_r])
+        if tau_ff is not None:
+            tau_ff = np.vstack([np.repeat(tau_ff[:1], ns, axis=0), tau_ff])
+    data = robot.model.createData()
+    planned_toe = np.zeros((len(q_r), 3))
+    for i, qi in enumerate(q_r):
+        pin.forwardKinematics(robot.model, data, qi)
+        planned_toe[i] = pin.updateFramePlacement(robot.model, data, robot.toe_frame_id).translation
+    return t_r, q_r, v_r, tau_ff, planned_toe
+
+
+def verdict(rep: dict, tolerance_pct: float = 1.0, max_rotation_deg: float = 30.0) -> dict:
+    """Did the simulated kick do what the plan claims? ``{"success": bool, "reasons": [...]}``.
+
+    It fails when the ball does not leave the foot or does not land, when the landing point
+    is farther than ``tolerance_pct`` % of the planned distance from the goal, or when the
+    robot falls (its base orientation more than ``max_rotation_deg`` from the plan's).
+    """
+    reasons = []
+    if not rep.get("contact_episodes"):
+        reasons.append("the foot never touched the ball")
+    elif not rep.get("landed"):
+        reasons.append("the ball did not come down to the goal height")
+    else:
+        err = float(rep.get("landing_error_pct", float("nan")))
+        if not err <= tolerance_pct:
+            reasons.append(f"landing error {err:.3g} % of the distance > tolerance {tolerance_pct:g} %")
+    rot = rep.get("max_base_rotation_error_deg")
+    if rot is not None and not rot < max_rotation_deg:
+        t_fall = rep.get("fall_time")
+        when = f" at t = {t_fall:.2f} s" if t_fall is not None else ""
+        reasons.append(f"the robot fell (base {rot:.0f} deg from the plan{when})")
+    return {"success": not reasons, "reasons": reasons, "tolerance_pct": float(tolerance_pct)}
+
+
 def simulate_solution(
     solution_path_or_dict,
     outdir=None,
@@ -291,8 +405,8 @@ def simulate_solution(
     floor_solimp=(0.999, 0.9999, 0.001, 0.5, 2.0),
     impact_switch: bool = True,
     kicking_foot_floor: bool = True,
-    noslip_iterations: int = 10,
-    floor_torsion=0.01,
+    noslip_iterations: int = 0,
+    floor_torsion=None,
     flight_timestep: float = 2e-5,
     t_after: float = 0.2,
     settle: float = 0.2,
@@ -303,10 +417,18 @@ def simulate_solution(
     fine_distance=5e-3,
     digital_servo=None,
     switch_after_contact: bool = True,
-    kick_contact_calibration: bool = True,
-    contact_phase: float | None = 0.5,
+    foot_calibration: bool = True,
+    tolerance: float = 1.0,
+    perturbation: Perturbation | None = None,
+    _prepared=None,
 ) -> dict:
     """Simulate a planned kick in MuJoCo and compare it with the plan (paper Section X).
+
+    Nothing of the simulator is tuned to the plan: the ball-floor contact is calibrated by a
+    drop test on the floor, the ball-foot pairs by a drop test on the fixed foot
+    (:func:`pedi_opt.simulation.calibrate_foot_contact`), the floor's Coulomb friction is
+    the problem's ``motion.ground_friction`` with no torsional friction and no noslip
+    iterations (docs/simulation.md).
 
     Args:
         solution_path_or_dict: ``solution.json`` path (or its directory), its dict, or a
@@ -316,44 +438,52 @@ def simulate_solution(
         kp: Servo stiffness [N m/rad], scalar or per joint (model joint order). Default
             per robot, :data:`DEFAULT_GAINS` (paper's 8000 for unknown robots).
         kd: Servo damping [N m s/rad]. Default per robot.
-        timestep: Fine physics timestep around the impact and during the flight [s]
-            (default 1e-5). The coarse one (elsewhere) is per robot.
+        timestep: Physics timestep near the foot-ball contact [s] (default
+            ``contact_time`` / 100).
         feedforward: Add the inverse-dynamics torques of the plan on the support foot
             (:func:`solution_feedforward`) to the PD servos.
         replan_restitution: Before simulating, measure the CoR of the simulated ball
-            contact (drop test at ``timestep``) and, when it differs from the problem's
-            ``e`` by more than 0.002, re-solve the plan with the measured value
-            (warm-started from the solution). Off by default; the calibration usually
-            lands within 0.001.
+            contact (drop test) and, when it differs from the problem's ``e`` by more than
+            0.002, re-solve the plan with the measured value (warm-started).
         progress: Print the stages on stderr.
         coarse_timestep: Override the per-robot coarse timestep [s].
-        control_dt: Control period (plan sampling and recording) [s].
+        control_dt: Control period (plan sampling, servo ticks, recording) [s].
         contact_time: Duration of the ball contacts [s] (sets the contact stiffness).
         floor_solref: solref of the sole-floor contacts.
+        floor_solimp: solimp of the sole-floor contacts.
+        impact_switch: Switch the servo reference to the post-impact plan at the detected
+            contact (see :func:`pedi_opt.simulation.simulate_kick`).
+        kicking_foot_floor: The kicking sole touches the floor too.
+        noslip_iterations: MuJoCo ``noslip_iterations`` (0: none; a diagnostic only).
+        floor_torsion: Torsional friction of the sole-floor contacts [m] (None: none; a
+            diagnostic only: a flat sole's resistance to yaw comes from its four corner
+            contacts' Coulomb friction).
+        flight_timestep: Physics step of the ball's flight [s].
         t_after: Simulated time after the end of the plan [s].
-        kick_contact_calibration: Calibrate the damping of the toe-ball contact pairs
-            on the kick's own contact (the robot at the planned impact state, gravity and
-            servos off; :func:`pedi_opt.simulation.calibrate_kick_contact`) so that its
-            normal-row CoR is the problem's ``e``; the ball-floor contact keeps the
-            drop-test calibration. False: the drop-test solref everywhere. Needs the
-            toe-ball pairs (``ball_robot_solreffriction``) and the plan's impact index
-            and normal; skipped otherwise.
-        contact_phase: Phase lock of the toe-ball contact (penetration at its first
-            active step, in fine steps of approach; the step before is shortened) and
-            of its calibration; None: no lock (calibration averaged over 8 phases).
-            See :func:`pedi_opt.simulation.simulate_kick`.
+        settle: Time [s] simulated before the plan's t = 0 with the robot holding the
+            plan's first (resting) state, so the floor contacts build up.
         plots: Write the two plots (with ``outdir``).
+        impratio: MuJoCo ``impratio``.
+        ball_robot_solreffriction: Friction reference of the toe-ball pairs: ``"stick"``
+            (slip decays within contact_time / 10, as Coulomb friction acting during the
+            contact), None (MuJoCo's default contacts) or a solref pair.
+        ball_robot_condim: condim of the toe-ball pairs (3: no torsional or rolling).
+        fine_distance: The fine step is used only within this distance of the ball [m].
+        digital_servo: PD torque computed at each control tick and held (default per
+            robot, :data:`DIGITAL_SERVO_ROBOTS`).
+        switch_after_contact: The post-impact reference starts after the contact ends.
+        foot_calibration: Calibrate the ball-foot pairs by the foot drop test (False: they
+            keep the floor drop test's parameters).
+        tolerance: Largest landing error that passes [% of the planned distance]; see
+            :func:`verdict`.
+        perturbation: A :class:`Perturbation` of the physics (robustness trials).
 
     Returns:
-        The report of :func:`pedi_opt.simulation.simulate_kick` (landing point and error,
-        apex ratio, launch v0 / omega0 vs plan, toe velocity error, impact time offset,
-        peak joint speed and torque, min ZMP margin, upright, measured restitution,
-        wedging ratio ...) plus ``robot``-independent keys ``robot_name``, ``kp``, ``kd``,
-        ``feedforward``, ``solution_source``, ``kick_restitution`` (CoR of the toe-ball
-        impact measured along the planned normal), ``kick_row_cor`` (CoR of the contact's
-        normal row) and ``kick_first_step_penetration``, ``kick_contact_damping`` /
-        ``kick_contact_damping_drop`` / ``kick_contact_calibration_cor`` (with
-        ``kick_contact_calibration``), ``toe_velocity_at_impact_plan_time`` and ``files``.
+        The report of :func:`pedi_opt.simulation.simulate_kick` plus ``robot_name``,
+        ``kp``, ``kd``, ``feedforward``, ``solution_source``, ``kick_restitution`` (CoR of
+        the toe-ball impact along the planned normal), ``kick_row_cor`` (CoR of the
+        contact's normal constraint row), ``foot_drop_test``, ``settle``,
+        ``toe_velocity_at_impact_plan_time``, ``verdict`` ({success, reasons}) and ``files``.
 
     Raises:
         ProblemFileError: One line, for a missing or corrupt file, a solution without a
@@ -369,25 +499,35 @@ def simulate_solution(
     )
 
     wall0 = time.perf_counter()
-    sol, src = _load_solution(solution_path_or_dict)
-    robot, plan, problem = _check(sol, src)
+    if _prepared is not None:
+        sol, src, robot, plan, problem = _prepared
+    else:
+        sol, src = _load_solution(solution_path_or_dict)
+        robot, plan, problem = _check(sol, src)
     _say(progress, f"{src}: robot {robot.name}, {len(plan['t'])} samples, impact at {plan['impact_time']}")
     if robot.urdf_path is None:
         raise ProblemFileError(f"robot '{robot.name}' has no URDF file to simulate")
+    pert = perturbation or Perturbation()
     name = robot.name
     kp0, kd0, coarse0 = DEFAULT_GAINS.get(name, PAPER_GAINS)
-    kp = kp0 if kp is None else kp
-    kd = kd0 if kd is None else kd
+    kp = np.asarray(kp0 if kp is None else kp, float)
+    kd = np.asarray(kd0 if kd is None else kd, float)
+    if pert.gain_scale is not None:
+        kp = kp * np.asarray(pert.gain_scale)
+        kd = kd * np.asarray(pert.gain_scale)
     timestep = contact_time / 100.0 if timestep is None else float(timestep)
     if digital_servo is None:
         digital_servo = name in DIGITAL_SERVO_ROBOTS
     if isinstance(ball_robot_solreffriction, str):
         if ball_robot_solreffriction != "stick":
             raise ValueError(f"ball_robot_solreffriction must be 'stick', None or a pair (got {ball_robot_solreffriction!r})")
-        # slip decays with time constant contact_time / STICK_RATE: sticking, as the plan's impact law
+        # slip decays with time constant contact_time / STICK_RATE (Coulomb friction acting in the contact)
         ball_robot_solreffriction = (-0.0, -STICK_RATE / contact_time)
     coarse = coarse0 if coarse_timestep is None else coarse_timestep
-    bp = problem["ball"]
+    bp = dict(problem["ball"])
+    for key, val in (("restitution", pert.restitution), ("friction", pert.ball_friction), ("mass", pert.ball_mass)):
+        if val is not None:
+            bp[key] = val
     ball = SimBall.from_any(bp)
     contact = ball_contact_solref(ball.restitution, ball.mass, contact_time=contact_time, timestep=timestep, radius=ball.radius)
     replanned = False
@@ -415,41 +555,19 @@ def simulate_solution(
         soles.append(_sole_spec(robot, desc.kicking_foot_frame, desc.kicking_sole, links, thick))
     toe_body, toe_pl = _body_and_offset(robot, desc.toe_frame, links)
 
-    # ---- plan on the control grid, feed-forward, planned toe path
-    t_r, q_r, v_r, a_r = _resample(plan, control_dt)
-    tau_ff = None
-    if feedforward:
-        tau_ff = solution_feedforward(robot, q_r, v_r, a_r)
-    if settle > 0:
-        # hold the (resting) initial state so the floor contacts settle before the plan starts
-        ns = int(round(settle / control_dt))
-        t_r = np.concatenate([t_r[0] - control_dt * np.arange(ns, 0, -1), t_r])
-        q_r = np.vstack([np.repeat(q_r[:1], ns, axis=0), q_r])
-        v_r = np.vstack([np.zeros((ns, v_r.shape[1])), v_r])
-        a_r = np.vstack([np.zeros((ns, a_r.shape[1])), a_r])
-        if tau_ff is not None:
-            tau_ff = np.vstack([np.repeat(tau_ff[:1], ns, axis=0), tau_ff])
-    import pinocchio as pin  # noqa: PLC0415
-
-    data = robot.model.createData()
-    toe_fid = robot.toe_frame_id
-    planned_toe = np.zeros((len(q_r), 3))
-    for i, qi in enumerate(q_r):
-        pin.forwardKinematics(robot.model, data, qi)
-        planned_toe[i] = pin.updateFramePlacement(robot.model, data, toe_fid).translation
+    # ---- plan on the control grid, feed-forward (nominal model), planned toe path
+    t_r, q_r, v_r, tau_ff, planned_toe = _settle_and_resample(plan, robot, control_dt, settle, feedforward)
     imp = sol.get("impact", {})
     ball_sol = sol.get("ball", {})
     goal = np.asarray(problem["goal"]["position"], float)
     start = np.asarray(bp["position"], float)
     gravity = float(problem.get("gravity", 9.81))
     t_imp = plan["impact_time"]
-    kick_state = None
-    k_imp = plan["impact_index"]
-    normal_imp = np.asarray(imp.get("normal", [np.nan] * 3), float)
-    if (kick_contact_calibration and ball_robot_solreffriction is not None and k_imp is not None
-            and np.all(np.isfinite(normal_imp))):
-        kick_state = (plan["q"][k_imp], plan["v"][k_imp])
-    _say(progress, f"simulating (kp {kp}, kd {kd}, dt {timestep:g}/{coarse:g} s, feed-forward {feedforward})")
+    mu_floor = float(problem.get("motion", {}).get("ground_friction", 0.7))
+    if pert.floor_friction is not None:
+        mu_floor = float(pert.floor_friction)
+    _say(progress, f"simulating (kp {np.round(kp, 4).tolist() if kp.ndim else kp}, dt {timestep:g}/{coarse:g} s, "
+                   f"feed-forward {feedforward})")
     rep = simulate_kick(
         str(robot.urdf_path), t_r, q_r, v_r, plan["joint_names"],
         ball=ball, ball_start=start[:2], goal=goal,
@@ -465,9 +583,8 @@ def simulate_solution(
         floor_torsion=floor_torsion, flight_timestep=flight_timestep,
         impratio=impratio, ball_robot_solreffriction=ball_robot_solreffriction, ball_robot_condim=ball_robot_condim,
         fine_distance=fine_distance, digital_servo=digital_servo,
-        switch_after_contact=switch_after_contact, kick_contact_state=kick_state, kick_normal=normal_imp,
-        contact_phase=contact_phase,
-        floor_friction=float(problem.get("motion", {}).get("ground_friction", 1.0)),
+        switch_after_contact=switch_after_contact, foot_calibration=foot_calibration,
+        floor_friction=mu_floor, servo_delay_ticks=pert.servo_delay_ticks, body_mass_scale=pert.body_mass_scale,
     )
     _say(progress, f"simulated in {rep['wall_time']:.1f} s")
     # ---- extra diagnostics
@@ -475,9 +592,14 @@ def simulate_solution(
     rep["robot_name"] = name
     rep["problem_name"] = sol.get("problem_name", problem.get("name"))
     rep["solution_source"] = src
+    rep["plan_success"] = bool((sol.get("status") or {}).get("success", False))
     rep["replanned"] = replanned
     rep["kp"], rep["kd"] = kp, kd
     rep["feedforward"] = bool(feedforward)
+    rep["digital_servo"] = bool(digital_servo)
+    rep["settle"] = float(settle)
+    rep["floor_friction"] = mu_floor
+    rep["perturbation"] = pert if perturbation is not None else None
     rep["planned_impact_point"] = np.asarray(imp.get("point", [np.nan] * 3), float)
     rep["planned_normal"] = normal
     rep["planned_effective_mass"] = (sol.get("robot") or {}).get("effective_mass")
@@ -488,19 +610,12 @@ def simulate_solution(
         rep["toe_position_at_impact_plan_time"] = toe["p"][k]
     _posture_vs_plan(rep, t_r, q_r)
     rep["kick_restitution"] = _kick_restitution(rep, normal)
-    cal = rep.get("kick_contact_calibration")
-    if cal and "failed" in cal:
-        rep["kick_contact_calibration_failed"] = cal["failed"]
-        _say(progress, f"warning: {cal['failed']}; the toe-ball contact keeps the drop-test damping")
-    elif cal:
-        rep["kick_contact_damping"] = cal["damping"]
-        rep["kick_contact_damping_drop"] = cal["damping_drop"]
-        rep["kick_contact_calibration_cor"] = cal["cor"]
     row = rep.get("kick_row_restitution")
     if row:
         rep["kick_row_cor"] = row["cor"]
         rep["kick_first_step_penetration"] = row["first_step_penetration"]
     rep["paper_figures"] = dict(PAPER_FIGURES)
+    rep["verdict"] = verdict(rep, tolerance)
     files = []
     if outdir is not None:
         files = _write_outputs(rep, outdir, planned_toe, ball_sol, start, goal, gravity, plots,
@@ -526,10 +641,147 @@ def _posture_vs_plan(rep, t_plan, q_plan, max_error_deg: float = 30.0):
     dots = np.abs(qs[:, 0] * qp[:, 3] + np.einsum("ij,ij->i", qs[:, 1:], qp[:, :3]))
     err = np.degrees(2 * np.arccos(np.clip(dots, -1.0, 1.0)))
     rep["max_base_rotation_error_deg"] = float(err.max())
+    over = np.nonzero(err >= max_error_deg)[0]
+    rep["fall_time"] = float(rob["t"][over[0]]) if over.size else None
     rep["plan_max_tilt_deg"] = float(np.degrees(max(
         math.acos(min(1.0, 1 - 2 * (x * x + y * y))) for x, y, _z, _w in qp)))
     rep["upright_absolute"] = rep.get("upright")
     rep["upright"] = bool(err.max() < max_error_deg)
+
+
+#: chi-square quantile of 2 degrees of freedom at 95 %: the 95 % ellipse is x^T C^-1 x <= 5.991
+CHI2_2DOF_95 = 5.991464547107979
+
+
+def landing_ellipse(points, level: float = CHI2_2DOF_95) -> dict:
+    """Mean and 95 % ellipse of landing points (x, y) [m].
+
+    The ellipse {p : (p - mean)^T C^-1 (p - mean) <= level} of the sample covariance C
+    holds 95 % of a normal spread of landings. Returns ``mean``, ``cov``, ``semi_axes``
+    (major, minor) [m] and ``angle`` of the major axis from x [rad].
+    """
+    pts = np.asarray(points, float)[:, :2]
+    mean = pts.mean(axis=0)
+    cov = np.cov(pts.T) if len(pts) > 1 else np.zeros((2, 2))
+    w, vec = np.linalg.eigh(cov)
+    w = np.clip(w, 0.0, None)
+    return {"mean": mean, "cov": cov, "semi_axes": np.sqrt(level * w[::-1]),
+            "angle": float(math.atan2(vec[1, 1], vec[0, 1])), "n": len(pts)}
+
+
+def run_trials(
+    solution_path_or_dict,
+    n_trials: int,
+    outdir=None,
+    *,
+    spread: TrialSpread | None = None,
+    seed: int = 0,
+    tolerance: float = 1.0,
+    progress: bool = False,
+    nominal: dict | None = None,
+    **options,
+) -> dict:
+    """Robustness trials: ``n_trials`` simulations of one plan with perturbed physics.
+
+    Each trial draws a :class:`Perturbation` from ``spread`` (e, mu_s, floor friction, ball
+    mass, every robot body's mass and inertia, every joint's servo gains, a servo delay)
+    and runs :func:`simulate_solution` with it; the plan, its feed-forward torques and the
+    servo reference stay nominal, as on a real robot whose model is off. ``options`` go to
+    :func:`simulate_solution`.
+
+    Returns:
+        ``{"n", "seed", "spread", "trials": [per-trial figures], "landing": landing_ellipse
+        of the landed trials, "goal", "nominal_landing", "passed", "fallen", "not_landed",
+        "files"}``; with ``outdir``, the plot ``sim_landing_spread.png``.
+    """
+    spread = spread or TrialSpread()
+    sol, src = _load_solution(solution_path_or_dict)
+    robot, plan, problem = _check(sol, src)
+    links, _ = _urdf_links_and_collisions(robot.urdf_path)
+    rng = np.random.default_rng(seed)
+    bp = problem["ball"]
+    mu_floor = float(problem.get("motion", {}).get("ground_friction", 0.7))
+    goal = np.asarray(problem["goal"]["position"], float)
+    trials = []
+    for i in range(int(n_trials)):
+        pert = spread.draw(rng, float(bp["restitution"]), float(bp["friction"]), mu_floor, float(bp["mass"]),
+                           len(links), len(plan["joint_names"]))
+        rep = simulate_solution(sol, None, plots=False, tolerance=tolerance, perturbation=pert,
+                                _prepared=(sol, src, robot, plan, problem), **options)
+        row = {
+            "restitution": pert.restitution, "ball_friction": pert.ball_friction,
+            "floor_friction": pert.floor_friction, "ball_mass": pert.ball_mass,
+            "body_mass_scale_range": [min(pert.body_mass_scale), max(pert.body_mass_scale)],
+            "gain_scale_range": [min(pert.gain_scale), max(pert.gain_scale)],
+            "servo_delay_ticks": pert.servo_delay_ticks,
+            "landed": bool(rep["landed"]), "landing_point": rep["landing_point"],
+            "landing_error_pct": rep["landing_error_pct"], "apex_ratio": rep["apex_ratio"],
+            "toe_velocity_error_pct": rep["toe_velocity_error_pct"], "upright": bool(rep["upright"]),
+            "success": rep["verdict"]["success"], "reasons": rep["verdict"]["reasons"],
+        }
+        trials.append(row)
+        _say(progress, f"trial {i + 1}/{n_trials}: e {pert.restitution:.3f}, delay {pert.servo_delay_ticks}: "
+                       + ("pass" if row["success"] else "; ".join(row["reasons"])))
+    landed = [r["landing_point"] for r in trials if r["landed"]]
+    out = {
+        "n": len(trials), "seed": int(seed), "spread": asdict(spread), "tolerance_pct": float(tolerance),
+        "goal": goal, "trials": trials,
+        "landing": landing_ellipse(landed) if len(landed) >= 2 else None,
+        "passed": sum(r["success"] for r in trials),
+        "fallen": sum(not r["upright"] for r in trials),
+        "not_landed": sum(not r["landed"] for r in trials),
+        "landing_error_pct_mean": float(np.nanmean([r["landing_error_pct"] for r in trials])) if trials else float("nan"),
+        "landing_error_pct_max": float(np.nanmax([r["landing_error_pct"] for r in trials])) if landed else float("nan"),
+        "nominal_landing": None if nominal is None else nominal.get("landing_point"),
+        "files": [],
+    }
+    if outdir is not None and landed:
+        out["files"] = [plot_landing_spread(out, np.asarray(bp["position"], float), Path(outdir) / "sim_landing_spread.png")]
+    return out
+
+
+def plot_landing_spread(trials: dict, start, path) -> str:
+    """Landing points of the trials, their mean and 95 % ellipse, the goal (plan view)."""
+    from matplotlib.patches import Ellipse  # noqa: PLC0415
+
+    from .simulation import _plt  # noqa: PLC0415
+
+    plt = _plt()
+    goal = np.asarray(trials["goal"], float)
+    dist = float(np.linalg.norm((goal - np.asarray(start, float))[:2]))
+    fig, ax = plt.subplots(figsize=(6.4, 5.6))
+    rows = [r for r in trials["trials"] if r["landed"]]
+    pts = np.array([r["landing_point"][:2] for r in rows])
+    ok = np.array([r["success"] for r in rows])
+    mm = 1e3
+    rel = (pts - goal[:2]) * mm
+    if ok.any():
+        ax.plot(rel[ok, 0], rel[ok, 1], "o", ms=4, color="tab:blue", alpha=0.7, label=f"trial, passed ({ok.sum()})")
+    if (~ok).any():
+        ax.plot(rel[~ok, 0], rel[~ok, 1], "x", ms=5, color="tab:red", label=f"trial, failed ({(~ok).sum()})")
+    tol = trials["tolerance_pct"] / 100 * dist * mm
+    ax.add_patch(plt.Circle((0, 0), tol, fill=False, ls="--", color="0.4", label=f"tolerance {trials['tolerance_pct']:g} %"))
+    ax.plot(0, 0, "*", ms=14, color="tab:green", label="goal")
+    land = trials.get("landing")
+    if land:
+        c = (np.asarray(land["mean"]) - goal[:2]) * mm
+        a, b = np.asarray(land["semi_axes"]) * mm
+        ax.add_patch(Ellipse(c, 2 * a, 2 * b, angle=math.degrees(land["angle"]), fill=False, lw=2,
+                             color="tab:orange", label="95 % ellipse"))
+        ax.plot(*c, "+", ms=12, mew=2, color="tab:orange", label="mean landing")
+    if trials.get("nominal_landing") is not None and np.all(np.isfinite(trials["nominal_landing"])):
+        nl = (np.asarray(trials["nominal_landing"])[:2] - goal[:2]) * mm
+        ax.plot(*nl, "D", ms=7, color="k", label="nominal run")
+    ax.set_xlabel("x - goal x [mm]")
+    ax.set_ylabel("y - goal y [mm]")
+    ax.set_title(f"Landing spread of {trials['n']} perturbed runs (distance {dist * mm:.0f} mm)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return str(path)
 
 
 def _kick_restitution(rep, normal):

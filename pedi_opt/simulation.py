@@ -53,7 +53,9 @@ __all__ = [
     "UnknownJointError",
     "UrdfLoadError",
     "ball_contact_solref",
-    "calibrate_kick_contact",
+    "FootDropResult",
+    "calibrate_foot_contact",
+    "foot_drop_test",
     "build_kick_model",
     "demo_swing_plan",
     "drop_test",
@@ -763,9 +765,11 @@ def build_kick_model(
         g.contype = 2 | (1 if robot_floor_contact else 0)
         g.conaffinity = 0
         robot_geom_names.append(g.name)
+    # Coulomb friction only: no torsional or rolling friction unless floor_torsion is given
+    floor_mu = [float(floor_friction), 0.0 if floor_torsion is None else float(floor_torsion), 0.0]
     floor = world.add_geom(
         name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[5, 5, 0.1],
-        friction=[floor_friction, 0.005 if floor_torsion is None else float(floor_torsion), 0.0001],
+        friction=floor_mu, priority=1,  # the floor's friction wins over the robot geoms' default 1.0
         contype=0, conaffinity=1 | 4, solref=list(floor_solref),
         condim=3 if floor_torsion is None else 4,
     )
@@ -782,7 +786,7 @@ def build_kick_model(
             size=[s.length / 2, s.width / 2, s.thickness / 2],
             pos=[s.offset[0], s.offset[1], s.thickness / 2],
             contype=(4 | 2) if sole_ball_contact else 4, conaffinity=0, mass=0, density=0, group=3,
-            solref=list(floor_solref),
+            solref=list(floor_solref), friction=floor_mu, condim=3 if floor_torsion is None else 4,
         )
         if floor_solimp is not None:
             spec.geom(f"sole_{s.body}").solimp = list(floor_solimp)
@@ -912,278 +916,176 @@ def build_kick_model(
     )
 
 
-_KICK_CONTACT_CACHE: dict = {}
+@dataclass(frozen=True)
+class FootDropResult:
+    """What :func:`foot_drop_test` measured: the ball thrown at the kicking foot held fixed.
 
-
-def _kick_contact_key(km, q_impact, v_impact, normal, e, phases, tol):
-    import hashlib  # noqa: PLC0415
-
-    m = km.model
-    h = hashlib.sha1()
-    for a in (q_impact, v_impact, normal, [e, tol, m.opt.timestep, m.opt.impratio, m.opt.noslip_iterations],
-              list(phases), m.body_mass, m.body_inertia, m.body_pos, m.body_quat, m.dof_armature, m.geom_size,
-              m.geom_pos, m.geom_quat, m.geom_solref, m.geom_solimp, m.geom_friction, m.pair_solref,
-              m.pair_solimp, m.pair_solreffriction, m.pair_friction, m.pair_dim, m.site_pos,
-              m.actuator_gainprm[:, :1], m.actuator_biasprm[:, :3]):
-        h.update(np.ascontiguousarray(np.asarray(a, float)).tobytes())
-    return h.hexdigest()
-
-
-def _set_impact_state(km, d, q_impact, v_impact):
-    """Robot at a plan state (q: base xyz, quat xyzw, joints; v: local base twist, joints), soles on z = 0."""
-    mujoco = _mujoco()
-    m = km.model
-    nj = len(km.joint_names)
-    root_j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "root")
-    ra, rv = m.jnt_qposadr[root_j], m.jnt_dofadr[root_j]
-    d.qpos[:] = m.qpos0
-    d.qvel[:] = 0.0
-    d.qpos[ra : ra + 3] = q_impact[:3]
-    quat = _xyzw_to_wxyz(q_impact[3:7])
-    d.qpos[ra + 3 : ra + 7] = quat / np.linalg.norm(quat)
-    d.qvel[rv : rv + 3] = _quat_wxyz_to_mat(quat) @ v_impact[:3]
-    d.qvel[rv + 3 : rv + 6] = v_impact[3:6]
-    d.qpos[km.qpos_adr[:nj]] = q_impact[7:]
-    d.qvel[km.qvel_adr[:nj]] = v_impact[6:]
-    mujoco.mj_kinematics(m, d)
-    if km.soles:
-        d.qpos[ra + 2] -= float(min(c[:, 2].min() for c in _sole_corners(km, d).values()))
-    mujoco.mj_forward(m, d)
-
-
-def _contact_gap(km, d, geoms=None):
-    """Signed distance toe-ball (min over the robot geoms that can touch the ball) and the
-    closing speed along the nearest-point direction, at the current qpos / qvel."""
-    mujoco = _mujoco()
-    m = km.model
-    mujoco.mj_kinematics(m, d)
-    mujoco.mj_comPos(m, d)
-    if geoms is None:
-        geoms = [int(g) for g in m.pair_geom1] if m.npair else [int(g) for g in km.robot_geoms]
-    fromto = np.zeros(6)
-    best = (float("inf"), None, None)
-    for g in geoms:
-        dist = float(mujoco.mj_geomDistance(m, d, int(g), km.ball_geom, 0.01, fromto))
-        if dist < best[0]:
-            best = (dist, int(g), fromto.copy())
-    dist, g, ft = best
-    if g is None or not np.isfinite(dist) or dist >= 0.01:
-        return float("inf"), 0.0
-    a, b = ft[:3], ft[3:]
-    n = b - a
-    nn = np.linalg.norm(n)
-    if nn < 1e-12:
-        return dist, 0.0
-    n /= nn
-    if dist < 0:
-        n = -n
-    jb, jr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
-    mujoco.mj_jac(m, d, jb, None, b, m.geom_bodyid[km.ball_geom])
-    mujoco.mj_jac(m, d, jr, None, a, m.geom_bodyid[g])
-    return dist, -float(n @ ((jb - jr) @ d.qvel))
-
-
-def _phase_lock_dt(km, d, timestep, phase):
-    """Step that makes the toe-ball contact start at a fixed step phase, or None.
-
-    With D the toe-ball gap and w the closing speed, s = D / (w dt) + phase steps are left
-    until the surfaces overlap by ``phase`` steps of approach (w dt). When s < 2 this step
-    is shortened to (s - 1) dt (s > 1) or s dt (s <= 1), so that the first step with an
-    active contact has exactly ``phase`` x w dt of penetration, whatever the approach.
+    Attributes:
+        e: Mean CoR over the step phases, -(v_out . n) / (v_in . n).
+        e_phases: CoR at each step phase (first active step at (k + 1/2) / P steps of
+            approach of penetration).
+        speed: Approach speed [m/s].
+        normal: Contact normal, foot to ball (world frame).
+        geom: Name of the foot geom the ball met.
+        contact_duration: Contact duration of the first phase [s].
+        damping: Damping b of the toe-ball pairs' solref (-k, -b) [1/s].
+        target_e: CoR asked for (nan when only measured).
     """
-    dist, w = _contact_gap(km, d)
-    if not np.isfinite(dist) or w <= 0 or dist <= 0:
-        return None
-    s = dist / (w * timestep) + float(phase)
-    if s >= 2.0:
-        return None
-    return (s - 1.0) * timestep if s > 1.0 else s * timestep
+
+    e: float
+    e_phases: tuple
+    speed: float
+    normal: tuple
+    geom: str
+    contact_duration: float
+    damping: float
+    target_e: float = float("nan")
 
 
-def _kick_row_cor(km, d, q_impact, v_impact, normal, phase, max_steps, lock_phase=None):
-    """One toe-ball contact from the impact state: CoR of the contact's normal row."""
+def _heavy_robot(km):
+    """Save and scale the robot's inertia by 1e4: the foot becomes (nearly) a fixed body for the ball."""
+    m = km.model
+    bodies = np.array([b for b in range(1, m.nbody) if b != km.ball_body])
+    saved = (m.body_mass.copy(), m.body_inertia.copy(), m.dof_armature.copy(), m.opt.gravity.copy(),
+             int(m.geom_contype[km.ball_geom]), m.actuator_gainprm[:, 0].copy(), m.actuator_biasprm[:, :3].copy())
+    m.body_mass[bodies] *= 1e4
+    m.body_inertia[bodies] *= 1e4
+    m.dof_armature[:] *= 1e4
+    m.opt.gravity[:] = 0.0
+    m.geom_contype[km.ball_geom] = 0  # no ball-floor contact
+    m.actuator_gainprm[:, 0] = 0.0
+    m.actuator_biasprm[:, :3] = 0.0
+    return saved
+
+
+def _restore_robot(km, saved):
+    m = km.model
+    (m.body_mass[:], m.body_inertia[:], m.dof_armature[:], m.opt.gravity[:], ct,
+     m.actuator_gainprm[:, 0], m.actuator_biasprm[:, :3]) = saved
+    m.geom_contype[km.ball_geom] = ct
+
+
+def _one_foot_drop(km, d, speed, phase, max_steps):
+    """One ball-foot contact at a given step phase: (CoR, normal, geom id, duration)."""
     mujoco = _mujoco()
     m = km.model
     bq, bv = km.ball_qpos_adr, km.ball_qvel_adr
     r = float(m.geom_size[km.ball_geom][0])
-    _set_impact_state(km, d, q_impact, v_impact)
+    d.qpos[:] = m.qpos0
+    d.qvel[:] = 0.0
     d.time = 0.0
-    v6 = np.zeros(6)
-    mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, km.toe_site, v6, 0)
-    vn = float(v6[3:] @ normal)
-    if vn <= 0:
-        raise SimulationError(f"the toe does not approach the ball along n at the impact state (v.n = {vn:.3g} m/s)")
-    # ball at rest, its surface (1 + phase) steps of approach in front of the toe
-    # (phase-locked: 3 steps, the lock sets the phase)
-    dt0 = float(m.opt.timestep)
-    gap = (3.0 if lock_phase is not None else 1.0 + phase) * vn * dt0
-    d.qpos[bq : bq + 3] = d.site_xpos[km.toe_site] + (r + gap) * normal
+    mujoco.mj_kinematics(m, d)
+    # the ball in front of the toe along the foot's forward axis; the nearest foot surface sets n
+    fwd = d.site_xmat[km.toe_site].reshape(3, 3)[:, 0] if km.toe_site >= 0 else np.array([1.0, 0, 0])
+    p_toe = d.site_xpos[km.toe_site].copy()
+    d.qpos[bq : bq + 3] = p_toe + (r + 0.01) * fwd + np.array([0.0, 0.0, 0.002])
     d.qpos[bq + 3 : bq + 7] = (1.0, 0.0, 0.0, 0.0)
-    d.qvel[bv : bv + 6] = 0.0
-    if lock_phase is not None:
-        dist, _ = _contact_gap(km, d)
-        if np.isfinite(dist) and dist < 2.5 * vn * dt0:
-            d.qpos[bq : bq + 3] += (3.0 * vn * dt0 - dist) * normal
-    locked = lock_phase is None
-    robot_geoms = set(int(g) for g in km.robot_geoms)
-    jb, jr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
-
-    def rel_normal_velocity(c):
-        mujoco.mj_jac(m, d, jb, None, c[0], m.geom_bodyid[km.ball_geom])
-        mujoco.mj_jac(m, d, jr, None, c[0], m.geom_bodyid[c[2]])
-        return float(c[1] @ ((jb - jr) @ d.qvel))  # > 0: separating
-
-    first = last = None
-    v_in = first_pen = float("nan")
-    n_steps = 0
+    mujoco.mj_kinematics(m, d)
+    geoms = [int(g) for g in m.pair_geom1] if m.npair else [int(g) for g in km.robot_geoms]
+    fromto = np.zeros(6)
+    best = (float("inf"), -1, None)
+    for g in geoms:
+        dist = float(mujoco.mj_geomDistance(m, d, g, km.ball_geom, 0.05, fromto))
+        if dist < best[0]:
+            best = (dist, g, fromto.copy())
+    dist, g, ft = best
+    if g < 0 or not np.isfinite(dist) or dist >= 0.05:
+        raise SimulationError("foot drop test: no foot geometry within 5 cm of the toe")
+    n = ft[3:] - ft[:3]
+    n /= np.linalg.norm(n)
+    gap = (1.0 + phase) * speed * m.opt.timestep
+    d.qpos[bq : bq + 3] += (gap - dist) * n
+    d.qvel[bv : bv + 3] = -speed * n
+    in_contact, n_steps = False, 0
     for _ in range(max_steps):
-        mujoco.mj_forward(m, d)
-        cur = None
-        for i in range(d.ncon):
-            c = d.contact[i]
-            other = c.geom2 if c.geom1 == km.ball_geom else c.geom1 if c.geom2 == km.ball_geom else -1
-            if other in robot_geoms and c.efc_address >= 0 and c.dist < 0:
-                nrm = c.frame[:3].copy()
-                if c.geom1 == km.ball_geom:
-                    nrm = -nrm  # from the robot to the ball
-                cur = (c.pos.copy(), nrm, int(other), float(c.dist))
-                break
-        if cur is None and first is not None:
-            break
-        if cur is not None:
-            if first is None:
-                first = cur
-                v_in = rel_normal_velocity(cur)
-                first_pen = -float(cur[3]) / (abs(v_in) * dt0) if v_in else float("nan")
-            last = cur
-            n_steps += 1
-        if not locked and first is None:
-            dt1 = _phase_lock_dt(km, d, dt0, lock_phase)
-            if dt1 is not None:
-                locked = True
-                m.opt.timestep = dt1
-                mujoco.mj_step(m, d)
-                m.opt.timestep = dt0
-                continue
         mujoco.mj_step(m, d)
-    m.opt.timestep = dt0
-    if first is None or last is None or n_steps >= max_steps - 1:
-        raise SimulationError("kick-contact calibration: the toe-ball contact did not start or did not end")
-    mujoco.mj_forward(m, d)
-    v_out = rel_normal_velocity(last)
-    return -v_out / v_in, v_in, v_out, n_steps * m.opt.timestep, first_pen
+        touching = any(
+            (int(c.geom1) == km.ball_geom or int(c.geom2) == km.ball_geom) and c.dist < 0 for c in d.contact[: d.ncon]
+        ) if d.ncon else False
+        if touching:
+            in_contact = True
+            n_steps += 1
+        elif in_contact:
+            break
+    else:
+        raise SimulationError("foot drop test: the ball-foot contact did not end")
+    if not in_contact:
+        raise SimulationError("foot drop test: the ball did not meet the foot")
+    jr = np.zeros((3, m.nv))
+    mujoco.mj_jac(m, d, jr, None, ft[:3], m.geom_bodyid[g])
+    v_out = float((d.qvel[bv : bv + 3] - jr @ d.qvel) @ n)  # relative to the foot, along n
+    return v_out / speed, n, g, n_steps * float(m.opt.timestep)
 
 
-def calibrate_kick_contact(
-    km: KickModel,
-    q_impact,
-    v_impact,
-    normal,
-    e: float,
-    tol: float = 1e-4,
-    phases=tuple((k + 0.5) / 8 for k in range(8)),
-    max_iter: int = 12,
-    lock_phase: float | None = None,
-) -> dict:
-    """Damping of the toe-ball contact pairs for which the kick itself has the CoR ``e``.
+def foot_drop_test(km: KickModel, speed: float = 1.98, phases: int = 4) -> FootDropResult:
+    """Throw the ball at the kicking foot held fixed and measure the ball-foot CoR.
 
-    :func:`ball_contact_solref` calibrates the ball's contact on a drop test against the
-    fixed floor. In the kick the normal row is coupled to the (sticking) friction rows
-    and to the robot's inertia, and MuJoCo's regularisation (``diagApprox``) differs, so
-    the same solref gives a different CoR (GR-001: 0.7425 instead of 0.74). This runs
-    the kick's contact alone: the robot at the planned impact state (``q_impact``, with
-    the pre-impact velocities ``v_impact``; soles on the floor), gravity and servos off,
-    the ball at rest touching the toe along ``normal``, the model's own (fine) timestep,
-    options and pairs. The CoR of the contact's normal row (relative normal velocity at
-    the contact point, out / in) is averaged over first-step ``phases`` (fractions of a
-    step of approach; the single-contact CoR depends on where the first step falls) and
-    the pairs' damping b of solref (-k, -b) is found by a secant iteration on it
-    (stiffness k unchanged) to ``tol``. Results are cached on the model's parameters
-    and the state. The model is restored on return (the caller sets the pairs' solref).
-
-    ``lock_phase`` (penetration at the first active step, in steps of approach, e.g. 0.5):
-    the contact is phase-locked as in :func:`simulate_kick` with ``contact_phase`` (the
-    step before the contact is shortened, :func:`_phase_lock_dt`) and measured at that
-    single phase instead of the ``phases`` mean, so calibration and run have the same
-    first step by construction.
-
-    Returns:
-        dict with ``solref`` (the pairs' new (-k, -b)), ``damping`` b, ``damping_drop``
-        (the drop-test b), ``cor`` (the kick's normal-row CoR with ``solref``),
-        ``cor_drop`` (with the drop-test solref), ``cor_phases`` (per phase, with
-        ``solref``), ``v_in`` / ``v_out`` (normal relative velocities, first phase),
-        ``contact_duration``, ``iterations``, ``target_e``.
+    The ball-foot counterpart of :func:`drop_test`, with nothing from a plan: the robot in
+    its URDF zero posture, made nearly immobile (its masses, inertias and armature scaled by 1e4,
+    gravity and servos off, no ball-floor contact), the ball started just outside the
+    foot's collision surface nearest to a point in front of the toe site, moving at
+    ``speed`` along that surface's normal. The contact is run at the model's timestep with
+    its toe-ball pairs (solref, solimp, sticking friction reference); the CoR is averaged
+    over ``phases`` step phases (the first active step at (k + 1/2) / phases steps of
+    approach of penetration), so the calibration does not depend on where one run's first
+    step falls. The model is restored on return.
     """
     mujoco = _mujoco()
     m = km.model
-    if not m.npair:
-        raise SimulationError("calibrate_kick_contact needs the explicit toe-ball pairs (ball_robot_solreffriction)")
-    if km.toe_site < 0:
-        raise SimulationError("calibrate_kick_contact needs the toe site")
-    q_impact = np.asarray(q_impact, float).reshape(-1)
-    v_impact = np.asarray(v_impact, float).reshape(-1)
-    normal = np.asarray(normal, float).reshape(3)
-    normal = normal / np.linalg.norm(normal)
-    if lock_phase is not None:
-        phases = (float(lock_phase),)
-    key = _kick_contact_key(km, q_impact, v_impact, normal, float(e), list(phases) + [-1.0 if lock_phase is None else 1.0], tol)
-    if key in _KICK_CONTACT_CACHE:
-        return dict(_KICK_CONTACT_CACHE[key])
-    saved = dict(
-        gravity=m.opt.gravity.copy(), pair_solref=m.pair_solref.copy(), contype=int(m.geom_contype[km.ball_geom]),
-        gain=m.actuator_gainprm[:, 0].copy(), bias=m.actuator_biasprm[:, :3].copy(),
-    )
     d = mujoco.MjData(m)
-    k0, b0 = -float(saved["pair_solref"][0, 0]), -float(saved["pair_solref"][0, 1])
-    if k0 <= 0 or b0 <= 0:
-        raise SimulationError("calibrate_kick_contact needs the direct solref form (-k, -b) on the pairs")
-    contact_time = math.pi / math.sqrt(k0)
-    max_steps = int(20 * contact_time / m.opt.timestep) + 50
+    saved = _heavy_robot(km)
+    k_b = m.pair_solref[0] if m.npair else m.geom_solref[km.ball_geom]
+    contact_time = math.pi / math.sqrt(-float(k_b[0])) if k_b[0] < 0 else 1e-3
+    max_steps = int(20 * contact_time / m.opt.timestep) + 200
     try:
-        m.opt.gravity[:] = 0.0
-        m.geom_contype[km.ball_geom] = 0  # no ball-floor contact: the toe-ball one alone
-        m.actuator_gainprm[:, 0] = 0.0  # servos off (zero torque)
-        m.actuator_biasprm[:, :3] = 0.0
-        d.ctrl[:] = 0.0
-
-        def measure(b):
-            m.pair_solref[:, 0] = -k0
-            m.pair_solref[:, 1] = -b
-            runs = [_kick_row_cor(km, d, q_impact, v_impact, normal, ph, max_steps, lock_phase) for ph in phases]
-            return float(np.mean([x[0] for x in runs])), runs
-
-        e_a, runs_a = measure(b0)
-        cor_drop = e_a
-        b_a = b0
-        best = (abs(e_a - e), b0, e_a, runs_a)
-        # more damping lowers the CoR; first guess from the linear model's slope
-        b_b = b0 * (1.0 + (e_a - e) / max(e * 0.5, 1e-3))
-        it = 1
-        while best[0] > tol and it < max_iter:
-            e_b, runs_b = measure(b_b)
-            it += 1
-            if abs(e_b - e) < best[0]:
-                best = (abs(e_b - e), b_b, e_b, runs_b)
-            if best[0] <= tol or e_b == e_a:
-                break
-            b_c = b_b + (e - e_b) * (b_b - b_a) / (e_b - e_a)
-            b_c = min(max(b_c, 0.5 * b_b), 2.0 * b_b)
-            b_a, e_a, b_b = b_b, e_b, b_c
+        runs = [_one_foot_drop(km, d, speed, (k + 0.5) / phases, max_steps) for k in range(phases)]
     finally:
-        m.opt.gravity[:] = saved["gravity"]
-        m.pair_solref[:] = saved["pair_solref"]
-        m.geom_contype[km.ball_geom] = saved["contype"]
-        m.actuator_gainprm[:, 0] = saved["gain"]
-        m.actuator_biasprm[:, :3] = saved["bias"]
-    _, b, cor, runs = best
-    out = {
-        "solref": (-k0, -b), "damping": b, "damping_drop": b0, "cor": cor, "cor_drop": cor_drop,
-        "cor_phases": [x[0] for x in runs], "v_in": runs[0][1], "v_out": runs[0][2],
-        "contact_duration": runs[0][3], "iterations": it, "target_e": float(e), "converged": best[0] <= tol,
-        "first_step_penetration": [x[4] for x in runs], "lock_phase": lock_phase,
-    }
-    _KICK_CONTACT_CACHE[key] = out
-    return dict(out)
+        _restore_robot(km, saved)
+    e = [x[0] for x in runs]
+    return FootDropResult(
+        e=float(np.mean(e)), e_phases=tuple(e), speed=float(speed), normal=tuple(runs[0][1]),
+        geom=mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, runs[0][2]) or str(runs[0][2]),
+        contact_duration=runs[0][3], damping=-float(k_b[1]),
+    )
+
+
+def calibrate_foot_contact(km: KickModel, e: float, tol: float = 2e-4, max_iter: int = 10,
+                           speed: float = 1.98, phases: int = 4) -> FootDropResult:
+    """Set the damping of the toe-ball pairs so that :func:`foot_drop_test` measures ``e``.
+
+    Secant iteration on the damping b of the pairs' solref (-k, -b), the stiffness k (the
+    contact duration) unchanged; the ball-floor contact keeps its own drop-test
+    calibration. The pairs keep the result. No plan enters: the test uses the foot's
+    collision geometry in the URDF zero posture.
+    """
+    m = km.model
+    if not m.npair:
+        raise SimulationError("calibrate_foot_contact needs the explicit toe-ball pairs (ball_robot_solreffriction)")
+    k0, b0 = -float(m.pair_solref[0, 0]), -float(m.pair_solref[0, 1])
+    if k0 <= 0 or b0 <= 0:
+        raise SimulationError("calibrate_foot_contact needs the direct solref form (-k, -b) on the pairs")
+
+    def measure(b):
+        m.pair_solref[:, 0] = -k0
+        m.pair_solref[:, 1] = -b
+        return foot_drop_test(km, speed, phases)
+
+    r_a = measure(b0)
+    b_a, best = b0, r_a
+    b_b = b0 * (1.0 + (r_a.e - e) / max(0.5 * e, 1e-3))
+    for _ in range(max_iter):
+        if abs(best.e - e) <= tol:
+            break
+        r_b = measure(b_b)
+        if abs(r_b.e - e) < abs(best.e - e):
+            best = r_b
+        if abs(best.e - e) <= tol or r_b.e == r_a.e:
+            break
+        b_c = b_b + (e - r_b.e) * (b_b - b_a) / (r_b.e - r_a.e)
+        b_a, r_a, b_b = b_b, r_b, min(max(b_c, 0.5 * b_b), 2.0 * b_b)
+    m.pair_solref[:, 0] = -k0
+    m.pair_solref[:, 1] = -best.damping
+    return replace(best, target_e=float(e))
 
 
 def _per_joint(x, nj, name, n_other):
@@ -1325,9 +1227,9 @@ def simulate_kick(
     fine_distance: float | None = None,
     digital_servo: bool = False,
     switch_after_contact: bool = False,
-    kick_contact_state=None,
-    kick_normal=None,
-    contact_phase: float | None = 0.5,
+    foot_calibration: bool = True,
+    servo_delay_ticks: int = 0,
+    body_mass_scale=None,
 ) -> dict:
     """Track a planned kick with PD servos in MuJoCo and measure what the ball does.
 
@@ -1415,20 +1317,15 @@ def simulate_kick(
             damping then also acts during the sub-millisecond toe-ball contact). True:
             the PD torque is computed at each control tick (``control_dt``) and held
             in between, as a digital servo; see :func:`build_kick_model`.
-        kick_contact_state: None: the toe-ball pairs use ``contact`` (drop-test
-            calibration). A pair (q, v), the plan's configuration and pre-impact
-            velocities at the impact (q: base xyz, quat xyzw, joints; v: local base
-            twist, joints): the pairs' damping is calibrated on the kick's own contact
-            (:func:`calibrate_kick_contact`, needs ``ball_robot_solreffriction``) so
-            that its normal-row CoR is the ball's restitution; reported under
-            ``kick_contact_calibration``.
-        kick_normal: Impact normal (robot to ball) for ``kick_contact_state``.
-        contact_phase: None: the first toe-ball contact starts wherever the step grid
-            puts it. A fraction of a step (default 0.5): phase lock, the single fine
-            step before the toe reaches the ball is shortened (:func:`_phase_lock_dt`)
-            so that the first active step has exactly ``contact_phase`` steps of
-            approach of penetration; the kick-contact calibration is then done at that
-            same phase (``calibrate_kick_contact(lock_phase=contact_phase)``).
+        foot_calibration: With the toe-ball pairs: set their damping by
+            :func:`calibrate_foot_contact` (the ball thrown at the fixed foot, no plan)
+            so that the ball-foot CoR is the ball's restitution; reported under
+            ``foot_drop_test``. False: the pairs keep ``contact`` (floor drop test).
+        servo_delay_ticks: The servo command computed at a control tick is applied
+            this many ticks later (0: at once) [ticks of ``control_dt``].
+        body_mass_scale: Factor on the mass and inertia of every robot body (scalar
+            or one per body, MuJoCo body order without the world and the ball); the
+            controller's reference and feed-forward are not changed.
 
     Returns:
         Report dict (see :func:`format_report` and ``docs/simulation.md``); arrays of
@@ -1463,16 +1360,19 @@ def simulate_kick(
     m.opt.noslip_iterations = int(noslip_iterations)
     m.opt.impratio = float(impratio)
     nj = len(joint_names)
-    kick_cal = None
-    if kick_contact_state is not None:
-        # toe-ball pairs calibrated on the kick's own contact (the ball's solref, from the
-        # drop test, stays on the ball-floor contact)
-        try:
-            kick_cal = calibrate_kick_contact(km, kick_contact_state[0], kick_contact_state[1], kick_normal,
-                                              ball.restitution, lock_phase=contact_phase)
-            m.pair_solref[:] = kick_cal["solref"]
-        except SimulationError as err:  # e.g. the foot's mesh meets the ball away from the toe: keep the drop test
-            kick_cal = {"failed": str(err)}
+    foot_drop = None
+    if foot_calibration and m.npair:
+        # toe-ball pairs: ball thrown at the fixed foot (no plan); the ball's own solref, from
+        # the floor drop test, stays on the ball-floor contact
+        foot_drop = calibrate_foot_contact(km, ball.restitution)
+    robot_bodies = np.array([b for b in range(1, m.nbody) if b != km.ball_body])
+    if body_mass_scale is not None:
+        scale = np.broadcast_to(np.asarray(body_mass_scale, float), robot_bodies.shape)
+        m.body_mass[robot_bodies] *= scale
+        m.body_inertia[robot_bodies] *= scale[:, None]
+        km.info["robot_weight"] = float(m.body_mass[robot_bodies].sum()) * GRAVITY
+    delay = int(servo_delay_ticks)
+    pending = []  # servo commands waiting for their tick
     bq, bv = km.ball_qpos_adr, km.ball_qvel_adr
     ball_geom, floor_geom = km.ball_geom, km.floor_geom
     robot_geoms = set(int(g) for g in km.robot_geoms)
@@ -1515,7 +1415,7 @@ def simulate_kick(
     # ---- records
     rec_ball = {"t": [], "p": [], "v": [], "omega": []}
     rec_toe = {"t": [], "p": [], "v": []}
-    rec_rob = {k: [] for k in ("t", "base_pos", "base_quat", "tilt", "q", "dq", "tau", "cop", "zmp_margin", "ground_wrench", "q_ref")}
+    rec_rob = {k: [] for k in ("t", "base_pos", "base_quat", "tilt", "q", "dq", "tau", "cop", "zmp_margin", "ground_wrench", "q_ref", "support_sole")}
     toe_vel6 = np.zeros(6)
     episodes = []  # [t_start, t_end]
     in_contact = False
@@ -1531,7 +1431,6 @@ def simulate_kick(
     ball_max_pen_before = 0.0
     row_in = row_last = None
     kick_row = None
-    phase_locked = False
 
     def ball_state():
         p = d.qpos[bq : bq + 3].copy()
@@ -1580,7 +1479,11 @@ def simulate_kick(
             else:
                 u[:nj] = qr + (kd_all[:nj] * vr + ff) / kp_all[:nj]
                 u[nj:] = hold_other
-            d.ctrl[:] = u
+            pending.append(u)
+            if len(pending) > delay:
+                d.ctrl[:] = pending.pop(0)
+            elif len(pending) == 1:  # the first ticks of a delayed servo: the initial command
+                d.ctrl[:] = u
             next_ctrl += control_dt
             _record_robot(km, d, rec_rob, tc, qr, ra, sole_by_geom, floor_geom, f6)
             p_t, v_t = toe_state()
@@ -1624,13 +1527,6 @@ def simulate_kick(
             m.geom_solref[ball_geom] = safe_solref
             if fine_pair_solref is not None:
                 m.pair_solref[:] = safe_solref
-        if (contact_phase is not None and not phase_locked and launch is None and not in_contact and fine
-                and m.opt.timestep == timestep and km.toe_site >= 0
-                and np.linalg.norm(d.site_xpos[km.toe_site] - d.qpos[bq : bq + 3]) - ball.radius < 2e-3):
-            dt1 = _phase_lock_dt(km, d, timestep, contact_phase)
-            if dt1 is not None:
-                m.opt.timestep = dt1
-                phase_locked = True
         dt = m.opt.timestep
         p_prev, v_prev, _ = ball_state()
         prev_toe = toe_state() if (fine and km.toe_site >= 0) else prev_toe
@@ -1717,7 +1613,7 @@ def simulate_kick(
         ball=ball_arr, toe=toe_arr, robot=rob_arr,
         plan={"t": t - t[0], "q": q, "v": v, "toe": None if planned_toe is None else np.asarray(planned_toe, float)},
         joint_names=joint_names,
-        kick_contact_calibration=kick_cal,
+        foot_drop_test=foot_drop,
         kick_row_restitution=kick_row,
     )
     return report
@@ -1735,6 +1631,10 @@ def _record_robot(km, d, rec, tc, q_ref, ra, sole_by_geom, floor_geom, f6):
     rec["q_ref"].append(q_ref.copy())
     rec["dq"].append(d.qvel[km.qvel_adr[:nj]].copy())
     rec["tau"].append(d.actuator_force[km.actuator_ids[:nj]].copy())
+    if km.soles:  # the support sole (the first SoleSpec): position and yaw, to see it slip or spin
+        g = km.sole_geoms[km.soles[0].body]
+        rot = d.geom_xmat[g].reshape(3, 3)
+        rec["support_sole"].append(np.array([*d.geom_xpos[g][:2], math.atan2(rot[1, 0], rot[0, 0])]))
     # sole-floor contacts -> centre of pressure and ground wrench (about the world origin)
     force = np.zeros(3)
     torque = np.zeros(3)
@@ -1878,6 +1778,18 @@ def _kick_report(
     rep["base_drift_final"] = float(np.linalg.norm(drift[-1])) if drift.size else float("nan")
     rep["base_height_change"] = float(drift[-1, 2]) if drift.size else float("nan")
     rep["initial_sole_height"] = sole_height
+    sole = rob_arr.get("support_sole")
+    if sole is not None and sole.size:
+        # slip and spin of the support sole on the floor, from the plan's t = 0 to the first contact
+        t_rob = rob_arr["t"]
+        k0 = int(np.searchsorted(t_rob, -float(t[0])))  # the plan's t = 0 on the run's clock
+        k1 = int(np.searchsorted(t_rob, t0_contact)) if t0_contact is not None else len(t_rob)
+        seg = sole[k0 : max(k1, k0 + 1)]
+        yaw = np.unwrap(seg[:, 2])
+        rep["support_sole_yaw_before_impact_deg"] = float(np.degrees(np.abs(yaw - yaw[0]).max()))
+        rep["support_sole_slip_before_impact"] = float(np.linalg.norm(seg[:, :2] - seg[0, :2], axis=1).max())
+        yaw_all = np.unwrap(sole[k0:, 2])
+        rep["support_sole_yaw_max_deg"] = float(np.degrees(np.abs(yaw_all - yaw_all[0]).max())) if yaw_all.size else 0.0
     rep["contact_params"] = contact
     rep["measured_restitution"] = drop_test(ball=ball, contact=contact, timestep=contact.timestep if np.isfinite(contact.timestep) else 1e-5).e
     return rep
