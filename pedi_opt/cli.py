@@ -110,6 +110,18 @@ def _parser() -> argparse.ArgumentParser:
     ps.add_argument("outdir", metavar="OUTDIR", help="a folder written by 'pedi-opt sweep'")
     ps.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
 
+    sh = sub.add_parser("show", help="write an animated 3D replay (offline HTML page) and a GIF of a solved kick",
+                        description="Replay OUTDIR/solution.json (and OUTDIR/simulation.json when it exists) as one "
+                        "self-contained HTML page (MeshCat viewer embedded: opens from disk, no network, no server) "
+                        "with play/pause and a time slider, and as an animated GIF. See docs/tutorial.md.")
+    sh.add_argument("outdir", metavar="OUTDIR", help="a folder written by 'pedi-opt solve' (holds solution.json)")
+    sh.add_argument("--html", metavar="PATH", default=None, help="page to write (default: OUTDIR/replay.html)")
+    sh.add_argument("--gif", metavar="PATH", default=None, help="GIF to write (default: OUTDIR/replay.gif)")
+    sh.add_argument("--no-gif", action="store_true", help="write the HTML page only")
+    sh.add_argument("--geometry", choices=["visual", "collision"], default="visual",
+                    help="draw the robot's visual meshes (default) or its collision shapes (a smaller page)")
+    sh.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+
     v = sub.add_parser("validate", help="check a problem file and print what it asks for",
                        description="Validate a kick problem file: exit 0 and a summary when valid, "
                        "exit 2 with a one-line error naming the field otherwise.")
@@ -289,6 +301,12 @@ def _cmd_simulate(args) -> int:
     return EXIT_OK
 
 
+def _cmd_show(args) -> int:
+    from .show import show_command  # noqa: PLC0415
+
+    return show_command(args)
+
+
 def _cmd_validate(args) -> int:
     from .problem import load_problem
 
@@ -304,7 +322,7 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         return {"solve": _cmd_solve, "simulate": _cmd_simulate, "validate": _cmd_validate, "sweep": _cmd_sweep,
-                "plot-sweep": _cmd_plot_sweep}[args.command](args)
+                "plot-sweep": _cmd_plot_sweep, "show": _cmd_show}[args.command](args)
     except PediOptError as err:
         print(f"pedi-opt: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -435,7 +435,7 @@ def _frame_indices(n: int, impact_index: int) -> list[int]:
     return sorted({*map(int, pre), impact_index, *map(int, post)})
 
 
-def _skeleton(robot: RobotModel, q: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:
+def skeleton(robot: RobotModel, q: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:
     """Kinematic chains as (k, 3) point lists (joint placements, toe) and the two soles (5, 3)."""
     model, data, desc = robot.model, robot.model.createData(), robot.description
     pin.framesForwardKinematics(model, data, q)
@@ -482,7 +482,7 @@ def plot_kick_frames(solution: Mapping, path: str | Path, robot: RobotModel | No
     for ax, (h, vert, xlabel, title) in zip(axes, views, strict=True):
         ax.plot(toe[:, h], toe[:, vert], ":", color="tab:green", lw=1, label="toe path")
         for n, k in enumerate(idx):
-            chains, soles = _skeleton(robot, tr.q[k])
+            chains, soles = skeleton(robot, tr.q[k])
             hit = k == tr.impact_index
             frac = n / max(len(idx) - 1, 1)
             col, alpha, lw = ("tab:red", 1.0, 2.2) if hit else (plt.cm.viridis(0.85 * frac), 0.35 + 0.65 * frac, 1.3)
