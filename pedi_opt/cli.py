@@ -1,13 +1,20 @@
 """Command line: ``pedi-opt solve|validate ...``. No logic of its own: it calls the API.
 
 Exit codes: 0 success; 1 the solve ran but did not attain every goal / constraint
-(the result is written with ``status.success: false`` and a reason); 2 bad input
-(a one-line message on stderr, nothing written).
+(the result is written with ``status.success: false`` and a reason), or a simulation
+missed or fell; 2 bad input (a one-line message on stderr, nothing written); 3 an
+internal error (a bug: one line, ``PEDI_OPT_TRACEBACK=1`` shows the traceback).
+
+Every argument and input file is checked before any work starts; output goes only to
+``-o OUTDIR`` (default ``out/NAME`` with the problem's name sanitised to one folder name).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import math
+import os
 import shutil
 import sys
 import tempfile
@@ -15,21 +22,32 @@ from pathlib import Path
 
 from .exceptions import PediOptError
 
-EXIT_OK, EXIT_UNSUCCESSFUL, EXIT_BAD_INPUT = 0, 1, 2
+EXIT_OK, EXIT_UNSUCCESSFUL, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
+MAX_WORKERS = 512
+MAX_TIMESTEP = 1e-3
+"""Largest ``simulate --timestep`` [s]: the ball contact lasts about 1e-4 s."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (``pedi-opt solve: error: ... (see pedi-opt solve --help)``)."""
+
+    def error(self, message):
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {' '.join(message.split())} (see {self.prog} --help)\n")
 
 
 def _parser() -> argparse.ArgumentParser:
     from . import __version__
 
-    p = argparse.ArgumentParser(
+    p = _Parser(
         prog="pedi-opt",
         description="Plan a humanoid robot's impulsive kick of a ball to a 3D goal "
         "(Cisneros, Yokoi, Yoshida: impulsive pedipulation). Units: SI and radians.",
         epilog="Exit codes: 0 success, 1 solved without attaining every goal/constraint "
-        "(result written with status.success false), 2 bad input.",
+        "(result written with status.success false) or a simulation that missed or fell, 2 bad input "
+        "(nothing written), 3 internal error.",
     )
     p.add_argument("--version", action="version", version=f"pedi-opt {__version__}")
-    sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=_Parser)
 
     s = sub.add_parser(
         "solve", help="solve a kick problem file and write solution.json and plots",
@@ -39,7 +57,8 @@ def _parser() -> argparse.ArgumentParser:
     )
     s.add_argument("problem", metavar="PROBLEM.yaml", help="kick problem file (see docs/problem_format.md)")
     s.add_argument("-o", "--output", metavar="OUTDIR", default=None,
-                   help="output directory, created if needed (default: out/<problem name>)")
+                   help="output directory, created if needed (default: out/NAME, the problem's name made a "
+                   "safe folder name)")
     s.add_argument("--method", choices=["nlp", "sequential", "impact"], default=None,
                    help="override solver.method of the problem: 'nlp' (one IPOPT problem for the whole "
                    "kick), 'sequential' (the paper's pipeline) or 'impact' (robot configuration and toe "
@@ -66,14 +85,33 @@ def _parser() -> argparse.ArgumentParser:
                    "(or its folder)")
     m.add_argument("-o", "--output", metavar="OUTDIR", default=None,
                    help="where to write simulation.json and plots (default: the solution's folder)")
-    m.add_argument("--kp", type=float, default=None, help="PD position gain [N m/rad] (default: per robot)")
-    m.add_argument("--kd", type=float, default=None, help="PD damping gain [N m s/rad] (default: per robot)")
+    m.add_argument("--kp", type=float, default=None, help="PD position gain [N m/rad], > 0 (default: per robot)")
+    m.add_argument("--kd", type=float, default=None, help="PD damping gain [N m s/rad], > 0 (default: per robot)")
     m.add_argument("--timestep", type=float, default=None,
-                   help="physics step around the impact [s] (default: fine enough for a sub-ms contact)")
+                   help=f"physics step around the impact [s], in (0, {MAX_TIMESTEP:g}] (default: fine enough for a "
+                   "sub-ms contact)")
     m.add_argument("--no-feedforward", action="store_true",
                    help="do not add the plan's inverse-dynamics torques to the PD servos")
     m.add_argument("--no-kicking-foot-floor", action="store_true",
                    help="diagnostic: switch off the kicking foot's floor contact (heel scuffs)")
+    m.add_argument("--tolerance", type=float, default=1.0, metavar="PCT",
+                   help="largest landing error that passes, in %% of the planned distance, > 0 (default 1); "
+                   "exit 1 when the landing misses it or the robot falls")
+    m.add_argument("--trials", type=int, default=0, metavar="N",
+                   help="robustness trials: N more runs with perturbed physics; prints the landing mean and 95 %% "
+                   "ellipse and writes sim_landing_spread.png (default 0)")
+    m.add_argument("--seed", type=int, default=0, help="random seed of the trials (default 0)")
+    m.add_argument("--sigma-e", type=float, default=0.02, metavar="S",
+                   help="trials: standard deviation of the restitution e, >= 0 (default 0.02)")
+    m.add_argument("--sigma-mu", type=float, default=0.1, metavar="S",
+                   help="trials: log-standard deviation of the ball and floor friction coefficients (default 0.1)")
+    m.add_argument("--sigma-mass", type=float, default=0.05, metavar="S",
+                   help="trials: log-standard deviation of the ball mass and of each robot link's mass and inertia "
+                   "(default 0.05)")
+    m.add_argument("--sigma-gain", type=float, default=0.1, metavar="S",
+                   help="trials: log-standard deviation of each joint's servo gains kp, kd (default 0.1)")
+    m.add_argument("--delay-ticks", type=int, default=1, metavar="K",
+                   help="trials: servo delay drawn from 0..K control ticks, >= 0 (default 1)")
     m.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
 
     w = sub.add_parser(
@@ -85,13 +123,16 @@ def _parser() -> argparse.ArgumentParser:
     )
     w.add_argument("sweep", metavar="SWEEP.yaml", help="sweep file (see docs/sweeps.md)")
     w.add_argument("-o", "--output", metavar="OUTDIR", default=None,
-                   help="output folder (default: out/sweeps/<sweep name>)")
+                   help="output folder (default: out/sweeps/NAME, the sweep's name made a safe folder name); "
+                   "one sweep at a time may write it (a lock file names the holder)")
     w.add_argument("--resume", action="store_true",
-                   help="keep the cases already in OUTDIR and solve only the unfinished ones")
+                   help="keep the cases already in OUTDIR and solve only the unfinished ones (a solved case "
+                   "whose stored state is missing or unreadable is solved again)")
     w.add_argument("--executor", choices=["local", "dask"], default="local",
                    help="'local': a process pool on this machine (default); 'dask': a Dask distributed cluster")
     w.add_argument("--workers", type=int, default=None, metavar="N",
-                   help="worker processes (local pool, or the Dask LocalCluster); default: every core")
+                   help=f"worker processes, 1 to {MAX_WORKERS} (local pool, or the Dask LocalCluster); "
+                   "default: every core")
     w.add_argument("--scheduler", metavar="tcp://HOST:PORT", default=None,
                    help="address of a running Dask scheduler (with --executor dask); default: start a "
                    "LocalCluster of --workers processes on loopback")
@@ -123,8 +164,11 @@ def _parser() -> argparse.ArgumentParser:
     sh.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
 
     v = sub.add_parser("validate", help="check a problem file and print what it asks for",
-                       description="Validate a kick problem file: exit 0 and a summary when valid, "
-                       "exit 2 with a one-line error naming the field otherwise.")
+                       description="Validate a kick problem file with every check 'solve' makes before solving: "
+                       "the fields, the IPOPT options, the robot model and its frames, the ball side and whether "
+                       "the toe can reach the impact point (inverse kinematics). Exit 0 and a summary when "
+                       "valid; 1 when well-formed but without a solution (the reason printed); 2 with a "
+                       "one-line error naming the file and field otherwise.")
     v.add_argument("problem", metavar="PROBLEM.yaml", help="kick problem file")
     return p
 
@@ -146,7 +190,8 @@ def _summary(sol) -> str:
     if "toe_velocity" in i:
         lines.append(f"toe velocity  {fmt(i['toe_velocity'])} m/s")
     if "robot" in d:
-        lines.append(f"robot         {d['robot']['name']}: effective mass {d['robot']['effective_mass']:.5g} kg")
+        em = d["robot"].get("effective_mass")
+        lines.append(f"robot         {d['robot']['name']}" + ("" if em is None else f": effective mass {em:.5g} kg"))
     for key, label, unit in [("max_joint_velocity", "max joint vel", "rad/s"), ("min_zmp_margin", "ZMP margin", "m"),
                              ("landing_error", "landing error", "m")]:
         if key in st:
@@ -155,60 +200,167 @@ def _summary(sol) -> str:
     return "\n".join(lines)
 
 
+SOLVE_OUTPUTS = ("solution.json", "ball_trajectory.png")
+SIMULATE_OUTPUTS = ("simulation.json", "sim_ball_trajectory.png", "sim_toe_trajectory.png", "sim_landing_spread.png")
+
+
+def check_output_dir(outdir: Path, files: tuple[str, ...] = ()) -> None:
+    """Refuse an output folder that cannot be written, before any work (nothing is created).
+
+    Raises:
+        PediOptError: OUTDIR is a file, lies under a file, is not writable, or one of ``files``
+            in it exists and is not a regular file.
+    """
+    outdir = Path(outdir)
+    if outdir.exists() and not outdir.is_dir():
+        raise PediOptError(f"{outdir}: output path exists and is not a directory")
+    probe = outdir
+    while not probe.exists():
+        if probe.is_symlink():
+            raise PediOptError(f"{outdir}: output path is a broken symbolic link ({probe})")
+        probe = probe.parent
+    if not probe.is_dir():
+        raise PediOptError(f"{outdir}: output folder cannot be created: {probe} is not a directory")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise PediOptError(f"{outdir}: output folder is not writable ({probe})")
+    for name in files:
+        f = outdir / name
+        if (f.exists() or f.is_symlink()) and not f.is_file():
+            raise PediOptError(f"{f}: exists and is not a regular file; choose another OUTDIR")
+
+
+@contextlib.contextmanager
+def claimed_output_dir(outdir: Path):
+    """Create OUTDIR (and missing parents) before the work; remove what was created if the work raises.
+
+    Raises:
+        PediOptError: OUTDIR cannot be created (a read-only or virtual file system such as /proc).
+    """
+    outdir = Path(outdir)
+    created = []
+    p = outdir
+    while not p.exists():
+        created.append(p)
+        p = p.parent
+    try:
+        outdir.mkdir(parents=True, exist_ok=True)
+        probe = tempfile.NamedTemporaryFile(dir=outdir, prefix=".write-test-", delete=True)
+        probe.close()
+    except OSError as err:
+        _remove_empty(created)
+        raise PediOptError(f"{outdir}: output folder cannot be written: {err.strerror or err}") from None
+    try:
+        yield outdir
+    except BaseException:
+        _remove_empty(created)
+        raise
+
+
+def _remove_empty(dirs: list[Path]) -> None:
+    for d in dirs:  # deepest first
+        with contextlib.suppress(OSError):
+            d.rmdir()
+
+
+def _finite_arg(name: str, value, positive: bool = True, upper: float | None = None) -> None:
+    if value is None:
+        return
+    if not math.isfinite(value) or (positive and value <= 0) or (upper is not None and value > upper):
+        rng = f"in (0, {upper:g}]" if upper is not None else "a finite number > 0"
+        raise PediOptError(f"{name}: must be {rng} (got {value})")
+
+
+def _read_warm_start(path: str, problem) -> dict:
+    import numpy as np  # noqa: PLC0415
+
+    from .solution import read_solution_json  # noqa: PLC0415
+
+    warm = read_solution_json(path)
+    st = warm.get("nlp_state")
+    if not isinstance(st, dict) or not isinstance(st.get("layout"), dict):
+        raise PediOptError(f"{path}: --warm-start: the solution has no NLP state (a ball-only, impact-only or "
+                           "sequential solve); give a solution.json of the whole-kick NLP (method nlp)")
+    for key in ("x", "lam_g"):
+        try:
+            arr = np.asarray(st.get(key), dtype=float)
+        except (TypeError, ValueError):
+            raise PediOptError(f"{path}: nlp_state.{key}: must be a list of numbers") from None
+        if arr.ndim != 1 or not np.all(np.isfinite(arr)):
+            raise PediOptError(f"{path}: nlp_state.{key}: must be a list of finite numbers")
+    return warm
+
+
 def _cmd_solve(args) -> int:
     from .plots import plot_ball_trajectory
     from .problem import load_problem
-    from .solution import read_solution_json, write_json_atomic
+    from .solution import write_json_atomic
     from .solve import solve_kick
 
+    if args.warm_start and args.atlas:
+        raise PediOptError("--warm-start and --atlas: give one of them")
     problem = load_problem(args.problem)
     if args.method:
         problem = problem.with_updates({"solver.method": args.method})
-    if args.warm_start and args.atlas:
-        raise PediOptError("--warm-start and --atlas: give one of them")
-    warm = read_solution_json(args.warm_start) if args.warm_start else None
-    outdir = Path(args.output) if args.output else Path("out") / problem.name
-    if outdir.exists() and not outdir.is_dir():
-        raise PediOptError(f"{outdir}: output path exists and is not a directory")
-    if args.atlas:
-        from .sweep import atlas_solve  # noqa: PLC0415
+    robot_motion = problem.robot is not None and not args.ball_only and problem.solver.method != "impact"
+    if (args.warm_start or args.atlas) and not (robot_motion and problem.solver.method == "nlp"):
+        raise PediOptError(f"{'--warm-start' if args.warm_start else '--atlas'}: only the whole-kick NLP starts "
+                           "from a previous solution (the problem needs a robot and method nlp, without --ball-only)")
+    if args.simulate and not robot_motion:
+        raise PediOptError("--simulate needs a motion: the problem has no robot, or method impact or --ball-only "
+                           "was asked")
+    warm = _read_warm_start(args.warm_start, problem) if args.warm_start else None
+    outdir = Path(args.output) if args.output else Path("out") / problem.folder_name
+    check_output_dir(outdir, SOLVE_OUTPUTS + (SIMULATE_OUTPUTS if args.simulate else ()))
+    with claimed_output_dir(outdir):
+        if args.atlas:
+            from .sweep import atlas_solve  # noqa: PLC0415
 
-        sol, case = atlas_solve(problem, args.atlas, progress=not args.quiet)
-        if not args.quiet:
-            ex = sol.status.extra
-            how = "warm start" if ex["atlas_warm_started"] else "NOT warm-started (its state does not fit; cold)"
-            mesh = "".join(f", {k} = {v} as the sweep" for k, v in ex["atlas_mesh_adopted"].items())
-            print(f"{how} from sweep case #{case['index']} ({_inputs(case)}; scaled distance "
-                  f"{case['atlas_distance']:.3g}{mesh})", file=sys.stderr)
-    else:
-        sol = solve_kick(problem, warm_start=warm, ball_only=args.ball_only, progress=not args.quiet)
-    outdir.mkdir(parents=True, exist_ok=True)
-    # Plots go to a scratch folder first: a crash mid-way leaves no half set next to a solution.
-    with tempfile.TemporaryDirectory(dir=outdir, prefix=".plots-") as tmp:
-        written = []
-        if not args.no_plots:
-            written.append(plot_ball_trajectory(sol.ball, Path(tmp) / "ball_trajectory.png"))
-            if sol.trajectory is not None:
-                from .kick_plots import plot_kick  # noqa: PLC0415
+            sol, case = atlas_solve(problem, args.atlas, progress=not args.quiet)
+            if not args.quiet:
+                ex = sol.status.extra
+                how = "warm start" if ex["atlas_warm_started"] else "NOT warm-started (its state does not fit; cold)"
+                mesh = "".join(f", {k} = {v} as the sweep" for k, v in ex["atlas_mesh_adopted"].items())
+                print(f"{how} from sweep case #{case['index']} ({_inputs(case)}; scaled distance "
+                      f"{case['atlas_distance']:.3g}{mesh})", file=sys.stderr)
+        else:
+            sol = solve_kick(problem, warm_start=warm, ball_only=args.ball_only, progress=not args.quiet)
+        if warm is not None and not sol.status.extra.get("warm_start_fit", True) and not args.quiet:
+            print(f"note: {args.warm_start} does not fit this problem's NLP (another robot or mesh): solved cold",
+                  file=sys.stderr)
+        # Plots go to a scratch folder first: a crash mid-way leaves no half set next to a solution.
+        with tempfile.TemporaryDirectory(dir=outdir, prefix=".plots-") as tmp:
+            written = []
+            if not args.no_plots:
+                written.append(plot_ball_trajectory(sol.ball, Path(tmp) / "ball_trajectory.png"))
+                if sol.trajectory is not None:
+                    from .kick_plots import plot_kick  # noqa: PLC0415
 
-                written += plot_kick(sol.to_dict(), Path(tmp))
-        for f in written:
-            shutil.move(str(f), outdir / Path(f).name)
-    write_json_atomic(outdir / "solution.json", sol.to_dict())
+                    written += plot_kick(sol.to_dict(), Path(tmp))
+            for f in written:
+                shutil.move(str(f), outdir / Path(f).name)
+        write_json_atomic(outdir / "solution.json", sol.to_dict())
     if not args.quiet:
         print(_summary(sol))
         print(f"wrote {outdir / 'solution.json'}" + (f" and {len(written)} plot(s)" if written else ""))
     rc = EXIT_OK if sol.status.success else EXIT_UNSUCCESSFUL
     if args.simulate:
         if sol.trajectory is None:
-            raise PediOptError("--simulate needs a motion: the solution has no trajectory (method impact or "
-                               "--ball-only)")
+            print(f"not simulated: the solve produced no motion ({sol.status.code.value})", file=sys.stderr)
+            return rc
         from .simulate_solution import format_simulation_report, simulate_solution  # noqa: PLC0415
 
         rep = simulate_solution(outdir / "solution.json", outdir, progress=not args.quiet)
         if not args.quiet:
             print(format_simulation_report(rep))
+        if _simulation_failed(rep):
+            rc = EXIT_UNSUCCESSFUL
     return rc
+
+
+def _simulation_failed(rep: dict) -> bool:
+    """The simulator's own verdict (its report's ``success`` or ``ok`` flag), when it gives one."""
+    flag = rep.get("success", rep.get("ok"))
+    return flag is False
 
 
 def _inputs(rec) -> str:
@@ -218,12 +370,17 @@ def _inputs(rec) -> str:
 def _cmd_sweep(args) -> int:
     from .sweep import format_summary, load_sweep, make_executor, run_sweep  # noqa: PLC0415
 
-    sweep = load_sweep(args.sweep)
-    if args.workers is not None and args.workers < 1:
-        raise PediOptError(f"--workers: must be >= 1 (got {args.workers})")
+    if args.workers is not None and not 1 <= args.workers <= MAX_WORKERS:
+        raise PediOptError(f"--workers: must be in 1 ... {MAX_WORKERS} (got {args.workers})")
     if args.limit is not None and args.limit < 1:
         raise PediOptError(f"--limit: must be >= 1 (got {args.limit})")
-    outdir = Path(args.output) if args.output else Path("out") / "sweeps" / sweep.spec.name
+    if args.scheduler and args.executor != "dask":
+        raise PediOptError("--scheduler needs --executor dask")
+    sweep = load_sweep(args.sweep)
+    from .problem import safe_folder_name  # noqa: PLC0415
+
+    outdir = Path(args.output) if args.output else Path("out") / "sweeps" / safe_folder_name(sweep.spec.name, "sweep")
+    check_output_dir(outdir, ("sweep.json", "results.jsonl", "states", "sweep.lock"))
     import signal  # noqa: PLC0415
 
     def _terminate(signum, frame):  # SIGTERM: stop like Ctrl-C, so that the workers are stopped too
@@ -233,8 +390,17 @@ def _cmd_sweep(args) -> int:
     from .sweep import manifest  # noqa: PLC0415
     from .sweep_store import SweepStore  # noqa: PLC0415
 
-    SweepStore(outdir).create(manifest(sweep), args.resume)  # refuse a wrong OUTDIR before starting workers
-    executor = make_executor(args.executor, args.workers, args.scheduler)
+    store = SweepStore(outdir)
+    with claimed_output_dir(outdir):  # an OUTDIR created here is removed again if the start fails
+        store.create(manifest(sweep), args.resume)  # refuse a wrong or locked OUTDIR before starting workers
+        if store.resolved_again and not args.quiet:
+            print(f"--resume: {len(store.resolved_again)} solved case(s) have no readable state in "
+                  f"{store.states_dir} and are solved again: {store.resolved_again[:10]}", file=sys.stderr)
+        try:
+            executor = make_executor(args.executor, args.workers, args.scheduler)
+        except BaseException:
+            store.undo_create()  # nothing solved: leave OUTDIR as it was
+            raise
     try:
         if not args.quiet:
             print(f"sweep {sweep.spec.name}: {len(sweep.cases)} cases -> {outdir} ({executor.describe()})",
@@ -247,6 +413,7 @@ def _cmd_sweep(args) -> int:
         return 130
     finally:
         executor.close()
+        store.release()
     if not args.no_plots:
         _sweep_plots(outdir, res.records, sweep.spec.name)
     print(format_summary(res.records, len(sweep.cases), res.wall_time_s))
@@ -272,14 +439,20 @@ def _sweep_plots(outdir: Path, records: list[dict], title: str) -> list[Path]:
 
 def _cmd_plot_sweep(args) -> int:
     from .sweep import format_summary  # noqa: PLC0415
-    from .sweep_store import SweepStore  # noqa: PLC0415
+    from .sweep_store import SweepStore, check_records_for_plot  # noqa: PLC0415
 
-    store = SweepStore(args.outdir)
+    outdir = Path(args.outdir)
+    if outdir.exists() and not outdir.is_dir():
+        raise PediOptError(f"{outdir}: not a sweep folder (a file, not a directory)")
+    store = SweepStore(outdir)
     man = store.load_manifest()
     recs = store.records()
     if not recs:
         raise PediOptError(f"{args.outdir}: the sweep has no finished case to plot")
-    written = _sweep_plots(Path(args.outdir), recs, man["spec"].get("name", ""))
+    check_records_for_plot(recs, store.results_path)
+    check_output_dir(outdir, ("frontier.json", "feasibility_map.png", "peak_joint_speed.png", "zmp_margin.png",
+                              "frontier.png"))
+    written = _sweep_plots(outdir, recs, str(man["spec"].get("name", "")))
     if not args.quiet:
         print(format_summary(recs, len(man["cases"])))
         print(f"wrote {len(written)} plot(s) and frontier.json to {args.outdir}")
@@ -287,17 +460,35 @@ def _cmd_plot_sweep(args) -> int:
 
 
 def _cmd_simulate(args) -> int:
-    from .simulate_solution import format_simulation_report, simulate_solution
-
+    _finite_arg("--timestep", args.timestep, upper=MAX_TIMESTEP)
+    _finite_arg("--kp", args.kp)
+    _finite_arg("--kd", args.kd)
+    _finite_arg("--tolerance", args.tolerance)
+    for flag in ("trials", "sigma_e", "sigma_mu", "sigma_mass", "sigma_gain", "delay_ticks"):
+        val = getattr(args, flag)
+        if not (math.isfinite(val) and val >= 0):
+            raise PediOptError(f"--{flag.replace('_', '-')}: must be a finite number >= 0 (got {val})")
     src = Path(args.solution)
+    if not src.exists():
+        raise PediOptError(f"{src}: no such solution file")
     outdir = Path(args.output) if args.output else (src if src.is_dir() else src.parent)
-    outdir.mkdir(parents=True, exist_ok=True)
+    check_output_dir(outdir, SIMULATE_OUTPUTS)
+    from .simulate_solution import format_simulation_report, simulate_solution  # noqa: PLC0415
+
+    # simulate_solution creates OUTDIR only when it writes its results: a refused input leaves no folder
+    from .simulate_solution import TrialSpread  # noqa: PLC0415
+
+    spread = TrialSpread(sigma_e=args.sigma_e, sigma_mu=args.sigma_mu, sigma_mass=args.sigma_mass,
+                         sigma_gain=args.sigma_gain, delay_ticks=args.delay_ticks)
     rep = simulate_solution(src, outdir, kp=args.kp, kd=args.kd, timestep=args.timestep,
                             feedforward=not args.no_feedforward, progress=not args.quiet,
-                            kicking_foot_floor=not args.no_kicking_foot_floor)
+                            kicking_foot_floor=not args.no_kicking_foot_floor, tolerance=args.tolerance,
+                            trials=args.trials, spread=spread, seed=args.seed)
     if not args.quiet:
-        print(format_simulation_report(rep))
-        print(f"wrote {outdir / 'simulation.json'}")
+        print(format_simulation_report(rep))  # names each file it wrote
+    if _simulation_failed(rep):
+        print("pedi-opt simulate: " + "; ".join(rep.get("reasons", [])), file=sys.stderr)
+        return EXIT_UNSUCCESSFUL
     return EXIT_OK
 
 
@@ -308,13 +499,20 @@ def _cmd_show(args) -> int:
 
 
 def _cmd_validate(args) -> int:
-    from .problem import load_problem
+    from .problem import load_problem  # noqa: PLC0415
+    from .solve import check_problem  # noqa: PLC0415
 
     p = load_problem(args.problem)
-    robot = p.robot.name if p.robot else "none (ball side only)"
+    if p.robot is None:
+        robot = "none (ball side only)"
+    else:
+        robot = p.robot.name or p.robot.description_file
+    findings = check_problem(p)
     print(f"{args.problem}: valid problem '{p.name}': ball r = {p.ball.radius} m, m = {p.ball.mass} kg; "
           f"goal {p.goal.position} m at {p.goal.approach_angle} rad; robot {robot}; method {p.solver.method}")
-    return EXIT_OK
+    for f in findings:
+        print(f"{args.problem}: no solution: {f}")
+    return EXIT_UNSUCCESSFUL if findings else EXIT_OK
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -324,7 +522,7 @@ def main(argv: list[str] | None = None) -> int:
         return {"solve": _cmd_solve, "simulate": _cmd_simulate, "validate": _cmd_validate, "sweep": _cmd_sweep,
                 "plot-sweep": _cmd_plot_sweep, "show": _cmd_show}[args.command](args)
     except PediOptError as err:
-        print(f"pedi-opt: error: {err}", file=sys.stderr)
+        print(f"pedi-opt: error: {_one_line(err)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("pedi-opt: interrupted", file=sys.stderr)
@@ -332,6 +530,25 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # output piped into e.g. `head`
         sys.stderr.close()
         return EXIT_OK
+    except OSError as err:  # a file that cannot be read or written (full disk, permissions)
+        where = f"{err.filename}: " if err.filename else ""
+        print(f"pedi-opt: error: {where}{err.strerror or _one_line(err)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except Exception as err:  # noqa: BLE001 - a bug: one line, the traceback on request
+        if os.environ.get("PEDI_OPT_TRACEBACK"):
+            raise
+        import traceback  # noqa: PLC0415
+
+        tb = traceback.extract_tb(err.__traceback__)
+        at = f" (at {Path(tb[-1].filename).name}:{tb[-1].lineno})" if tb else ""
+        print(f"pedi-opt: internal error: {type(err).__name__}: {_one_line(err)}{at}; please report it "
+              "(PEDI_OPT_TRACEBACK=1 shows the traceback)", file=sys.stderr)
+        return EXIT_INTERNAL
+
+
+def _one_line(err: BaseException) -> str:
+    text = " ".join(str(err).split()) or type(err).__name__
+    return text.encode("utf-8", "backslashreplace").decode("utf-8")
 
 
 if __name__ == "__main__":  # pragma: no cover

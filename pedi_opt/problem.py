@@ -7,25 +7,51 @@ radians everywhere: metres, kilograms, seconds, newtons, rad, rad/s.
 Validation is strict: unknown keys, missing fields, wrong types and physically
 impossible values are each reported as a one-line :class:`ProblemFileError` that
 names the file and the field (``problems/x.yaml: ball.mass: must be > 0 (got -1)``).
+One layer, :func:`read_yaml` then :func:`problem_from_dict`, checks every input before any
+work starts: the file's size, its YAML nesting depth and the size of the document once its
+aliases are expanded (:data:`MAX_FILE_BYTES`, :data:`MAX_DEPTH`, :data:`MAX_NODES`); every
+number finite and within :data:`MAX_MAGNITUDE` (booleans are not numbers); every text free of
+control characters; the IPOPT options against what IPOPT accepts
+(:mod:`pedi_opt.ipopt_options`); the robot among ``models/robots/*.yaml``.
 """
 
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 from typing import Annotated, Any, Literal, Optional
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator, model_validator
 
 from .exceptions import ProblemFileError
 
-__all__ = ["KickProblem", "load_problem", "problem_from_dict", "format_validation_error"]
+__all__ = ["KickProblem", "load_problem", "problem_from_dict", "format_validation_error", "read_yaml",
+           "check_plain_data", "safe_folder_name", "MAX_FILE_BYTES", "MAX_DEPTH", "MAX_NODES", "MAX_MAGNITUDE"]
 
-Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
-PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
-FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+MAX_FILE_BYTES = 1_000_000
+"""Largest problem or sweep file read [bytes]."""
+MAX_DEPTH = 32
+"""Deepest nesting of mappings and lists in a problem or sweep file, aliases expanded."""
+MAX_NODES = 100_000
+"""Most values (scalars, lists, mappings) a file may hold once its aliases are expanded."""
+MAX_MAGNITUDE = 1e6
+"""Largest absolute value of any number in a problem (SI units)."""
+MAX_POSITION = 1e3
+"""Largest absolute coordinate of a position [m]."""
+MAX_TEXT = 10_000
+"""Longest text value [characters]; a problem's ``name`` is at most :data:`MAX_NAME`."""
+MAX_NAME = 200
+
+Num = Annotated[float, Field(strict=True, allow_inf_nan=False)]
+"""A finite number; ``true``/``false`` and quoted text are refused (strict)."""
+Vec3 = Annotated[list[Num], Field(min_length=3, max_length=3)]
+Position = Annotated[list[Annotated[Num, Field(ge=-MAX_POSITION, le=MAX_POSITION)]], Field(min_length=3, max_length=3)]
+PositiveFloat = Annotated[float, Field(gt=0, strict=True, allow_inf_nan=False)]
+FiniteFloat = Num
+Int = Annotated[int, Field(strict=True)]
 
 
 class _Strict(BaseModel):
@@ -37,24 +63,17 @@ class BallSpec(_Strict):
 
     radius: PositiveFloat = Field(description="ball radius r [m]")
     mass: PositiveFloat = Field(description="ball mass m_B [kg]")
-    rho: Annotated[float, Field(gt=0, le=1)] = Field(0.4, description="construction coefficient, I_B = rho m r^2 [-]")
-    friction: Annotated[float, Field(ge=0, allow_inf_nan=False)] = Field(description="static friction foot-ball mu_s [-]")
-    restitution: Annotated[float, Field(ge=0, le=1)] = Field(description="coefficient of restitution e [-]")
-    position: Vec3 = Field(description="ball centre at rest P_B0 [m], world frame")
-
-    @field_validator("position")
-    @classmethod
-    def _finite(cls, v):
-        if not all(math.isfinite(x) for x in v):
-            raise ValueError("must be finite")
-        return v
+    rho: Annotated[Num, Field(gt=0, le=1)] = Field(0.4, description="construction coefficient, I_B = rho m r^2 [-]")
+    friction: Annotated[Num, Field(ge=0)] = Field(description="static friction foot-ball mu_s [-]")
+    restitution: Annotated[Num, Field(ge=0, le=1)] = Field(description="coefficient of restitution e [-]")
+    position: Position = Field(description="ball centre at rest P_B0 [m], world frame")
 
 
 class GoalSpec(_Strict):
     """Where and how the ball must arrive (paper Section III)."""
 
-    position: Vec3 = Field(description="goal P_G [m], world frame")
-    approach_angle: Annotated[float, Field(gt=-math.pi / 2, lt=math.pi / 2)] = Field(
+    position: Position = Field(description="goal P_G [m], world frame")
+    approach_angle: Annotated[Num, Field(gt=-math.pi / 2, lt=math.pi / 2)] = Field(
         description="theta_mf: angle of the ball's velocity at the goal above the horizontal [rad]; "
         "must be below the line of sight from ball to goal"
     )
@@ -70,16 +89,54 @@ class ImpactSpec(_Strict):
 class RobotSpec(_Strict):
     """The robot and its stance (paper Sections VI and X)."""
 
-    name: str = Field(description="robot name (models/robots/NAME.yaml) or path to a robot description yaml")
-    support_foot: Vec3 = Field(description="support sole centre P_S [m], world frame")
+    name: Optional[str] = Field(None, description="robot name: models/robots/NAME.yaml (gr001, talos, talos_legs, g1)")
+    description_file: Optional[str] = Field(
+        None, description="instead of name: path to a robot description yaml (relative to the problem file)")
+    support_foot: Position = Field(description="support sole centre P_S [m], world frame")
     support_foot_yaw: FiniteFloat = Field(0.0, description="support foot yaw [rad]")
-    waist_at_impact: Optional[Vec3] = Field(None, description="waist position at impact P_C [m]; null = free (nlp)")
+    waist_at_impact: Optional[Position] = Field(None, description="waist position at impact P_C [m]; null = free (nlp)")
     waist_rpy: Vec3 = Field([0.0, 0.0, 0.0], description="waist roll, pitch, yaw at impact [rad]")
-    kicking_toe_start: Vec3 = Field(description="kicking toe at rest before the kick P_RP0 [m], world frame")
+    kicking_toe_start: Position = Field(description="kicking toe at rest before the kick P_RP0 [m], world frame")
     kicking_foot_rpy: Vec3 = Field([0.0, 0.0, 0.0], description="kicking foot roll, pitch, yaw at impact [rad]")
     impact_model: Literal["fixed_support", "floating_base"] = Field(
         "fixed_support", description="support foot rigidly fixed (paper) or floating base with a bilateral contact"
     )
+
+    @field_validator("name")
+    @classmethod
+    def _known_robot(cls, v):
+        if v is None:
+            return v
+        if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_-]{0,63}", v):
+            raise ValueError(f"must be a robot name such as gr001 (got {v!r}); a description file outside "
+                             "models/robots/ goes in robot.description_file")
+        from .robot import known_robots  # noqa: PLC0415 (loads Pinocchio)
+
+        known = known_robots()
+        if v not in known:
+            raise ValueError(f"unknown robot {v!r} (known: {', '.join(known) or 'none'})")
+        return v
+
+    @field_validator("description_file")
+    @classmethod
+    def _description_file(cls, v, info: ValidationInfo):
+        if v is None:
+            return v
+        base = (info.context or {}).get("base_dir")
+        p = Path(v).expanduser()
+        if not p.is_absolute():
+            p = (Path(base) if base else Path.cwd()) / p
+        if p.suffix not in (".yaml", ".yml"):
+            raise ValueError(f"must name a robot description .yaml file (got {v!r})")
+        if not p.is_file():
+            raise ValueError(f"no such robot description file {p}")
+        return str(p.resolve())
+
+    @model_validator(mode="after")
+    def _one_robot(self):
+        if (self.name is None) == (self.description_file is None):
+            raise ValueError("robot: give exactly one of name and description_file")
+        return self
 
 
 class Interval(_Strict):
@@ -115,19 +172,20 @@ class MotionSpec(_Strict):
 
     kick_duration: Interval = Interval(min=0.1, max=0.6, initial=0.3)
     recovery_duration: Interval = Interval(min=0.1, max=0.8, initial=0.4)
-    control_points: Annotated[int, Field(ge=4, le=200)] = Field(10, description="B-spline control points per phase")
-    samples_per_phase: Annotated[int, Field(ge=4, le=1000)] = Field(12, description="constraint samples per phase")
-    zmp_margin: Annotated[float, Field(ge=0)] = Field(0.002, description="ZMP margin inside the support sole [m]")
-    velocity_limit_scale: Annotated[float, Field(gt=0, le=1)] = Field(1.0, description="fraction of joint speed limits")
-    ball_clearance: Annotated[float, Field(ge=0)] = Field(0.0, description="toe clearance from the ball before impact [m]")
-    ground_clearance: Annotated[float, Field(ge=0)] = Field(
+    control_points: Annotated[Int, Field(ge=4, le=200)] = Field(10, description="B-spline control points per phase")
+    samples_per_phase: Annotated[Int, Field(ge=4, le=1000)] = Field(12, description="constraint samples per phase")
+    zmp_margin: Annotated[Num, Field(ge=0, le=1)] = Field(0.002, description="ZMP margin inside the support sole [m]")
+    velocity_limit_scale: Annotated[Num, Field(gt=0, le=1)] = Field(1.0, description="fraction of joint speed limits")
+    ball_clearance: Annotated[Num, Field(ge=0, le=1)] = Field(
+        0.0, description="toe clearance from the ball before impact [m]")
+    ground_clearance: Annotated[Num, Field(ge=0, le=1)] = Field(
         0.002, description="kicking sole height above the floor mid-phase, ramping to 0 as s^3 at the phase ends [m]")
-    ground_friction: Annotated[float, Field(gt=0, allow_inf_nan=False)] = Field(
+    ground_friction: Annotated[Num, Field(gt=0)] = Field(
         0.7, description="friction coefficient support foot - floor [-]")
     goal_weights: GoalWeights = GoalWeights()
-    max_waist_tilt: Annotated[float, Field(gt=0, lt=1.5)] = Field(
+    max_waist_tilt: Annotated[Num, Field(gt=0, lt=1.5)] = Field(
         0.2, description="largest tilt of the waist from the vertical over the motion [rad]")
-    max_waist_yaw: Annotated[float, Field(gt=0, lt=1.5)] = Field(
+    max_waist_yaw: Annotated[Num, Field(gt=0, lt=1.5)] = Field(
         0.35, description="largest waist yaw relative to the support foot over the motion [rad]")
 
 
@@ -139,15 +197,28 @@ class SolverSpec(_Strict):
         "impact: robot configuration and toe velocity at the impact only (no motion)")
     ipopt: dict[str, Any] = Field(default_factory=dict, description="IPOPT options, e.g. {max_iter: 500, tol: 1e-8}")
     sequential_tolerance: PositiveFloat = Field(1e-4, description="waist convergence of the sequential loop [m]")
-    sequential_max_iterations: Annotated[int, Field(ge=1, le=100)] = 10
+    sequential_max_iterations: Annotated[Int, Field(ge=1, le=100)] = 10
+
+    @field_validator("ipopt")
+    @classmethod
+    def _ipopt_accepts(cls, v):
+        from .ipopt_options import check_ipopt_option  # noqa: PLC0415
+
+        for key, value in v.items():
+            why = check_ipopt_option(key, value)
+            if why:
+                raise ValueError(f"solver.ipopt.{key}: {why}")
+        return v
 
 
 class KickProblem(_Strict):
     """A whole kick problem, as read from a problem file."""
 
-    name: str = "kick"
+    name: Annotated[str, Field(min_length=1, max_length=MAX_NAME)] = Field(
+        "kick", description="the problem's name; the default output folder is out/NAME, sanitised (safe_folder_name)")
     description: str = ""
-    gravity: PositiveFloat = Field(9.81, description="gravity's acceleration g [m/s^2], acting along -Z")
+    gravity: Annotated[PositiveFloat, Field(le=100)] = Field(
+        9.81, description="gravity's acceleration g [m/s^2], acting along -Z")
     ball: BallSpec
     goal: GoalSpec
     impact: ImpactSpec = ImpactSpec()
@@ -164,7 +235,8 @@ class KickProblem(_Strict):
             raise ValueError("goal.position: equals ball.position; the goal must differ from the ball")
         horizontal = float(np.hypot(d[0], d[1]))
         if horizontal < 1e-9:
-            raise ValueError("goal.position: directly above or below the ball (horizontal distance 0); no kick reaches it")
+            raise ValueError("goal.position: directly above or below the ball (horizontal distance 0); "
+                             "no kick reaches it")
         sight = math.atan2(d[2], horizontal)
         if not self.goal.approach_angle < sight:
             raise ValueError(
@@ -188,6 +260,20 @@ class KickProblem(_Strict):
             node[keys[-1]] = value
         return problem_from_dict(data, source="<updated problem>")
 
+    @property
+    def folder_name(self) -> str:
+        """The problem's name as a safe folder name (see :func:`safe_folder_name`)."""
+        return safe_folder_name(self.name)
+
+
+def safe_folder_name(name: str, default: str = "kick") -> str:
+    """``name`` as one path component: letters, digits, ``_ - .`` kept, the rest ``_``, at most 64 characters.
+
+    Never empty, never ``.`` or ``..``, never a path: ``../../x`` becomes ``x``, ``/etc`` ``etc``.
+    """
+    safe = re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("._-")[:64].strip("._-")
+    return safe or default
+
 
 def format_validation_error(err: ValidationError, source: str) -> str:
     """One line: ``SOURCE: FIELD: what is wrong (got VALUE)``, first error first."""
@@ -201,53 +287,196 @@ def format_validation_error(err: ValidationError, source: str) -> str:
         what = "required field missing"
     elif kind == "value_error":
         msg = str(e["msg"]).removeprefix("Value error, ")
-        if not loc and ":" in msg:  # model-level check that already names its field
+        head = msg.split(":", 1)[0]
+        if ":" in msg and (not loc or head.startswith(loc)) and " " not in head:  # a check naming its field
             loc, msg = msg.split(":", 1)
             msg = msg.strip()
         what = msg
     else:
         what = str(e["msg"])
-        if "input" in e and not isinstance(e["input"], dict):
-            what += f" (got {e['input']!r})"
+        if "input" in e and not isinstance(e["input"], (dict, list)):
+            got = repr(e["input"])
+            what += f" (got {got if len(got) <= 60 else got[:57] + '...'})"
     more = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
     field = f"{loc}: " if loc else ""
     return f"{source}: {field}{what}{more}"
 
 
-def problem_from_dict(data: Any, source: str = "<dict>") -> KickProblem:
-    """Validate a plain dict as a :class:`KickProblem` (raises :class:`ProblemFileError`)."""
+def problem_from_dict(data: Any, source: str = "<dict>", base_dir: str | Path | None = None) -> KickProblem:
+    """Validate a plain dict as a :class:`KickProblem` (raises :class:`ProblemFileError`).
+
+    Args:
+        data: The problem's fields (as read from YAML).
+        source: What to name in the error (the file).
+        base_dir: Folder that a relative ``robot.description_file`` is relative to (default: the
+            current folder).
+    """
     if not isinstance(data, dict):
         raise ProblemFileError(f"{source}: the file must hold a mapping of fields, got {type(data).__name__}")
+    check_plain_data(data, source)
     try:
-        return KickProblem.model_validate(data)
+        return KickProblem.model_validate(data, context={"base_dir": base_dir})
     except ValidationError as err:
         raise ProblemFileError(format_validation_error(err, source)) from None
 
 
+_CONTROL = re.compile(r"[\x00-\x08\x0b-\x1f\x7f]")
+
+
+def check_plain_data(data: Any, source: str, path: str = "", depth: int = 0, bound: float = MAX_MAGNITUDE) -> None:
+    """Refuse what no field of a problem or sweep takes, wherever it sits (free-form mappings included).
+
+    Numbers must be finite and within :data:`MAX_MAGNITUDE`; keys must be text; text must be
+    valid Unicode (no lone surrogates), free of control characters other than tab and newline,
+    and at most :data:`MAX_TEXT` characters; nesting at most :data:`MAX_DEPTH`; only mappings,
+    lists, text, numbers, booleans and null. The IPOPT options (``solver.ipopt``) are exempt
+    from the magnitude bound (``max_wall_time: 1e20`` is IPOPT's default); IPOPT's own ranges apply.
+
+    Raises:
+        ProblemFileError: ``SOURCE: FIELD: what is wrong``.
+    """
+    where = path or "(top level)"
+    if depth > MAX_DEPTH:
+        raise ProblemFileError(f"{source}: {where}: nested deeper than {MAX_DEPTH} levels")
+    if isinstance(data, bool) or data is None:
+        return
+    if isinstance(data, (int, float)):
+        if isinstance(data, float) and not math.isfinite(data):
+            raise ProblemFileError(f"{source}: {where}: must be a finite number (got {data})")
+        if abs(data) > bound:
+            raise ProblemFileError(f"{source}: {where}: magnitude above {bound:g} (got {data:.6g})")
+        return
+    if isinstance(data, str):
+        _check_text(data, source, where)
+        return
+    if isinstance(data, dict):
+        for k, v in data.items():
+            if not isinstance(k, str):
+                raise ProblemFileError(f"{source}: {where}: field names must be text (got {k!r})")
+            _check_text(k, source, where)
+            sub = f"{path}.{k}" if path else k
+            check_plain_data(v, source, sub, depth + 1, math.inf if sub.endswith("solver.ipopt") else bound)
+        return
+    if isinstance(data, (list, tuple)):
+        for i, v in enumerate(data):
+            check_plain_data(v, source, f"{path}[{i}]", depth + 1, bound)
+        return
+    raise ProblemFileError(f"{source}: {where}: unsupported value of type {type(data).__name__}")
+
+
+def _check_text(text: str, source: str, where: str) -> None:
+    if len(text) > MAX_TEXT:
+        raise ProblemFileError(f"{source}: {where}: text longer than {MAX_TEXT} characters")
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        raise ProblemFileError(f"{source}: {where}: text is not valid Unicode (a lone surrogate)") from None
+    bad = _CONTROL.search(text)
+    if bad:
+        raise ProblemFileError(f"{source}: {where}: text holds the control character {bad.group()!r}")
+
+
 def load_problem(path: str | Path) -> KickProblem:
-    """Read and validate a problem YAML file.
+    """Read and validate a problem YAML file (see the module docstring for every check).
+
+    A relative ``robot.description_file`` is relative to the problem file's folder.
 
     Raises:
         ProblemFileError: missing or unreadable file, YAML syntax error, or invalid field.
     """
     path = Path(path)
-    return problem_from_dict(read_yaml(path, "problem"), source=str(path))
+    return problem_from_dict(read_yaml(path, "problem"), source=str(path), base_dir=path.parent)
+
+
+class _YAMLLimit(Exception):
+    def __init__(self, message: str, mark=None):
+        super().__init__(message)
+        self.mark = mark
+
+
+class _BoundedLoader(yaml.SafeLoader):
+    """PyYAML's safe loader with the nesting depth and the alias-expanded size bounded while composing.
+
+    Every composed node gets its expanded size and depth (an alias counts as its anchor's whole
+    subtree), so a "billion laughs" document is refused before it is ever constructed or dumped.
+    Numbers like ``1e-3`` (no dot) are floats, as in YAML 1.2.
+    """
+
+    def __init__(self, stream):
+        super().__init__(stream)
+        self._depth = 0
+        self._stats: dict[int, tuple[int, int]] = {}
+
+    def compose_node(self, parent, index):
+        self._depth += 1
+        try:
+            if self._depth > MAX_DEPTH:
+                raise _YAMLLimit(f"nested deeper than {MAX_DEPTH} levels", self.peek_event().start_mark)
+            is_alias = self.check_event(yaml.AliasEvent)
+            mark = self.peek_event().start_mark
+            node = super().compose_node(parent, index)
+            st = self._stats.get(id(node))
+            if st is None:
+                if is_alias:
+                    raise _YAMLLimit("an alias refers to the node that holds it (recursive)", mark)
+                st = self._measure(node, mark)
+                self._stats[id(node)] = st
+            size, depth = st
+            if depth + self._depth - 1 > MAX_DEPTH:
+                raise _YAMLLimit(f"nested deeper than {MAX_DEPTH} levels once its aliases are expanded", mark)
+            return node
+        finally:
+            self._depth -= 1
+
+    def _measure(self, node, mark) -> tuple[int, int]:
+        if isinstance(node, yaml.ScalarNode):
+            return 1, 1
+        children = node.value if isinstance(node, yaml.SequenceNode) else [c for kv in node.value for c in kv]
+        size, depth = 1, 1
+        for c in children:
+            st = self._stats.get(id(c))
+            if st is None:
+                raise _YAMLLimit("an alias refers to the node that holds it (recursive)", mark)
+            size += st[0]
+            depth = max(depth, st[1] + 1)
+        if size > MAX_NODES:
+            raise _YAMLLimit(f"expands to more than {MAX_NODES} values (aliases included)", mark)
+        return size, depth
+
+
+_BoundedLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+    list("-+0123456789"),
+)
 
 
 def read_yaml(path: str | Path, kind: str = "problem") -> Any:
-    """The parsed YAML of a ``kind`` file (problem, sweep ...).
+    """The parsed YAML of a ``kind`` file (problem, sweep ...), within the bounds of :class:`_BoundedLoader`.
 
     Raises:
-        ProblemFileError: one line: missing or unreadable file, or a YAML syntax error with its line.
+        ProblemFileError: one line: missing, unreadable or too large file, a YAML syntax error
+            with its line, nesting too deep or aliases expanding too far.
     """
     path = Path(path)
-    if not path.is_file():
-        raise ProblemFileError(f"{path}: no such {kind} file")
     try:
-        return yaml.safe_load(path.read_text())
+        if not path.is_file():
+            raise ProblemFileError(f"{path}: no such {kind} file")
+        size = path.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise ProblemFileError(f"{path}: {size} bytes; a {kind} file is at most {MAX_FILE_BYTES} bytes")
+        text = path.read_bytes().decode("utf-8")
+    except (OSError, ValueError) as err:
+        raise ProblemFileError(f"{path}: cannot be read: {' '.join(str(err).split())}") from None
+    try:
+        return yaml.load(text, Loader=_BoundedLoader)  # noqa: S506 - a SafeLoader subclass
+    except _YAMLLimit as err:
+        where = f" at line {err.mark.line + 1}" if err.mark is not None else ""
+        raise ProblemFileError(f"{path}: refused{where}: {err}") from None
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        raise ProblemFileError(f"{path}: not valid YAML{where}: {getattr(err, 'problem', err)}") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise ProblemFileError(f"{path}: cannot be read: {err}") from None
+        what = " ".join(str(getattr(err, "problem", None) or err).split())
+        raise ProblemFileError(f"{path}: not valid YAML{where}: {what}") from None
+    except RecursionError:
+        raise ProblemFileError(f"{path}: refused: nested too deeply") from None

@@ -41,7 +41,8 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from .exceptions import PediOptError, ProblemFileError, UnreachableTarget
-from .problem import KickProblem, format_validation_error, load_problem, problem_from_dict, read_yaml
+from .problem import (KickProblem, check_plain_data, format_validation_error, load_problem, problem_from_dict,
+                      read_yaml)
 from .sweep_store import SweepStore
 
 __all__ = ["SweepSpec", "Case", "load_sweep", "expand_cases", "warm_start_parents", "solve_case", "run_sweep",
@@ -73,6 +74,8 @@ that took 73 iterations against 33-39 cold on GR-001, and these options (the usu
 the primal and dual point of the neighbour) took 20 (2 cm move)."""
 AT_LIMIT = 0.99
 """A constraint counts as at its limit when it uses this fraction of its allowance."""
+MAX_CASES = 100_000
+"""Most cases a sweep file may expand to."""
 
 
 # -- the sweep file ---------------------------------------------------------------------------------
@@ -83,15 +86,17 @@ class _Strict(BaseModel):
 class RangeSpec(_Strict):
     """``num`` evenly spaced values from ``start`` to ``stop`` inclusive (or every ``step``)."""
 
-    start: float
-    stop: float
-    num: Optional[int] = Field(None, ge=1, le=100000)
-    step: Optional[float] = Field(None, gt=0)
+    start: float = Field(allow_inf_nan=False)
+    stop: float = Field(allow_inf_nan=False)
+    num: Optional[int] = Field(None, ge=1, le=MAX_CASES, strict=True)
+    step: Optional[float] = Field(None, gt=0, allow_inf_nan=False)
 
     @model_validator(mode="after")
     def _one_of(self):
         if (self.num is None) == (self.step is None):
             raise ValueError("give exactly one of num and step")
+        if self.step is not None and abs(self.stop - self.start) / self.step >= MAX_CASES:
+            raise ValueError(f"step {self.step:g} gives more than {MAX_CASES} values")
         return self
 
     def values(self) -> list[float]:
@@ -146,6 +151,9 @@ class SweepSpec(_Strict):
         bad = [m for m in (self.metrics or []) if m not in METRICS]
         if bad:
             raise ValueError(f"metrics: unknown metric {bad[0]} (known: {', '.join(METRICS)})")
+        n = math.prod(len(a.points()) for a in self.axes) if self.combine == "grid" else len(self.axes[0].points())
+        if n > MAX_CASES:
+            raise ValueError(f"axes: {n} cases; a sweep has at most {MAX_CASES}")
         return self
 
 
@@ -187,6 +195,7 @@ def load_sweep(path: str | Path) -> LoadedSweep:
     data = read_yaml(path, "sweep")
     if not isinstance(data, dict):
         raise ProblemFileError(f"{path}: the file must hold a mapping of fields")
+    check_plain_data(data, str(path))
     try:
         spec = SweepSpec.model_validate(data)
     except ValidationError as err:
@@ -228,6 +237,11 @@ def load_sweep(path: str | Path) -> LoadedSweep:
                 raise ProblemFileError(f"{path}: axes: {a.field}: text field, got the number {v!r}")
     loaded = LoadedSweep(spec, base, path)
     loaded.cases = expand_cases(spec)
+    for c in loaded.cases:  # every case is a valid problem before any is solved
+        try:
+            problem_from_dict(_case_problem(loaded, c), source=f"{path}: case {c.index} ({_inputs_str(c.__dict__)})")
+        except KeyError as err:
+            raise ProblemFileError(f"{path}: axes: {err.args[0]}") from None
     return loaded
 
 
@@ -490,6 +504,8 @@ def _figures(problem: KickProblem, sol) -> dict:
         out["limiting_constraint"] = None
     elif code == "spin_unattainable":
         out["limiting_constraint"] = "friction cone (spin)"
+    elif code == "impact_unreachable":
+        out["limiting_constraint"] = "impact reach (IK)"
     elif out["violated"]:
         out["limiting_constraint"] = out["violated"][0]
     elif at:
@@ -749,6 +765,7 @@ def run_sweep(sweep: LoadedSweep, outdir: str | Path, executor=None, resume: boo
         raise
     finally:
         store.close()
+        store.release()
         if bar is not None:
             bar.close()
     if own:
@@ -889,6 +906,8 @@ def atlas_lookup(outdir: str | Path, problem: KickProblem) -> tuple[Optional[dic
     axes = man["spec"]["axes"]
     pd = problem.model_dump()
     recs = [r for r in store.records() if r["status"] == "success"]
+    states = {r["index"]: store.read_state(r["index"]) for r in recs}
+    recs = [r for r in recs if states[r["index"]] is not None]  # a deleted or corrupt state: the next nearest
     best, best_d = None, math.inf
     spans = {}
     for a in axes:
@@ -909,7 +928,7 @@ def atlas_lookup(outdir: str | Path, problem: KickProblem) -> tuple[Optional[dic
             best, best_d = r, d2
     if best is None:
         return None, None
-    return store.read_state(best["index"]), dict(best, atlas_distance=math.sqrt(best_d))
+    return states[best["index"]], dict(best, atlas_distance=math.sqrt(best_d))
 
 
 def atlas_solve(problem: KickProblem, outdir: str | Path, progress: bool = False):

@@ -5,6 +5,13 @@ Layout of a sweep's OUTDIR::
     sweep.json        the sweep file and its expanded cases (written once, atomically)
     results.jsonl     one JSON object per finished case, appended and fsync'ed as each case ends
     states/NNNNN.npz  the NLP's primal/dual point of each case that produced one (warm starts, atlas)
+    sweep.lock        held (``flock``) by the one run writing the folder; names it (pid, host, start)
+
+One writer at a time: :meth:`SweepStore.create` takes an exclusive ``flock`` on ``sweep.lock``
+and a second run is refused with the holder's pid and host. The kernel drops the lock when
+the holder exits, even by ``kill -9``, so a stale lock never blocks a ``--resume``.
+A resumed run checks the state of every solved case it keeps; a case whose state is missing
+or unreadable is solved again.
 
 Why JSON lines: a record is one ``write`` of one line followed by ``fsync``, so a sweep
 killed at any instant (even ``kill -9``) leaves every finished case intact and at worst one
@@ -17,10 +24,15 @@ renamed) *before* its record, so a record never points at a missing state.
 
 from __future__ import annotations
 
+import datetime
+import fcntl
 import hashlib
 import json
+import math
 import os
+import socket
 import tempfile
+import zipfile
 from pathlib import Path
 from typing import Any, Iterator
 
@@ -29,7 +41,11 @@ import numpy as np
 from .exceptions import ProblemFileError
 from .solution import write_json_atomic
 
-__all__ = ["SweepStore", "read_results", "TIMING_FIELDS", "result_table"]
+__all__ = ["SweepStore", "read_results", "TIMING_FIELDS", "result_table", "check_records_for_plot"]
+
+_HELD_LOCKS: dict[str, int] = {}
+"""Lock files this process holds (resolved path -> open descriptor): a process re-entering its
+own sweep folder (the CLI's early check, then :func:`pedi_opt.sweep.run_sweep`) is not refused."""
 
 TIMING_FIELDS = ("solve_time_s", "wall_time_s", "worker")
 """Record fields that depend on the machine and on scheduling, not on the case: they are
@@ -56,14 +72,47 @@ def read_results(path: str | Path) -> list[dict]:
     """Every complete record of a results.jsonl, sorted by case index (last record of a case wins).
 
     A truncated last line (a sweep killed mid-write) is ignored.
+
+    Raises:
+        ProblemFileError: a complete record whose ``index`` is not a non-negative integer or whose
+            ``status`` is not text (the table was edited or is not pedi_opt's).
     """
     path = Path(path)
     if not path.is_file():
         return []
     by_index: dict[int, dict] = {}
-    for _, rec in _iter_lines(path):
-        by_index[int(rec["index"])] = rec
+    for n, (_, rec) in enumerate(_iter_lines(path), start=1):
+        idx = rec["index"]
+        if isinstance(idx, bool) or not isinstance(idx, int) or idx < 0:
+            raise ProblemFileError(f"{path}: record {n}: index: must be a non-negative integer (got {idx!r})")
+        if not isinstance(rec.get("status", ""), str):
+            raise ProblemFileError(f"{path}: record {n}: status: must be text (got {rec['status']!r})")
+        by_index[idx] = rec
     return [by_index[i] for i in sorted(by_index)]
+
+
+def _vec3(v) -> bool:
+    return (isinstance(v, list) and len(v) == 3
+            and all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v))
+
+
+def check_records_for_plot(records: list[dict], source: str | Path) -> None:
+    """Refuse records that the sweep plots cannot draw (one line naming the case and field).
+
+    Raises:
+        ProblemFileError: a record without ``goal``/``ball`` (3 finite numbers), a numeric
+            ``approach_angle`` or a ``status`` of success, infeasible or failed.
+    """
+    for r in records:
+        where = f"{source}: case {r['index']}"
+        if r.get("status") not in ("success", "infeasible", "failed"):
+            raise ProblemFileError(f"{where}: status: must be success, infeasible or failed (got {r.get('status')!r})")
+        for key in ("goal", "ball"):
+            if not _vec3(r.get(key)):
+                raise ProblemFileError(f"{where}: {key}: must be 3 finite numbers (got {r.get(key)!r})")
+        a = r.get("approach_angle")
+        if isinstance(a, bool) or not isinstance(a, (int, float)) or not math.isfinite(a):
+            raise ProblemFileError(f"{where}: approach_angle: must be a finite number (got {a!r})")
 
 
 def result_table(records: list[dict], drop_timing: bool = True) -> list[dict]:
@@ -87,6 +136,16 @@ def _finite(x):
     return x
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _short(err: BaseException) -> str:
+    return " ".join(str(err).split())[:200]
+
+
 class SweepStore:
     """The files of one sweep in ``outdir`` (see the module docstring)."""
 
@@ -95,7 +154,10 @@ class SweepStore:
         self.manifest_path = self.outdir / "sweep.json"
         self.results_path = self.outdir / "results.jsonl"
         self.states_dir = self.outdir / "states"
+        self.lock_path = self.outdir / "sweep.lock"
         self._fh = None
+        self._created: list[Path] = []
+        self.resolved_again: list[int] = []
 
     # -- manifest -------------------------------------------------------------------------------
     @staticmethod
@@ -105,38 +167,106 @@ class SweepStore:
         return hashlib.sha256(json.dumps(keep, sort_keys=True).encode()).hexdigest()[:16]
 
     def create(self, manifest: dict, resume: bool) -> list[dict]:
-        """Prepare OUTDIR for a run; returns the records already finished (``resume``).
+        """Lock OUTDIR and prepare it for a run; returns the records already finished (``resume``).
+
+        With ``resume``, a solved case whose state file is missing or unreadable is left out of
+        the returned records (it is solved again) and listed in :attr:`resolved_again`.
 
         Raises:
-            ProblemFileError: OUTDIR holds another sweep, or results without ``resume``.
+            ProblemFileError: OUTDIR holds another sweep, results without ``resume``, or another
+                run holds its lock.
         """
         manifest = dict(manifest, fingerprint=self.fingerprint(manifest))
         if self.outdir.exists() and not self.outdir.is_dir():
             raise ProblemFileError(f"{self.outdir}: output path exists and is not a directory")
+        self._created = [p for p in (self.outdir, self.states_dir, self.lock_path, self.manifest_path)
+                         if not p.exists()]
         self.outdir.mkdir(parents=True, exist_ok=True)
-        self.states_dir.mkdir(exist_ok=True)
-        done = read_results(self.results_path)
-        if self.manifest_path.is_file():
-            old = self.load_manifest()
-            if old.get("fingerprint") != manifest["fingerprint"]:
-                raise ProblemFileError(f"{self.outdir}: holds results of a different sweep (its sweep.json "
-                                       "differs); choose another OUTDIR")
-            if done and not resume:
-                raise ProblemFileError(f"{self.outdir}: already holds {len(done)} finished case(s); pass --resume "
-                                       "to finish the rest, or choose another OUTDIR")
-        elif done:
-            raise ProblemFileError(f"{self.outdir}: results.jsonl without sweep.json; not a pedi_opt sweep folder")
-        write_json_atomic(self.manifest_path, manifest)
-        return done
+        self.acquire()
+        try:
+            self.states_dir.mkdir(exist_ok=True)
+            done = read_results(self.results_path)
+            if self.manifest_path.is_file():
+                old = self.load_manifest()
+                if not isinstance(old, dict) or old.get("fingerprint") != manifest["fingerprint"]:
+                    raise ProblemFileError(f"{self.outdir}: holds results of a different sweep (its sweep.json "
+                                           "differs); choose another OUTDIR")
+                if done and not resume:
+                    raise ProblemFileError(f"{self.outdir}: already holds {len(done)} finished case(s); pass "
+                                           "--resume to finish the rest, or choose another OUTDIR")
+            elif done:
+                raise ProblemFileError(f"{self.outdir}: results.jsonl without sweep.json; not a pedi_opt sweep "
+                                       "folder")
+            write_json_atomic(self.manifest_path, manifest)
+        except BaseException:
+            self.undo_create()
+            raise
+        self.resolved_again = [r["index"] for r in done if r.get("status") == "success"
+                               and self.read_state(r["index"]) is None]
+        return [r for r in done if r["index"] not in self.resolved_again]
+
+    def undo_create(self) -> None:
+        """Release the lock and remove what :meth:`create` made, when no case has been stored since."""
+        self.release()
+        if self.results_path.exists():
+            return
+        for p in reversed(self._created):
+            try:
+                p.rmdir() if p.is_dir() else p.unlink()
+            except OSError:
+                pass
+        self._created = []
+
+    # -- the lock -------------------------------------------------------------------------------
+    def acquire(self) -> None:
+        """Hold OUTDIR's lock for this process (until :meth:`release` or exit).
+
+        Raises:
+            ProblemFileError: another process holds it; the message names its pid, host and start.
+        """
+        key = str(self.lock_path.resolve())
+        if key in _HELD_LOCKS:
+            return
+        fd = os.open(self.lock_path, os.O_RDWR | os.O_CREAT, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            try:
+                holder = json.loads(os.pread(fd, 4096, 0) or b"{}")
+            except (OSError, ValueError):
+                holder = {}
+            os.close(fd)
+            who = (f"pid {holder.get('pid', '?')} on host {holder.get('host', '?')}, since "
+                   f"{holder.get('started', '?')}") if isinstance(holder, dict) else "unknown holder"
+            raise ProblemFileError(f"{self.outdir}: another sweep is writing this folder ({who}); wait for it "
+                                   "to finish or choose another OUTDIR") from None
+        info = json.dumps({"pid": os.getpid(), "host": socket.gethostname(),
+                           "started": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")})
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, (info + "\n").encode(), 0)
+        _HELD_LOCKS[key] = fd
+
+    def release(self) -> None:
+        """Drop OUTDIR's lock if this process holds it (the lock file stays, naming the last holder)."""
+        fd = _HELD_LOCKS.pop(str(self.lock_path.resolve()), None)
+        if fd is not None:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_UN)
+            finally:
+                os.close(fd)
 
     def load_manifest(self) -> dict:
         """The sweep.json of OUTDIR (raises a one-line ProblemFileError if absent or corrupt)."""
         if not self.manifest_path.is_file():
             raise ProblemFileError(f"{self.outdir}: not a sweep folder (no sweep.json)")
         try:
-            return json.loads(self.manifest_path.read_text())
-        except (json.JSONDecodeError, UnicodeDecodeError) as err:
-            raise ProblemFileError(f"{self.manifest_path}: corrupt sweep manifest ({err})") from None
+            man = json.loads(self.manifest_path.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as err:
+            raise ProblemFileError(f"{self.manifest_path}: corrupt sweep manifest ({_short(err)})") from None
+        if not isinstance(man, dict) or not isinstance(man.get("spec"), dict) or not isinstance(man.get("cases"), list):
+            raise ProblemFileError(f"{self.manifest_path}: not a pedi_opt sweep manifest (needs a 'spec' mapping "
+                                   "and a 'cases' list)")
+        return man
 
     def records(self) -> list[dict]:
         """Finished records, sorted by case index."""
@@ -184,6 +314,7 @@ class SweepStore:
                                 cost_scale=np.asarray(float(state.get("cost_scale") or 0.0)),
                                 layout=np.asarray(json.dumps(state["layout"], sort_keys=True)))
             with open(tmp, "rb+") as fh:  # on disk before the record that points at it
+                os.fchmod(fh.fileno(), 0o666 & ~_umask())  # readable like the other outputs
                 os.fsync(fh.fileno())
             os.replace(tmp, self.state_path(index))
         except BaseException:
@@ -199,7 +330,13 @@ class SweepStore:
         try:
             with np.load(p) as z:
                 cs = float(z["cost_scale"])
-                return {"x": z["x"].tolist(), "lam_g": z["lam_g"].tolist(), "cost_scale": cs if cs > 0 else None,
-                        "layout": json.loads(str(z["layout"]))}
-        except (OSError, ValueError, KeyError):
+                x, lam = z["x"], z["lam_g"]
+                if not (np.all(np.isfinite(x)) and np.all(np.isfinite(lam))):
+                    return None
+                layout = json.loads(str(z["layout"]))
+                if not isinstance(layout, dict):
+                    return None
+                return {"x": x.tolist(), "lam_g": lam.tolist(), "cost_scale": cs if cs > 0 else None,
+                        "layout": layout}
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
             return None

@@ -58,7 +58,7 @@ BAD = [
     ("bad_method", lambda d: _set(d, "solver.method", "magic"), "solver.method: Input should be 'nlp', 'sequential' or 'impact'"),
     ("duration_min_above_max", lambda d: _set(d, "motion.kick_duration", {"min": 0.5, "max": 0.2}), "motion.kick_duration: min (0.5) must not exceed max (0.2)"),
     ("rho_above_1", lambda d: _set(d, "ball.rho", 1.5), "ball.rho: Input should be less than or equal to 1"),
-    ("nan_mass", lambda d: _set(d, "ball.mass", float("nan")), "ball.mass: Input should be a finite number"),
+    ("nan_mass", lambda d: _set(d, "ball.mass", float("nan")), "ball.mass: must be a finite number"),
 ]
 
 
