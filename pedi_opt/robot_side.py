@@ -71,16 +71,29 @@ def rest_configuration(robot: RobotModel, problem: KickProblem) -> np.ndarray:
 
 def solve_robot_side(problem: KickProblem, sol: KickSolution, warm_start: dict | None = None,
                      progress: bool = False) -> KickSolution:
-    """Add the robot side to a ball-side solution (see module docstring)."""
+    """Add the robot side to a ball-side solution (see module docstring).
+
+    An impact point the toe cannot reach (the impact IK fails) is a well-formed problem
+    without a solution: the solution comes back with ``status.success`` False, code
+    ``impact_unreachable`` and the IK's reason, as a sweep records it (never an exception).
+    """
+    from .exceptions import UnreachableTarget  # noqa: PLC0415
+    from .solve import impact_configuration, load_problem_robot  # noqa: PLC0415
+
     t0 = time.perf_counter()
     rs = problem.robot
-    robot = load_robot(rs.name)
-    R_s = rpy_matrix([0.0, 0.0, rs.support_foot_yaw])
-    waist = None if rs.waist_at_impact is None else (rpy_matrix(rs.waist_rpy), np.asarray(rs.waist_at_impact))
-    ik = solve_impact_configuration(robot, (R_s, np.asarray(rs.support_foot)), waist, sol.impact.point,
-                                    rpy_matrix(rs.kicking_foot_rpy))
+    robot = load_problem_robot(problem)
     method = problem.solver.method
     sol.robot = {"name": robot.name, "total_mass": robot.total_mass, "impact_model": rs.impact_model}
+    try:
+        ik = impact_configuration(problem, robot, sol.impact.point)
+    except UnreachableTarget as err:
+        reason = " ".join(str(err).split())
+        sol.status = SolveStatus(False, KickStatus.IMPACT_UNREACHABLE,
+                                 f"{method}: the toe cannot reach the impact point: {reason}", method,
+                                 sol.status.iterations, sol.status.solve_time_s + time.perf_counter() - t0,
+                                 {"limiting_constraint": "impact reach (IK)", "ik_residual": float(err.residual)})
+        return sol
     if method == "impact":
         _set_impact_fields(sol, robot, ik.q, problem)
         sol.status.method = "impact"
