@@ -302,6 +302,9 @@ def write_json_atomic(path: str | Path, data: dict) -> None:
     path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        mask = os.umask(0)
+        os.umask(mask)
+        os.fchmod(fd, 0o666 & ~mask)  # mkstemp makes 0600: readable like the plots instead
         with os.fdopen(fd, "w") as fh:
             json.dump(data, fh, indent=2, allow_nan=True)
             fh.write("\n")
