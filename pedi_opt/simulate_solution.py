@@ -420,6 +420,9 @@ def simulate_solution(
     foot_calibration: bool = True,
     tolerance: float = 1.0,
     perturbation: Perturbation | None = None,
+    trials: int = 0,
+    spread: TrialSpread | None = None,
+    seed: int = 0,
     _prepared=None,
 ) -> dict:
     """Simulate a planned kick in MuJoCo and compare it with the plan (paper Section X).
@@ -477,6 +480,12 @@ def simulate_solution(
         tolerance: Largest landing error that passes [% of the planned distance]; see
             :func:`verdict`.
         perturbation: A :class:`Perturbation` of the physics (robustness trials).
+        trials: After the nominal run, this many runs with physics perturbed by
+            ``spread`` (:func:`run_trials`, random ``seed``); their summary goes under
+            ``trials`` and, with ``outdir``, the plot ``sim_landing_spread.png``. The
+            verdict stays the nominal run's.
+        spread: :class:`TrialSpread` of the trials (default: its documented defaults).
+        seed: Random seed of the trials.
 
     Returns:
         The report of :func:`pedi_opt.simulation.simulate_kick` plus ``robot_name``,
@@ -504,7 +513,8 @@ def simulate_solution(
     else:
         sol, src = _load_solution(solution_path_or_dict)
         robot, plan, problem = _check(sol, src)
-    _say(progress, f"{src}: robot {robot.name}, {len(plan['t'])} samples, impact at {plan['impact_time']}")
+    _say(progress, f"{src}: robot {robot.name}, {len(plan['t'])} samples, impact at "
+                   f"{_f(plan['impact_time'], 6)} s")
     if robot.urdf_path is None:
         raise ProblemFileError(f"robot '{robot.name}' has no URDF file to simulate")
     pert = perturbation or Perturbation()
@@ -616,6 +626,21 @@ def simulate_solution(
         rep["kick_first_step_penetration"] = row["first_step_penetration"]
     rep["paper_figures"] = dict(PAPER_FIGURES)
     rep["verdict"] = verdict(rep, tolerance)
+    rep["success"], rep["reasons"] = rep["verdict"]["success"], rep["verdict"]["reasons"]
+    opts = dict(
+        kp=kp, kd=kd, timestep=timestep, feedforward=feedforward, coarse_timestep=coarse_timestep,
+        control_dt=control_dt, contact_time=contact_time, floor_solref=floor_solref, floor_solimp=floor_solimp,
+        impact_switch=impact_switch, kicking_foot_floor=kicking_foot_floor, noslip_iterations=noslip_iterations,
+        floor_torsion=floor_torsion, flight_timestep=flight_timestep, t_after=t_after, settle=settle,
+        impratio=impratio, ball_robot_solreffriction=ball_robot_solreffriction, ball_robot_condim=ball_robot_condim,
+        fine_distance=fine_distance, digital_servo=digital_servo, switch_after_contact=switch_after_contact,
+        foot_calibration=foot_calibration,
+    )
+    if trials:
+        if perturbation is not None:
+            raise ValueError("trials start from the nominal physics: do not pass a perturbation with trials")
+        rep["trials"] = run_trials(sol, int(trials), outdir, spread=spread, seed=seed, tolerance=tolerance,
+                                   progress=progress, nominal=rep, _prepared=(sol, src, robot, plan, problem), **opts)
     files = []
     if outdir is not None:
         files = _write_outputs(rep, outdir, planned_toe, ball_sol, start, goal, gravity, plots,
@@ -679,6 +704,7 @@ def run_trials(
     tolerance: float = 1.0,
     progress: bool = False,
     nominal: dict | None = None,
+    _prepared=None,
     **options,
 ) -> dict:
     """Robustness trials: ``n_trials`` simulations of one plan with perturbed physics.
@@ -695,8 +721,11 @@ def run_trials(
         "files"}``; with ``outdir``, the plot ``sim_landing_spread.png``.
     """
     spread = spread or TrialSpread()
-    sol, src = _load_solution(solution_path_or_dict)
-    robot, plan, problem = _check(sol, src)
+    if _prepared is None:
+        sol, src = _load_solution(solution_path_or_dict)
+        robot, plan, problem = _check(sol, src)
+        _prepared = (sol, src, robot, plan, problem)
+    sol, src, robot, plan, problem = _prepared
     links, _ = _urdf_links_and_collisions(robot.urdf_path)
     rng = np.random.default_rng(seed)
     bp = problem["ball"]
@@ -707,7 +736,7 @@ def run_trials(
         pert = spread.draw(rng, float(bp["restitution"]), float(bp["friction"]), mu_floor, float(bp["mass"]),
                            len(links), len(plan["joint_names"]))
         rep = simulate_solution(sol, None, plots=False, tolerance=tolerance, perturbation=pert,
-                                _prepared=(sol, src, robot, plan, problem), **options)
+                                _prepared=_prepared, **options)
         row = {
             "restitution": pert.restitution, "ball_friction": pert.ball_friction,
             "floor_friction": pert.floor_friction, "ball_mass": pert.ball_mass,
@@ -736,6 +765,7 @@ def run_trials(
         "files": [],
     }
     if outdir is not None and landed:
+        Path(outdir).mkdir(parents=True, exist_ok=True)
         out["files"] = [plot_landing_spread(out, np.asarray(bp["position"], float), Path(outdir) / "sim_landing_spread.png")]
     return out
 
@@ -865,47 +895,136 @@ def _write_outputs(rep, outdir, planned_toe, ball_sol, start, goal, gravity, plo
         if ball_sol.get("v0") is not None:
             files.append(plot_ball(_planned_ball_path(ball_sol["v0"], start, goal, gravity), sim_p, outdir / "sim_ball_trajectory.png"))
         files.append(plot_toe(planned_toe, rep["toe"]["p"], rep["planned_impact_point"], outdir / "sim_toe_trajectory.png"))
+    files += (rep.get("trials") or {}).get("files", [])
     rep["files"] = [str(f) for f in files] + [str(outdir / "simulation.json")]
     write_json_atomic(outdir / "simulation.json", simulation_json(rep))
     return rep["files"]
 
 
 # --------------------------------------------------------------------------- report
-def format_simulation_report(report: dict) -> str:
-    """The simulation report as a text table, with the paper's OpenHRP3 figures for comparison."""
-    from .simulation import format_report  # noqa: PLC0415
+def _f(x, digits=3):
+    """A number rounded to ``digits`` significant figures ('-' when missing)."""
+    if x is None:
+        return "-"
+    x = float(x)
+    return "-" if not math.isfinite(x) else f"{x:.{digits}g}"
 
+
+def _v(x, scale=1.0, digits=3):
+    """A vector with each component at ``digits`` decimals after scaling."""
+    a = np.asarray(x, float).reshape(-1) * scale
+    return "-" if not np.all(np.isfinite(a)) else "[" + " ".join(f"{c:.{digits}f}" for c in a) + "]"
+
+
+def _attr(obj, key):
+    """``obj.key`` or ``obj[key]`` (a dataclass in a live report, a dict in a read one)."""
+    if obj is None:
+        return None
+    return obj.get(key) if isinstance(obj, dict) else getattr(obj, key, None)
+
+
+def _limits_comments(rep: dict) -> list[str]:
+    """One line for each margin the run used up (at or beyond its limit)."""
+    out = []
+    zmp = rep.get("min_zmp_margin")
+    if zmp is not None and math.isfinite(zmp) and zmp < 5e-4:
+        out.append(f"centre of pressure at the sole edge (min margin {zmp * 1e3:.1f} mm): the support foot "
+                   "can tip or spin there; the planner's zmp_margin is used up")
+    yaw = rep.get("support_sole_yaw_before_impact_deg")
+    if yaw is not None and yaw > 0.2:
+        out.append(f"support sole spun {yaw:.2f} deg on the floor before the hit: the plan asks more yaw moment "
+                   f"than Coulomb friction mu = {_f(rep.get('floor_friction'))} gives at its corners")
+    slip = rep.get("support_sole_slip_before_impact")
+    if slip is not None and slip > 1e-3:
+        out.append(f"support sole slid {slip * 1e3:.1f} mm before the hit")
+    sat = rep.get("torque_saturation_fraction")
+    if sat:
+        out.append(f"a servo torque at its limit in {100 * sat:.1f} % of the ticks "
+                   f"(peak {_f(rep.get('peak_torque'))} N m at {rep.get('peak_torque_joint')})")
+    over = rep.get("joints_over_velocity_limit")
+    if over:
+        out.append(f"joint speed over the URDF limit at {', '.join(over)}")
+    wedge = rep.get("wedging_ratio")
+    if wedge is not None and math.isfinite(wedge) and wedge > 0.05:
+        out.append(f"ball wedged between foot and floor: floor impulse {100 * wedge:.0f} % of the kick's")
+    if rep.get("plan_success") is False:
+        out.append("the plan itself is not a successful solve (solution.json status)")
+    return out
+
+
+def format_simulation_report(report: dict) -> str:
+    """The simulation report as a table a person can scan: plan vs simulated, the verdict.
+
+    Times are on the plan's clock (t = 0 at the plan's start; the ``settle`` seconds before
+    it hold the plan's first state so the floor contacts build up). Figures are rounded.
+    """
+    r = report
+    settle = float(r.get("settle", 0.0) or 0.0)
+    dist = r.get("planned_distance")
+    kp, kd = np.asarray(r.get("kp", np.nan), float), np.asarray(r.get("kd", np.nan), float)
+    gains = f"kp {_f(kp.mean())} N m/rad, kd {_f(kd.mean())} N m s/rad" + (" (mean)" if kp.ndim else "")
     head = [
-        f"MuJoCo simulation of '{report.get('problem_name')}' on robot {report.get('robot_name')} "
-        f"(kp {report.get('kp')}, kd {report.get('kd')}, feed-forward {'on' if report.get('feedforward') else 'off'})"
+        f"MuJoCo check of '{r.get('problem_name')}' on {r.get('robot_name')}: {gains}, "
+        f"feed-forward {'on' if r.get('feedforward') else 'off'}, {'digital' if r.get('digital_servo') else 'analogue'} servos",
+        f"floor friction {_f(r.get('floor_friction'))} (the problem's), ball e {_f(_attr(r.get('contact_params'), 'target_e'))}: "
+        f"floor drop test {_f(r.get('measured_restitution'), 4)}, foot drop test {_f(_attr(r.get('foot_drop_test'), 'e'), 4)}",
+        f"the run starts {settle:.2f} s before the plan's t = 0, holding its first state while the feet settle on the floor",
+        "",
     ]
-    body = format_report(report)
-    extra = []
-    for label, key, unit in (
-        ("toe velocity at the planned impact time", "toe_velocity_at_impact_plan_time", "m/s"),
-        ("toe-ball restitution (measured along n)", "kick_restitution", "-"),
-        ("toe-ball restitution (contact normal row)", "kick_row_cor", "-"),
-        ("  first step's penetration / step of approach", "kick_first_step_penetration", "-"),
-        ("toe-ball damping, kick calibration", "kick_contact_damping", "1/s"),
-        ("  (drop-test damping)", "kick_contact_damping_drop", "1/s"),
-        ("  CoR of the calibration (locked phase or phase mean)", "kick_contact_calibration_cor", "-"),
-        ("max base rotation error vs plan", "max_base_rotation_error_deg", "deg"),
-        ("max base tilt of the plan itself", "plan_max_tilt_deg", "deg"),
-        ("planned effective mass at the toe", "planned_effective_mass", "kg"),
-        ("simulation wall time", "total_wall_time", "s"),
-    ):
-        val = report.get(key)
-        if val is None:
-            continue
-        a = np.asarray(val, float)
-        txt = f"{float(a):.5g}" if a.ndim == 0 else "[" + " ".join(f"{x:.5g}" for x in a) + "]"
-        extra.append(f"{label:<42} {txt} {unit}".rstrip())
-    pf = report.get("paper_figures", PAPER_FIGURES)
-    cmp_ = (
-        f"paper (OpenHRP3): landing error {pf['landing_error_pct']} %, apex {100 * pf['apex_ratio']:.1f} % of plan, "
-        f"toe speed error {pf['toe_velocity_error_pct']} %;  here: {report.get('landing_error_pct', float('nan')):.3g} %, "
-        f"{100 * report.get('apex_ratio', float('nan')):.1f} %, {report.get('toe_velocity_error_pct', float('nan')):.3g} %"
-    )
-    files = report.get("files") or []
-    tail = [f"wrote {f}" for f in files]
-    return "\n".join(head + [body] + extra + [cmp_] + tail)
+    land_err = r.get("landing_error")
+    rows = [
+        ("", "plan", "simulated", "difference"),
+        ("landing point [mm]", _v(r.get("goal"), 1e3, 1), _v(r.get("landing_point"), 1e3, 1),
+         f"{_f(land_err * 1e3 if land_err is not None else None)} mm = {_f(r.get('landing_error_pct'))} % of {_f(dist * 1e3 if dist else None)} mm"),
+        ("apex above the start [mm]", _f(1e3 * r.get("planned_apex_height", float("nan"))),
+         _f(1e3 * r.get("apex_height", float("nan"))), f"{_f(100 * r.get('apex_ratio', float('nan')))} % of plan"),
+        ("launch velocity v0 [m/s]", _v(r.get("planned_v0")), _v(r.get("launch_v0")), f"{_f(r.get('v0_error_pct'))} %"),
+        ("launch spin [rad/s]", _v(r.get("planned_omega0"), digits=2), _v(r.get("launch_omega0"), digits=2), ""),
+        ("toe velocity at contact [m/s]", _v(r.get("planned_toe_velocity")), _v(r.get("toe_velocity_at_impact")),
+         f"{_f(r.get('toe_velocity_error_pct'))} %"),
+        ("impact time [ms]", _f(1e3 * (r.get("planned_impact_time", float("nan")) - settle), 5),
+         _f(1e3 * (r.get("first_contact_time", float("nan")) - settle), 5),
+         f"{1e3 * r.get('impact_time_offset', float('nan')):+.2f} ms"),
+        ("contact [ms]", "", f"{_f(1e3 * r.get('contact_duration', float('nan')))} ms", f"CoR {_f(r.get('kick_row_cor'), 4)} (normal row)"),
+        ("support sole, before the hit", "fixed", f"yaw {_f(r.get('support_sole_yaw_before_impact_deg'), 2)} deg, "
+         f"slip {_f(1e3 * r.get('support_sole_slip_before_impact', float('nan')), 2)} mm", ""),
+        ("base orientation", "", f"max {_f(r.get('max_base_rotation_error_deg'), 2)} deg from plan",
+         "upright" if r.get("upright") else "FELL"),
+        ("min ZMP margin [mm]", "", f"{1e3 * r.get('min_zmp_margin', float('nan')):.1f}", ""),
+        ("peak joint speed [rad/s]", "", f"{_f(r.get('peak_joint_speed'))} ({r.get('peak_joint_speed_joint')})", ""),
+        ("peak torque [N m]", "", f"{_f(r.get('peak_torque'))} ({r.get('peak_torque_joint')})", ""),
+    ]
+    w = [max(len(str(row[i])) for row in rows) for i in range(4)]
+    table = ["  ".join(str(c).ljust(w[i]) for i, c in enumerate(row)).rstrip() for row in rows]
+    table.insert(1, "  ".join("-" * x for x in w))
+    notes = [f"  ! {c}" for c in _limits_comments(r)]
+    pf = r.get("paper_figures", PAPER_FIGURES)
+    paper = (f"paper's OpenHRP3 check (GR-001): landing {pf['landing_error_pct']} %, apex {100 * pf['apex_ratio']:.1f} %, "
+             f"toe speed error {pf['toe_velocity_error_pct']} %")
+    out = head + table + ([""] + notes if notes else []) + ["", paper]
+    tr = r.get("trials")
+    if tr:
+        land = tr.get("landing")
+        g = np.asarray(tr["goal"], float)
+        out.append("")
+        sp = tr["spread"]
+        out.append(f"robustness trials: {tr['n']} runs (seed {tr['seed']}; sigma e {sp['sigma_e']:g}, mu {sp['sigma_mu']:g}, "
+                   f"mass {sp['sigma_mass']:g}, gains {sp['sigma_gain']:g}, delay 0-{sp['delay_ticks']} ticks): "
+                   f"{tr['passed']} passed, {tr['fallen']} fell, {tr['not_landed']} did not land")
+        if land:
+            off = (np.asarray(land["mean"]) - g[:2]) * 1e3
+            a, b = np.asarray(land["semi_axes"]) * 1e3
+            out.append(f"  mean landing {_v(off, digits=1)} mm from the goal; 95 % ellipse {a:.1f} x {b:.1f} mm "
+                       f"(semi-axes, major at {math.degrees(land['angle']):.0f} deg); landing error mean "
+                       f"{_f(tr['landing_error_pct_mean'])} %, max {_f(tr['landing_error_pct_max'])} %")
+    v = r.get("verdict") or {}
+    out.append("")
+    if v.get("success"):
+        out.append(f"verdict: PASS (landing within {v.get('tolerance_pct'):g} % of the distance, robot upright)")
+    else:
+        out.append("verdict: FAIL: " + "; ".join(v.get("reasons", ["?"])))
+    out.append(f"wall time {r.get('total_wall_time', r.get('wall_time', float('nan'))):.0f} s")
+    files = list(dict.fromkeys(r.get("files") or []))
+    if files:
+        out.append("wrote " + ", ".join(files))
+    return "\n".join(out)
