@@ -46,12 +46,13 @@ import numpy as np
 import pinocchio as pin
 
 from .ball_contact import ball_impact_functions, impact_normal
+from .contact_wrench import contact_wrench_cone, inscribed_pyramid_friction, sole_wrench
 from .impact_point import friction_cone, spin_residuals
 from .problem import KickProblem
 from .rbd import CasadiRobot, quat_to_rot
 from .robot import RobotModel, impact_matrices
 from .robot_impact import kkt_inverse_inertia
-from .splines import BSplineBasis
+from .splines import BSplineBasis, constraint_grid
 
 __all__ = [
     "BaseFromSupport",
@@ -187,8 +188,12 @@ class KickNLP:
 
     def __init__(self, problem: KickProblem, robot: RobotModel, launch, impact, q_impact_guess: np.ndarray | None,
                  warm_start: dict | None = None, q_rest_guess: np.ndarray | None = None, expand: bool = False,
-                 derivatives: str = "sampled"):
+                 derivatives: str = "sampled", backoff: dict | None = None):
         t_build = time.perf_counter()
+        # Back-off of the sampled balance constraints, so that they hold between samples too:
+        # ``zmp`` [m] added to the ZMP margin, ``friction`` [-] the fraction taken off the support
+        # sole's friction coefficient in its wrench cone (see robot_side's tightening loop).
+        self.backoff = {"zmp": 0.0, "friction": 0.0, **(backoff or {})}
         self.problem, self.robot = problem, robot
         self._last: NLPResult | None = None
         self._warm_cost_scale: float | None = None
@@ -207,6 +212,7 @@ class KickNLP:
         self.q_stand_full = robot.standing_configuration(rs.support_foot)
         lock = [robot.joint_id(n) for n in robot.joint_names if n not in active]
         self.model = pin.buildReducedModel(robot.model, lock, self.q_stand_full) if lock else robot.model.copy()
+        self.model.gravity.linear = np.array([0.0, 0.0, -problem.gravity])  # one gravity for ball and robot
         arm = np.zeros(self.model.nv)
         for name in active:
             arm[self.model.joints[self.model.getJointId(name)].idx_v] = robot.model.armature[robot.v_index(name)]
@@ -241,10 +247,10 @@ class KickNLP:
         N = mo.samples_per_phase
         basis = BSplineBasis.make(n, N)
         self.basis = basis
-        # Constraint samples cluster at the phase ends (lift-off, impact, touch-down).
-        u = np.linspace(0.0, 1.0, N)
-        cos_grid = tuple(0.5 * (1.0 - np.cos(np.pi * u)))  # dense at lift-off, impact and touch-down
-        grids = {"kick": BSplineBasis.make_on(n, cos_grid), "rec": BSplineBasis.make_on(n, cos_grid)}
+        # Constraint samples on every knot (the ZMP and the contact wrench kink there), denser at the
+        # phase ends (lift-off, impact, touch-down).
+        grid = constraint_grid(n, N)
+        grids = {"kick": BSplineBasis.make_on(n, grid), "rec": BSplineBasis.make_on(n, grid)}
         opti = ca.Opti()
         var = {
             "C_kick": opti.variable(n, nj), "C_rec": opti.variable(n, nj),
@@ -284,11 +290,11 @@ class KickNLP:
         for C, T, ph in ((Ck, T1, "kick"), (Cr, T2, "rec")):
             add("position_limits", ca.DM(np.tile(lb, (n, 1))) - C)
             add("position_limits", C - ca.DM(np.tile(ub, (n, 1))))
-            # The recovery's first velocity control point is the post-impact velocity, a passive
-            # jump (eq 28) that no servo commands: it is reported, not bounded.
-            first = 1 if ph == "rec" else 0
-            dC = _sp(basis.D1[first:]) @ C
-            V = ca.DM(np.tile(vmax, (n - 1 - first, 1))) * T
+            # Every velocity control point, the recovery's first one included: it is the post-impact
+            # velocity (eq 28), the reference the servos follow just after the hit, and a servo cannot
+            # track a reference faster than it can turn.
+            dC = _sp(basis.D1) @ C
+            V = ca.DM(np.tile(vmax, (n - 1, 1))) * T
             add("velocity_limits", dC - V)
             add("velocity_limits", -dC - V)
 
@@ -311,6 +317,14 @@ class KickNLP:
         # perpendicular to the normal, so no other point of the edge enters the ball first
         add("impact_foot_alignment", ca.dot(foot_lateral, n_hat), "==0")
         dv = -dv_per_f @ f  # eq (28)
+        # The support foot's impulse at the impact (the KKT's multipliers: M dv + J_c^T (-Lam f) = -J^T f):
+        # it must push, stay in the friction cone and keep its centre of pressure inside the sole, the
+        # contact wrench cone of the support sole (the same rows as the support wrench at every sample).
+        support_impulse = var["Lam"] @ f  # [N s; N m s] on the robot at the support sole origin, world axes
+        w_imp, X_imp, Y_imp = sole_wrench(support_impulse, self.R_ws, d.sole, mo.zmp_margin)
+        imp_scale = 1.0 / max(b.mass * float(np.linalg.norm(launch.v0)), 1e-9)
+        add("support_impulse_cone", imp_scale * contact_wrench_cone(
+            w_imp, X_imp, Y_imp, inscribed_pyramid_friction(mo.ground_friction)))
         add("post_impact_velocity", (_sp(basis.D1[0:1, :]) @ Cr).T / T2 - (dqj_imp + dv[6:]), "==0")
         # ball side: spin (20), friction cone (22), landing and approach angle relaxed by gamma
         wts = ca.DM(problem.impact.weights)
@@ -323,7 +337,10 @@ class KickNLP:
         add("friction_cone", friction_cone(phi, theta, f, b.friction))
         land, ang_err, flight_T = ball_goal_errors(v0, b.position, self.par["goal"], self.par["approach_angle"], g)
         w_land, w_ang = mo.goal_weights.landing, mo.goal_weights.approach_angle
-        add("landing_goal", ca.sumsqr(land) - (w_land * gamma) ** 2)
+        # each landing coordinate within w gamma (not |land|^2 <= (w gamma)^2, whose gradient vanishes at
+        # the goal and leaves IPOPT at |land| = sqrt(tol))
+        add("landing_goal", land - w_land * gamma)
+        add("landing_goal", -land - w_land * gamma)
         add("approach_goal", ang_err - w_ang * gamma)
         add("approach_goal", -ang_err - w_ang * gamma)
         opti.subject_to(gamma >= 0)
@@ -349,12 +366,14 @@ class KickNLP:
             var[f"lam_{ph}"] = L
             out = mapped(Q, dQ, ddQ, L)
             self._sample_calls.append(((Q, dQ, ddQ, L), out))
-            zmp, fz, fric, tau, sole_z, toe_s, front, attitude, balance = out
+            zmp, fz, fric, tau, sole_z, toe_s, front, attitude, balance, cone = out
             add("base_balance", balance, "==0")
+            add("support_wrench_cone", cone)
             add("waist_attitude", np.cos(mo.max_waist_tilt) - attitude[0, :])
             add("waist_attitude", attitude[1, :] ** 2 - np.sin(mo.max_waist_yaw) ** 2)
             for k in range(N):
-                add("zmp", zmp_constraints(zmp[:, k], self.R_ws, self.p_ws, d.sole, mo.zmp_margin))
+                add("zmp", zmp_constraints(zmp[:, k], self.R_ws, self.p_ws, d.sole,
+                                           mo.zmp_margin + self.backoff["zmp"]))
             add("normal_force", MIN_NORMAL_FORCE_RATIO * mass_total * g - fz)
             add("support_friction", fric - mo.ground_friction**2 * fz**2)
             add("torque_limits", tau - ca.DM(np.tile(tau_max, (N, 1))).T)
@@ -382,7 +401,7 @@ class KickNLP:
             "toe_impact": toe, "toe_velocity_impact": toe_vel, "v_RP": v_RP, "N_R": N_R, "N_B": N_B,
             "impulse": f, "normal": n_hat, "landing_error": land, "approach_error": ang_err,
             "spin_residuals": res, "flight_time": flight_T, "dv_impact": dv, "qj_impact": qj_imp,
-            "dqj_impact": dqj_imp,
+            "dqj_impact": dqj_imp, "support_impulse": support_impulse,
         }
 
         # -- initial guess --------------------------------------------------------------------------
@@ -408,6 +427,10 @@ class KickNLP:
         zx = self.p_ws[0] - lam[4] / lam[2]
         zy = self.p_ws[1] + lam[3] / lam[2]
         wrench = lam
+        # the whole contact wrench cone of the support sole (Caron et al. 2015), in units of the weight
+        mo, bo = self.problem.motion, self.backoff
+        w_c, X, Y = sole_wrench(lam, self.R_ws, d.sole, mo.zmp_margin + bo["zmp"])
+        cone = contact_wrench_cone(w_c, X, Y, inscribed_pyramid_friction(mo.ground_friction * (1.0 - bo["friction"])))
         R_k, p_k = cr.frame_placement(d.kicking_foot_frame)(q)
         corners = [p_k + R_k @ ca.DM([c[0], c[1], 0.0]) for c in d.kicking_sole.corners()]
         sole_z = ca.vertcat(*[c[2] for c in corners])
@@ -421,10 +444,10 @@ class KickNLP:
         return ca.Function(
             "kick_sample", [qj, dqj, ddqj, lam],
             [ca.vertcat(zx, zy), wrench[2], wrench[0] ** 2 + wrench[1] ** 2, tau_j, sole_z, toe, ca.vertcat(*front),
-             attitude, balance],
+             attitude, balance, cone / (mass_total * g)],
             ["qj", "dqj", "ddqj", "lam"],
             ["zmp", "fz", "f_tangential2", "tau", "kicking_sole_z", "toe", "front_corners", "waist_attitude",
-             "base_balance"],
+             "base_balance", "wrench_cone"],
         )
 
     def _kicking_foot_pose_function(self, d) -> ca.Function:
@@ -611,7 +634,7 @@ class KickNLP:
         stats = self.opti.stats()
         values = {k: np.array(value(v), float) for k, v in self.var.items()}
         values.update({k: np.array(value(e), float) for k, e in self.expr.items()})
-        gamma = float(values["gamma"])
+        gamma = self.attained_gamma(values)
         self._last = NLPResult(
             success=ok and stats.get("success", False),
             return_status=str(stats.get("return_status", "unknown")),
@@ -624,6 +647,18 @@ class KickNLP:
             stats={k: stats.get(k) for k in ("return_status", "iter_count", "t_wall_total", "success")},
         )
         return self._last
+
+    def attained_gamma(self, values: dict) -> float:
+        """The goal-attain factor the plan achieves [-]: the largest goal error over its weight.
+
+        The slack variable ``gamma`` bounds every goal error; this is the tightest such bound at
+        the plan (>= 0; the variable itself may sit a bound-relaxation below it).
+        """
+        mo, wts = self.problem.motion, np.asarray(self.problem.impact.weights, float)
+        ratios = [np.abs(np.ravel(values["landing_error"])) / mo.goal_weights.landing,
+                  np.abs(np.ravel(values["approach_error"])) / mo.goal_weights.approach_angle,
+                  np.abs(np.ravel(values["spin_residuals"])) / wts]
+        return float(max(np.max(r) for r in ratios))
 
     def _problem_signature(self) -> tuple:
         """Identity of the current objective and constraints (changes when a user adds either)."""

@@ -534,6 +534,11 @@ class RobotModel:
         pin.forwardKinematics(self.model, self.data, np.asarray(q, dtype=float))
         return pin.updateFramePlacement(self.model, self.data, fid).copy()
 
+    def set_gravity(self, gravity: float) -> RobotModel:
+        """Set the model's gravity to ``gravity`` [m/s^2] along -Z (the problem's one gravity); returns self."""
+        self.model.gravity.linear = np.array([0.0, 0.0, -float(gravity)])
+        return self
+
     def impact_matrices(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The matrices of the impact model at configuration ``q``: see :func:`impact_matrices`."""
         d = self.description

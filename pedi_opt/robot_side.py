@@ -14,6 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import PediOptError
+from .impact_law import required_toe_velocity
 from .impact_pose import solve_impact_configuration
 from .nlp import GAMMA_SUCCESS, KickNLP, rpy_matrix
 from .problem import KickProblem
@@ -38,8 +39,6 @@ def impact_state(robot: RobotModel, q: np.ndarray, problem: KickProblem, impact,
         dict with ``N_R`` (3x3) [1/kg], ``N_B``, ``toe_velocity`` v_RP [m/s], ``toe_velocity_paper_eq33``,
         ``effective_mass`` [kg], ``velocity_jump`` (nv) [rad/s, m/s] and ``toe_velocity_after`` [m/s].
     """
-    from .validation import required_toe_velocity  # noqa: PLC0415
-
     b = problem.ball
     req = required_toe_velocity(robot, q, problem, impact, model=form)
     N_R, N_B, v_RP, M, J_toe, J_c = req["N_R"], req["N_B"], req["v_RP"], req["M"], req["J_toe"], req["J_c"]
@@ -82,7 +81,7 @@ def solve_robot_side(problem: KickProblem, sol: KickSolution, warm_start: dict |
 
     t0 = time.perf_counter()
     rs = problem.robot
-    robot = load_problem_robot(problem)
+    robot = load_problem_robot(problem).set_gravity(problem.gravity)  # one gravity for the ball and the robot
     method = problem.solver.method
     sol.robot = {"name": robot.name, "total_mass": robot.total_mass, "impact_model": rs.impact_model}
     try:
@@ -117,6 +116,13 @@ def _set_impact_fields(sol: KickSolution, robot: RobotModel, q: np.ndarray, prob
     return st
 
 
+def _toe_velocity_error(sol: KickSolution, traj: dict) -> float:
+    """Relative error of the trajectory's pre-impact toe velocity against the impact law's v_RP [-]."""
+    need = np.asarray(sol.impact_robot["toe_velocity"], float)
+    have = np.asarray(sol.impact_robot["toe_velocity_planned"], float)
+    return float(np.linalg.norm(have - need) / np.linalg.norm(need))
+
+
 FEASIBLE_STOP_TOL = 1e-4
 """An IPOPT run stopped before optimality still yields a plan when its worst constraint
 violation (in each block's unit) is below this and the Pinocchio re-check passes."""
@@ -132,6 +138,14 @@ def _finish(sol: KickSolution, robot, problem, traj: dict, method: str, iteratio
     q_imp = traj["q"][traj["impact_index"]]
     _set_impact_fields(sol, robot, q_imp, problem)
     sol.impact_robot["time"] = traj["impact_time"]
+    sol.impact_robot["toe_velocity_planned"] = report["toe_velocity_at_impact"]
+    # the support foot's impulse during the impact, as resolved forward by the re-check [N s; N m s]
+    sol.impact_robot["support_impulse"] = {
+        "force": report["support_impulse"][:3], "moment": report["support_impulse"][3:],
+        "frame": "support sole origin, world axes", "normal": report["support_impulse_normal"],
+        "friction_ratio": report["support_impulse_friction_ratio"],
+        "cop": report.get("support_impulse_cop"), "cop_margin": report["support_impulse_cop_margin"],
+        "yaw_ratio": report["support_impulse_yaw_ratio"]}
     violated = [c["name"] for c in report["constraints"] if not c["ok"]]
     extra = {
         "max_joint_velocity": report["max_joint_velocity"],
@@ -142,7 +156,9 @@ def _finish(sol: KickSolution, robot, problem, traj: dict, method: str, iteratio
         "max_joint_torque_ratio": report["max_joint_torque_ratio"],
         "landing_error": report["landing_error"],
         "toe_position_error": report["toe_position_error_at_impact"],
-        "toe_velocity_error": report["toe_velocity_error_at_impact"],
+        "toe_velocity_error": _toe_velocity_error(sol, traj),
+        "ball_v0_error": report["ball_v0_error"],
+        "max_support_yaw_ratio": report["max_support_yaw_ratio"],
         "support_foot_drift": report["support_foot_drift"],
         "gamma": gamma,
         "violated_constraints": violated,
@@ -181,7 +197,7 @@ def _finish(sol: KickSolution, robot, problem, traj: dict, method: str, iteratio
 
 
 SAMPLED_CONSTRAINTS = frozenset({"ZMP margin", "kicking sole height", "joint torque", "support friction ratio",
-                                 "support normal force", "ball clearance before impact"})
+                                 "support normal force", "support yaw moment", "ball clearance before impact"})
 """Re-checked constraints the NLP enforces only at its samples (the joint position and speed
 limits hold everywhere by the B-splines' convex hull)."""
 MAX_REFINEMENTS = 2
@@ -191,18 +207,47 @@ violated between samples, the NLP is solved again with this many times more samp
 (at most :data:`MAX_REFINEMENTS` times): mesh refinement."""
 
 
+MAX_TIGHTENINGS = 3
+TIGHTEN_FACTOR = 1.5
+"""When the dense re-check finds the ZMP margin or the support sole's yaw moment short between
+samples, the NLP is first solved again on the same mesh, warm-started, with those constraints
+backed off at the samples by this many times the shortfall (at most :data:`MAX_TIGHTENINGS`
+times); mesh refinement follows if other sampled constraints fail or tightening does not do."""
+TIGHTENABLE = frozenset({"ZMP margin", "support yaw moment"})
+
+
+def _shortfalls(ex: dict) -> dict:
+    rows = {r["name"]: r for r in ex["validation"]}
+    out = {}
+    z = rows.get("ZMP margin")
+    if z and not z["ok"]:
+        out["zmp"] = z["limit"] - z["value"]
+    y = rows.get("support yaw moment")
+    if y and not y["ok"] and np.isfinite(y["value"]):
+        out["friction"] = 1.0 - 1.0 / y["value"]
+    return out
+
+
 def _nlp(problem, sol, robot, q_ik, warm_start, t0, progress: bool = False) -> KickSolution:
     ball, impact = sol.ball, sol.impact
-    refinements = []
+    refinements, tightenings = [], []
+    backoff = {"zmp": 0.0, "friction": 0.0}
     warm_fit = None
     while True:
-        out = _nlp_once(problem, sol, robot, q_ik, warm_start, t0, progress, ball, impact)
+        out = _nlp_once(problem, sol, robot, q_ik, warm_start, t0, progress, ball, impact, backoff)
         ex = out.status.extra
         if warm_fit is None:
             warm_fit = ex["warm_start_fit"]
         violated = set(ex["violated_constraints"])
         between_samples = (not out.status.success and ex.get("optimal") and ex["gamma"] <= GAMMA_SUCCESS
                            and violated and violated <= SAMPLED_CONSTRAINTS)
+        short = _shortfalls(ex)
+        if between_samples and violated <= TIGHTENABLE and short and len(tightenings) < MAX_TIGHTENINGS:
+            for k, val in short.items():
+                backoff[k] = min(backoff[k] + TIGHTEN_FACTOR * val, 0.5 if k == "friction" else backoff[k] + 0.01)
+            tightenings.append({"violated": sorted(violated), "backoff": dict(backoff)})
+            warm_start = {"nlp_state": out.nlp_state}
+            continue
         if not between_samples or len(refinements) >= MAX_REFINEMENTS:
             break
         n_old = problem.motion.samples_per_phase
@@ -212,7 +257,11 @@ def _nlp(problem, sol, robot, q_ik, warm_start, t0, progress: bool = False) -> K
         warm_start = None  # the lifted samples change size: start the finer NLP afresh
     out.status.extra["warm_start_fit"] = warm_fit
     out.status.extra["refinements"] = refinements
+    out.status.extra["tightenings"] = tightenings
     out.status.extra["samples_per_phase"] = problem.motion.samples_per_phase
+    if tightenings:
+        out.status.message += (f" (after {len(tightenings)} tightening(s) of the balance constraints at the samples: "
+                               f"ZMP margin +{1000 * backoff['zmp']:.3g} mm, support friction -{100 * backoff['friction']:.3g} %)")
     if refinements:
         out.status.message += (f" (after {len(refinements)} mesh refinement(s): "
                                + "; ".join(f"{r['samples_per_phase']} samples per phase violated "
@@ -221,10 +270,10 @@ def _nlp(problem, sol, robot, q_ik, warm_start, t0, progress: bool = False) -> K
     return out
 
 
-def _nlp_once(problem, sol, robot, q_ik, warm_start, t0, progress, ball, impact) -> KickSolution:
+def _nlp_once(problem, sol, robot, q_ik, warm_start, t0, progress, ball, impact, backoff=None) -> KickSolution:
     sol.ball, sol.impact = ball, impact
     nlp = KickNLP(problem, robot, sol.ball, sol.impact, q_ik, warm_start=warm_start,
-                  q_rest_guess=rest_configuration(robot, problem))
+                  q_rest_guess=rest_configuration(robot, problem), backoff=backoff)
     res = nlp.solve(problem.solver.ipopt, progress=progress)
     v = res.values
     traj = nlp.trajectory(v)

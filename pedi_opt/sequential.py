@@ -74,14 +74,8 @@ from .impact_point import solve_impact_point
 from .impact_pose import FrameTarget, solve_ik, solve_impact_configuration
 from .robot import RobotModel, load_robot
 from .robot_impact import inverse_inertia_floating_base, toe_velocity, velocity_jump
-from .validation import (
-    _ball_inverse_inertia,
-    _impact_matrices,
-    evaluate_trajectory,
-    finite_differences,
-    impact_data,
-    zmp_trajectory,
-)
+from .impact_law import _ball_inverse_inertia, _impact_matrices, impact_data, required_toe_velocity
+from .validation import evaluate_trajectory, finite_differences, zmp_trajectory
 
 __all__ = [
     "SequentialOptions",
@@ -537,7 +531,7 @@ def solve_sequential(problem, robot: RobotModel | None = None, launch=None, impa
         raise PediOptError("the sequential method needs a 'robot' section in the problem")
     opts = options or SequentialOptions()
     rs = problem.robot
-    robot = robot or load_robot(rs.name)
+    robot = (robot or load_robot(rs.name)).set_gravity(problem.gravity)
     b = problem.ball
     if launch is None:
         launch = solve_launch(b.position, problem.goal.position, problem.goal.approach_angle,
@@ -686,10 +680,18 @@ def solve_sequential(problem, robot: RobotModel | None = None, launch=None, impa
         min_zmp_margin=rep["min_zmp_margin"],
         max_joint_torque_ratio=rep["max_joint_torque_ratio"],
         toe_position_error_at_impact=rep["toe_position_error_at_impact"],
-        toe_velocity_error_at_impact=rep["toe_velocity_error_at_impact"],
+        toe_velocity_error_at_impact=_toe_velocity_error(robot, traj, problem, imp, opts.toe_velocity_form),
         landing_error=rep["landing_error"],
         all_ok=rep["all_ok"],
         validation=rep,
     )
     out["run_time_s"] = time.perf_counter() - t_start
     return out
+
+
+def _toe_velocity_error(robot, traj, problem, imp, form) -> float:
+    """Relative error of the trajectory's pre-impact toe velocity against the impact law's v_RP [-]."""
+    i = traj["impact_index"]
+    req = required_toe_velocity(robot, traj["q"][i], problem, imp, form=form)
+    err = req["J_toe"] @ traj["v"][i] - req["v_RP"]
+    return float(np.linalg.norm(err) / np.linalg.norm(req["v_RP"]))

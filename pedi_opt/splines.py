@@ -126,3 +126,38 @@ class BSplineBasis:
         if derivative == 2:
             return _basis(self.knots[2:-2], self.degree - 2, s) @ (self.D2 @ ctrl)
         raise ValueError("derivative must be 0, 1 or 2")
+
+
+def constraint_grid(n_ctrl: int, n_samples: int, degree: int = 3) -> tuple[float, ...]:
+    """Where the NLP samples its path constraints: every knot of the spline, then the gaps filled.
+
+    A cubic B-spline's acceleration is continuous but kinked at its knots, and so are the
+    ZMP and the contact wrench, which depend on it: their extremes often sit exactly on a
+    knot, between samples of an ordinary grid. So the grid holds every distinct knot; the
+    remaining ``n_samples - n_knots`` points split, one at a time, the gap whose width over
+    its local density is largest, the density rising towards the phase ends (lift-off,
+    impact, touch-down) as on a cosine grid. With fewer samples than knots the cosine grid
+    itself is returned.
+
+    Args:
+        n_ctrl: Number of control points.
+        n_samples: Number of samples in [0, 1], both ends included.
+        degree: Spline degree.
+
+    Returns:
+        Sorted parameters s in [0, 1], length ``n_samples``.
+    """
+    u = np.linspace(0.0, 1.0, n_samples)
+    cosine = 0.5 * (1.0 - np.cos(np.pi * u))
+    breaks = np.unique(clamped_knots(n_ctrl, degree))
+    if n_samples < len(breaks):
+        return tuple(float(x) for x in cosine)
+    pts = list(breaks)
+    while len(pts) < n_samples:
+        pts.sort()
+        gaps = np.diff(pts)
+        mids = 0.5 * (np.array(pts[1:]) + np.array(pts[:-1]))
+        density = 1.0 / np.maximum(np.sin(np.pi * mids), 0.25)  # cosine-grid density, capped at the ends
+        k = int(np.argmax(gaps * density))
+        pts.append(float(mids[k]))
+    return tuple(float(x) for x in sorted(pts))

@@ -45,24 +45,21 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from .ball_contact import ball_impact_functions
-from .ballistics import ball_position, solve_launch
+from .ballistics import ball_position
 from .exceptions import PediOptError
-from .impact_point import solve_impact_point
 from .rbd import zmp_from_wrench
 from .robot import RobotModel
-from .robot_impact import inverse_inertia_fixed_support, inverse_inertia_floating_base, toe_velocity
 
 __all__ = [
     "DEFAULT_TOLERANCES",
-    "ball_launch_from_toe_velocity",
     "evaluate_trajectory",
     "finite_differences",
+    "fly_ball",
     "format_status",
-    "impact_data",
     "landing_error",
     "rectangle_signed_distance",
-    "required_toe_velocity",
+    "resolve_impact_forward",
+    "wrench_cone_lp",
     "zmp_trajectory",
 ]
 
@@ -81,7 +78,13 @@ DEFAULT_TOLERANCES: dict[str, float] = {
     "toe_velocity": 0.02,  # relative error of the pre-impact toe velocity
     "ball_clearance": -1e-6,  # m, kicking foot vs ball before the impact
     "ball_clearance_at_impact": -1e-6,  # m, no other part of the sole inside the ball at impact
-    "landing": 0.005,  # fraction of the ball's horizontal travel, landing point vs goal (0.5 %)
+    "landing": 1e-4,  # fraction of the ball's horizontal travel, landing point vs goal
+    "launch_velocity": 1e-5,  # relative error of the forward-resolved launch velocity vs the plan's
+    "ball_friction": None,  # foot-ball friction (the problem's ball.friction)
+    "post_impact_velocity": 1e-6,  # rad/s, plan's post-impact joint velocity vs the forward-resolved one
+    "support_velocity": 1e-6,  # m/s and rad/s
+    "cone_ratio": 1.0 + 1e-5,  # yaw moment / the contact wrench cone's bound (the NLP's tolerance above 1)
+    "support_acceleration": 1e-5,  # m/s^2 and rad/s^2
 }
 
 _SOLE_FRAME_TOL = 1e-12
@@ -152,118 +155,6 @@ def finite_differences(model: pin.Model, t, q, impact_index: int | None = None) 
     return v, a
 
 
-def _get(obj, key, default=None):
-    if obj is None:
-        return default
-    if isinstance(obj, Mapping):
-        return obj.get(key, default)
-    return getattr(obj, key, default)
-
-
-def impact_data(problem, impact=None) -> dict:
-    """Impact point, normal, impulse and impact coordinates as plain arrays.
-
-    Args:
-        problem: The KickProblem.
-        impact: An ImpactSolution, its ``to_dict()``, or any mapping with ``point``,
-            ``normal``, ``impulse``, ``phi0``, ``theta0`` (optionally ``v0``); ``None``
-            recomputes them from the problem (ballistics + goal-attain impact point).
-
-    Returns:
-        dict with ``point`` (3,) [m], ``normal`` (3,), ``impulse`` (3,) [N s], ``phi0``,
-        ``theta0`` [rad], ``v0`` (3,) [m/s] or ``None``.
-    """
-    b = problem.ball
-    v0 = _get(impact, "v0")
-    if impact is None:
-        launch = solve_launch(b.position, problem.goal.position, problem.goal.approach_angle,
-                              problem.goal.angular_velocity, problem.gravity)
-        impact = solve_impact_point(launch.v0, launch.omega0, b.position, b.mass, b.radius, b.rho,
-                                    b.friction, problem.impact.weights)
-        v0 = launch.v0
-    out = {
-        "point": np.asarray(_get(impact, "point"), float).reshape(3),
-        "normal": np.asarray(_get(impact, "normal"), float).reshape(3),
-        "impulse": np.asarray(_get(impact, "impulse"), float).reshape(3),
-        "phi0": float(_get(impact, "phi0")),
-        "theta0": float(_get(impact, "theta0")),
-        "v0": None if v0 is None else np.asarray(v0, float).reshape(3),
-    }
-    return out
-
-
-def _impact_matrices(robot: RobotModel, q: np.ndarray):
-    """M (symmetrised, with armature), J_toe (3, nv) and J_c (6, nv), LOCAL_WORLD_ALIGNED."""
-    return robot.impact_matrices(q)
-
-
-def _ball_inverse_inertia(problem, phi0: float, theta0: float) -> np.ndarray:
-    b = problem.ball
-    q_B = [*b.position, phi0, theta0, 0.0]
-    return np.array(ball_impact_functions()["N_B"](q_B, b.mass, b.radius, b.rho), float)
-
-
-def required_toe_velocity(robot: RobotModel, q_impact, problem, impact, *, model: str | None = None,
-                          form: str = "sticking") -> dict:
-    """The toe velocity v_RP the impact needs at ``q_impact``, recomputed numerically (eqs 28-33).
-
-    Args:
-        robot: The robot.
-        q_impact: Impact configuration, shape (nq,).
-        problem: The KickProblem (ball mass, radius, rho, restitution e).
-        impact: Output of :func:`impact_data` (or anything it accepts).
-        model: ``"fixed_support"`` or ``"floating_base"``; default the problem's
-            ``robot.impact_model`` (they are mathematically equal).
-        form: ``"sticking"`` (default) or ``"paper"``, see :func:`robot_impact.toe_velocity`.
-
-    Returns:
-        dict with ``v_RP`` (3,) [m/s], ``N_R``, ``N_B`` (3, 3) [1/kg], ``M`` (nv, nv),
-        ``J_toe`` (3, nv), ``J_c`` (6, nv).
-    """
-    imp = impact_data(problem, impact)
-    q_impact = np.asarray(q_impact, float)
-    M, J_toe, J_c = _impact_matrices(robot, q_impact)
-    which = model or (problem.robot.impact_model if problem.robot is not None else "fixed_support")
-    if which == "fixed_support":
-        N_R = inverse_inertia_fixed_support(M, J_toe, J_c)
-    elif which == "floating_base":
-        N_R = inverse_inertia_floating_base(M, J_toe, J_c)
-    else:
-        raise PediOptError(f"impact model must be 'fixed_support' or 'floating_base', got {which!r}")
-    N_R = np.asarray(N_R, float)
-    N_B = _ball_inverse_inertia(problem, imp["phi0"], imp["theta0"])
-    v_rp = np.asarray(toe_velocity(imp["impulse"], imp["normal"], N_R, N_B, problem.ball.restitution, form=form), float)
-    return {"v_RP": v_rp.reshape(3), "N_R": N_R, "N_B": N_B, "M": M, "J_toe": J_toe, "J_c": J_c}
-
-
-def ball_launch_from_toe_velocity(toe_vel, normal, N_R, N_B, problem, phi0: float, theta0: float,
-                                  form: str = "sticking") -> tuple[np.ndarray, np.ndarray]:
-    """Impulse and ball launch velocity produced by a given pre-impact toe velocity.
-
-    Inverts the (linear) impact law of :func:`robot_impact.toe_velocity`:
-    ``v_toe = A f`` with ``A = n n^T N / (1 + e) + (I - n n^T) N`` (sticking form), then the
-    ball's velocity jump (eq 18).
-
-    Returns:
-        ``(impulse (3,) [N s], v0 (3,) [m/s])``.
-    """
-    n = np.asarray(normal, float)
-    e = problem.ball.restitution
-    N = N_R + N_B
-    P = np.eye(3) - np.outer(n, n)
-    if form == "sticking":
-        A = np.outer(n, n) @ N / (1.0 + e) + P @ N
-    elif form == "paper":
-        A = np.outer(n, n) @ N / (1.0 + e) + P @ N_B
-    else:
-        raise PediOptError(f"form must be 'sticking' or 'paper', got {form!r}")
-    f = np.linalg.solve(A, np.asarray(toe_vel, float))
-    b = problem.ball
-    q_B = [*b.position, phi0, theta0, 0.0]
-    _, v_ball, _ = ball_impact_functions()["velocity_jump"](q_B, f, b.mass, b.radius, b.rho)
-    return f, np.asarray(v_ball, float).reshape(3)
-
-
 def landing_error(problem, v0, start=None) -> dict:
     """Fly the ball from its rest position with launch velocity ``v0`` to the goal's height.
 
@@ -321,6 +212,196 @@ def zmp_trajectory(robot: RobotModel, q, v, a) -> tuple[np.ndarray, np.ndarray]:
     return out, heights
 
 
+# --------------------------------------------------------------------------------------
+# Independent physics: the collision resolved forward, the flight integrated, the contact
+# wrench cone by linear programming
+# --------------------------------------------------------------------------------------
+
+
+def resolve_impact_forward(model: pin.Model, q: np.ndarray, v_pre: np.ndarray, toe_frame: str, support_frame: str,
+                           ball_centre, ball_mass: float, ball_radius: float, ball_rho: float,
+                           restitution: float) -> dict:
+    r"""Resolve the toe-ball collision forward from the robot's pre-impact state (numeric Pinocchio).
+
+    The robot (free-floating base, its support sole held by a bilateral impulsive contact
+    :math:`J_c \Delta v = 0`) and the ball (a free sphere at rest, inertia
+    :math:`\rho m r^2`) meet at the toe point. The contact normal is the direction from the
+    toe to the ball's centre (geometry only, not the planned :math:`\phi_0, \theta_0`).
+    The impulse :math:`P` on the ball (:math:`-P` on the toe) is the one for which the
+    contact point's relative velocity after the impact obeys Newton's restitution law along
+    the normal and sticks in the tangent plane:
+
+    .. math::
+        \hat n^T u^+ = -e\, \hat n^T u^-, \qquad (I - \hat n \hat n^T) u^+ = 0, \qquad
+        u^+ = u^- + \Delta u(P),
+
+    with the robot's velocity jump from its impulsive dynamics
+    :math:`M \Delta v = -J_{toe}^T P + J_c^T \Lambda` (``pin.crba`` with armature,
+    ``pin.computeFrameJacobian``), and the ball's from Newton-Euler for a rigid sphere.
+    The response is linear in :math:`P`, so three unit impulses give it exactly.
+
+    Args:
+        model: Pinocchio model (full robot, gravity irrelevant here).
+        q, v_pre: Configuration and pre-impact velocity. Shapes (nq,), (nv,).
+        toe_frame, support_frame: Frame names of the toe point and the support sole.
+        ball_centre: Ball centre at rest [m]. Shape (3,).
+        ball_mass, ball_radius, ball_rho: Ball mass [kg], radius [m], inertia coefficient [-].
+        restitution: e [-].
+
+    Returns:
+        dict with ``impulse`` P on the ball [N s], ``normal``, ``v_ball`` [m/s] and
+        ``omega_ball`` [rad/s] just after the impact, ``v_post`` robot velocity (nv),
+        ``support_impulse`` [N s; N m s] on the robot at the support sole origin (world axes),
+        ``gap`` distance toe to ball surface [m] (0 when touching), ``u_pre`` the contact
+        point's approach velocity [m/s], ``friction_ratio`` |P_t| / P_n [-].
+    """
+    data = model.createData()
+    q, v_pre = np.asarray(q, float), np.asarray(v_pre, float)
+    M = pin.crba(model, data, q)
+    M = np.triu(M) + np.triu(M, 1).T
+    fid_toe, fid_s = model.getFrameId(toe_frame), model.getFrameId(support_frame)
+    J = pin.computeFrameJacobian(model, data, q, fid_toe, pin.LOCAL_WORLD_ALIGNED)[:3].copy()
+    Jc = pin.computeFrameJacobian(model, data, q, fid_s, pin.LOCAL_WORLD_ALIGNED).copy()
+    pin.framesForwardKinematics(model, data, q)
+    toe = data.oMf[fid_toe].translation.copy()
+    c = np.asarray(ball_centre, float)
+    n = (c - toe) / np.linalg.norm(c - toe)
+    r_cp = -ball_radius * n  # contact point from the ball centre
+    inertia = ball_rho * ball_mass * ball_radius**2
+    nv = model.nv
+    K = np.block([[M, Jc.T], [Jc, np.zeros((6, 6))]])
+
+    def response(P):  # robot velocity jump, floor impulse, ball twist, contact point's relative velocity change
+        x = np.linalg.solve(K, np.r_[-J.T @ P, np.zeros(6)])
+        dv, floor = x[:nv], -x[nv:]
+        vb, wb = P / ball_mass, np.cross(r_cp, P) / inertia
+        return dv, floor, vb, wb, (vb + np.cross(wb, r_cp)) - J @ dv
+
+    u_pre = -J @ v_pre  # ball point (at rest) minus toe
+    N = np.column_stack([response(e_i)[4] for e_i in np.eye(3)])
+    Pn = np.eye(3) - np.outer(n, n)
+    A = np.vstack([n @ N, Pn @ N])
+    b = np.r_[-(1.0 + restitution) * (n @ u_pre), -Pn @ u_pre]
+    P = np.linalg.lstsq(A, b, rcond=None)[0]  # 4 rows of rank 3: exact solution
+    dv, floor, vb, wb, _ = response(P)
+    p_n = float(n @ P)
+    return {"impulse": P, "normal": n, "v_ball": vb, "omega_ball": wb, "v_post": v_pre + dv,
+            "support_impulse": floor, "gap": float(np.linalg.norm(c - toe) - ball_radius), "u_pre": u_pre,
+            "friction_ratio": float(np.linalg.norm(Pn @ P) / p_n) if p_n > 0 else math.inf}
+
+
+def fly_ball(p0, v0, goal_height: float, gravity: float, t_max: float = 30.0) -> dict:
+    """Integrate the ball's flight (gravity only) until its centre comes down through ``goal_height``.
+
+    Numerical integration (``scipy.integrate.solve_ivp``, DOP853, rtol 1e-12) with a
+    terminal event, independent of the closed form of :mod:`pedi_opt.ballistics`.
+
+    Args:
+        p0, v0: Launch position [m] and velocity [m/s]. Shape (3,).
+        goal_height: Height of the landing plane [m].
+        gravity: g [m/s^2] along -Z.
+        t_max: Longest flight integrated [s].
+
+    Returns:
+        dict with ``landing_point`` (3,) [m] or ``None`` (never comes down through it),
+        ``flight_time`` [s] or ``None``, ``apex_height`` [m].
+    """
+    from scipy.integrate import solve_ivp  # noqa: PLC0415
+
+    def rhs(_t, y):
+        return np.r_[y[3:], 0.0, 0.0, -gravity]
+
+    def down(_t, y):
+        return y[2] - goal_height
+
+    down.terminal, down.direction = True, -1.0
+    y0 = np.r_[np.asarray(p0, float), np.asarray(v0, float)]
+    # start a hair later when the ball starts on the plane itself, so the event is the descent
+    sol = solve_ivp(rhs, (0.0, t_max), y0, method="DOP853", rtol=1e-12, atol=1e-14, events=down,
+                    dense_output=True, max_step=0.05)
+    apex = float(np.max(sol.y[2])) if sol.y.size else float(y0[2])
+    times = [t for t in sol.t_events[0] if t > 1e-9]
+    if not times:
+        return {"landing_point": None, "flight_time": None, "apex_height": apex}
+    t_land = float(times[0])
+    return {"landing_point": sol.sol(t_land)[:3], "flight_time": t_land, "apex_height": apex}
+
+
+def _corner_positions(sole, margin: float) -> np.ndarray:
+    return np.array([[x, y, 0.0] for x in (sole.x_min + margin, sole.x_max - margin)
+                     for y in (sole.y_min + margin, sole.y_max - margin)])
+
+
+def wrench_cone_lp(wrench_world, R_ws, sole, mu: float, margin: float = 0.0) -> dict:
+    r"""Whether four corner forces can transmit a contact wrench, by linear programming.
+
+    The sole (rectangle shrunk by ``margin``) touches the ground at its four corners, each
+    force in the friction pyramid inscribed in the Coulomb cone of ``mu``
+    (:math:`|f_x|, |f_y| \le (\mu/\sqrt 2) f_z`). For the given force and roll/pitch
+    moment, two LPs (``scipy.optimize.linprog``, HiGHS) find the range of yaw moment the
+    corners can produce; the wrench is transmittable iff its yaw moment lies inside.
+    This checks the closed-form cone of :mod:`pedi_opt.contact_wrench` independently.
+
+    Args:
+        wrench_world: ``[f; tau]`` on the robot at the sole frame's origin, world axes. Shape (6,).
+        R_ws: Sole orientation in the world. Shape (3, 3).
+        sole: Sole rectangle (``x_min`` ...) in the sole frame [m].
+        mu: Coulomb friction coefficient [-].
+        margin: Inward shift of every edge [m].
+
+    Returns:
+        dict with ``feasible`` (bool), ``tau_z``, ``tau_z_min``, ``tau_z_max`` [N m] (``None``
+        when no corner forces give the force and roll/pitch moment) and ``yaw_ratio``:
+        ``tau_z / tau_z_max`` or ``tau_z / tau_z_min`` (<= 1 inside), ``inf`` if infeasible.
+    """
+    from scipy.optimize import linprog  # noqa: PLC0415
+
+    R = np.asarray(R_ws, float)
+    w = np.asarray(wrench_world, float)
+    f, tau = R.T @ w[:3], R.T @ w[3:]
+    P = _corner_positions(sole, margin)
+    mu_p = mu / math.sqrt(2.0)
+    # unknowns: 4 corner forces (12); equalities: sum f_i = f, sum (p_i x f_i)_{x,y} = tau_{x,y}
+    A_eq = np.zeros((5, 12))
+    yaw = np.zeros(12)
+    for i, p in enumerate(P):
+        cols = slice(3 * i, 3 * i + 3)
+        A_eq[0:3, cols] = np.eye(3)
+        skew = np.array([[0, -p[2], p[1]], [p[2], 0, -p[0]], [-p[1], p[0], 0]])  # p x f = skew @ f
+        A_eq[3:5, cols] = skew[0:2]
+        yaw[cols] = skew[2]
+    A_ub = np.zeros((16, 12))
+    for i in range(4):
+        for k, (a, s) in enumerate(((0, 1), (0, -1), (1, 1), (1, -1))):
+            A_ub[4 * i + k, 3 * i + a] = s
+            A_ub[4 * i + k, 3 * i + 2] = -mu_p
+    b_eq = np.r_[f, tau[0:2]]
+    bounds = [(None, None), (None, None), (0, None)] * 4
+    lo = linprog(yaw, A_ub=A_ub, b_ub=np.zeros(16), A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs")
+    hi = linprog(-yaw, A_ub=A_ub, b_ub=np.zeros(16), A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs")
+    out = {"tau_z": float(tau[2]), "tau_z_min": None, "tau_z_max": None, "feasible": False, "yaw_ratio": math.inf}
+    if lo.status != 0 or hi.status != 0:
+        return out
+    t_min, t_max = float(lo.fun), float(-hi.fun)
+    scale = max(abs(t_min), abs(t_max), 1e-300)
+    ratio = tau[2] / t_max if tau[2] >= 0 else tau[2] / t_min
+    if t_max <= 0 or t_min >= 0:  # a degenerate range (zero normal force): ratio by the range's size
+        ratio = math.inf if abs(tau[2]) > 1e-12 * scale else 0.0
+    out.update(tau_z_min=t_min, tau_z_max=t_max, yaw_ratio=float(ratio),
+               feasible=bool(t_min - 1e-9 * scale <= tau[2] <= t_max + 1e-9 * scale))
+    return out
+
+
+def _yaw_ratio(wrench_world, R_ws, sole, mu: float, margin: float) -> float:
+    """Yaw moment over the cone's bound [-] on the sole shrunk by ``margin``, or on the whole sole
+    when the centre of pressure is inside the sole but within ``margin`` of its edge (that shortfall
+    is the ZMP row's); ``inf`` when the wrench's force and roll/pitch moment leave the whole sole."""
+    out = wrench_cone_lp(wrench_world, R_ws, sole, mu, margin)
+    if out["tau_z_min"] is None and margin > 0:
+        out = wrench_cone_lp(wrench_world, R_ws, sole, mu, 0.0)
+    return float(out["yaw_ratio"])
+
+
 def _point_rectangle_distance(point_local: np.ndarray, rect) -> float:
     """Distance of a point (sole frame) to the sole rectangle (in the plane z = 0) [m]."""
     cx = min(max(point_local[0], rect.x_min), rect.x_max)
@@ -341,63 +422,51 @@ def evaluate_trajectory(
     *,
     v0=None,
     tolerances: Mapping[str, float] | None = None,
-    toe_velocity_form: str = "sticking",
+    toe_velocity_form: str | None = None,
 ) -> dict:
-    """Re-check a kick trajectory with Pinocchio numerics.
+    """Re-check a kick trajectory with Pinocchio numerics, sharing nothing with the planner.
+
+    The dynamics use the problem's gravity; the joint speed limit is the model's times the
+    problem's ``motion.velocity_limit_scale``; the ZMP margin is the problem's
+    ``motion.zmp_margin``. At the impact the collision is resolved forward from the
+    trajectory's pre-impact state (:func:`resolve_impact_forward`) and the ball's flight
+    integrated (:func:`fly_ball`); the support wrench and the support impulse are checked
+    against the sole's contact wrench cone by linear programming (:func:`wrench_cone_lp`).
 
     Args:
         robot: The robot (full model; ``traj`` must use its q / v layout).
         traj: Trajectory dict (module docstring).  Without ``impact_index`` the impact
-            checks (toe position / velocity, ball clearance, landing) are skipped (``None``).
-        problem: The KickProblem (ball, goal, gravity).
-        impact: Impact point data (ImpactSolution, its dict, or a mapping with ``point``,
-            ``normal``, ``impulse``, ``phi0``, ``theta0``); ``None`` recomputes it from the
-            problem.
-        v0: A launch velocity [m/s] to fly as well (``landing_error_given_v0``); default the
-            impact's ``v0`` if it has one.
-        tolerances: Overrides of :data:`DEFAULT_TOLERANCES` (``ground_friction`` defaults to
-            the problem's ``motion.ground_friction``).
-        toe_velocity_form: Impact law of the required toe velocity (``"sticking"`` / ``"paper"``).
+            checks are skipped (``None``).
+        problem: The KickProblem (ball, goal, gravity, motion limits).
+        impact: The plan's impact claim (ImpactSolution, its dict, or a mapping with
+            ``point``, ``normal``, ``impulse``, ``phi0``, ``theta0``, optionally ``v0``);
+            ``None`` takes the ball-side solution of the problem.
+        v0: The plan's launch velocity [m/s] (default the impact's ``v0``).
+        tolerances: Overrides of :data:`DEFAULT_TOLERANCES` (``ground_friction`` and
+            ``zmp_margin`` default to the problem's).
+        toe_velocity_form: Ignored (kept for callers of the former interface).
 
     Returns:
-        A dict of plain floats / ints / lists / strings / None (JSON-ready):
-
-        - ``n_samples``, ``duration`` [s], ``impact_index``, ``impact_time`` [s]
-        - ``max_joint_velocity`` [rad/s], ``max_joint_velocity_joint``, ``max_joint_velocity_time`` [s]
-        - ``max_velocity_ratio`` [-], ``max_velocity_ratio_joint``
-        - ``joint_peak_velocities`` {joint: rad/s}, ``joints_over_velocity_limit`` [names]
-        - ``post_impact_max_joint_velocity``, ``post_impact_max_velocity_ratio``,
-          ``post_impact_max_velocity_ratio_joint`` (from ``v_post_impact``; ``None`` without it)
-        - ``max_joint_torque`` [N m], ``max_joint_torque_ratio`` [-], ``max_joint_torque_joint``
-        - ``zmp`` (N, 2) world [m], ``zmp_margin`` (N,) [m], ``min_zmp_margin`` [m], ``min_zmp_margin_time`` [s]
-        - ``min_normal_force`` [N], ``max_support_friction_ratio`` [-]
-        - ``support_foot_drift`` [m], ``support_foot_drift_angle`` [rad]
-        - ``min_kicking_sole_height`` [m] (lowest kicking-sole corner, all samples),
-          ``min_kicking_sole_height_swing`` [m] (excluding the first and last sample)
-        - ``position_limit_violation`` [rad], ``position_limit_violation_joint``
-        - ``toe_position_error_at_impact`` [m], ``toe_velocity_at_impact`` (3,) [m/s],
-          ``required_toe_velocity`` (3,) [m/s], ``toe_velocity_error_at_impact`` [-] (relative),
-          ``toe_velocity_abs_error_at_impact`` [m/s]
-        - ``min_ball_clearance_before_impact`` [m] (kicking sole rectangle and toe vs ball
-          surface, samples before the impact), ``ball_clearance_at_impact`` [m] (the same at
-          the impact sample: 0 when the toe is the first point touching, < 0 when another
-          point of the sole, e.g. the front edge, is already inside the ball)
-        - ``ball_v0_from_toe`` (3,) [m/s] (launch the pre-impact toe velocity gives through the
-          impact law), ``landing_point`` (3,), ``landing_error`` [m] (of that launch),
-          ``landing_error_given_v0`` [m] (of ``v0``, or ``None``)
-        - ``constraints``: list of {name, value, unit, limit, sense, ok, detail}
-        - ``all_ok`` (bool): every applicable constraint holds.
+        A JSON-ready dict: the worst value of every checked quantity (keys listed in
+        :data:`REPORT_KEYS` order by :func:`_constraints`), ``constraints`` (list of
+        {name, value, unit, limit, sense, ok, detail}) and ``all_ok``.
     """
+    from .impact_law import impact_data  # noqa: PLC0415  (normalises the plan's claim, no physics)
+
     tol = dict(DEFAULT_TOLERANCES)
     motion = getattr(problem, "motion", None)
     if getattr(motion, "ground_friction", None) is not None:  # the problem's floor friction
         tol["ground_friction"] = float(motion.ground_friction)
+    tol["ball_friction"] = float(problem.ball.friction)
+    if getattr(motion, "zmp_margin", None) is not None:  # the margin the problem asks for
+        tol["zmp_margin"] = float(motion.zmp_margin)
     if tolerances:
         unknown = set(tolerances) - set(tol)
         if unknown:
             raise PediOptError(f"unknown tolerance keys: {sorted(unknown)} (known: {sorted(tol)})")
         tol.update(tolerances)
-    model = robot.model
+    model = pin.Model(robot.model)  # the problem's gravity, whatever the loaded model says
+    model.gravity.linear = np.array([0.0, 0.0, -float(problem.gravity)])
     data = model.createData()
     d = robot.description
 
@@ -421,10 +490,13 @@ def evaluate_trajectory(
     if v.shape != (n, model.nv) or a.shape != (n, model.nv):
         raise PediOptError(f"traj['v'] / traj['a'] must have shape ({n}, {model.nv})")
 
-    vlim = np.array(model.velocityLimit[6:])
+    scale = float(getattr(motion, "velocity_limit_scale", 1.0) or 1.0)
+    vlim = np.array(model.velocityLimit[6:]) * scale
     tlim = np.array(model.effortLimit[6:])
     lo, hi = np.array(model.lowerPositionLimit[7:]), np.array(model.upperPositionLimit[7:])
-    fid_s, fid_k, fid_toe = robot.support_foot_frame_id, robot.kicking_foot_frame_id, robot.toe_frame_id
+    fid_s = model.getFrameId(d.support_foot_frame)
+    fid_k = model.getFrameId(d.kicking_foot_frame)
+    fid_toe = model.getFrameId(d.toe_frame)
     corners_k = d.kicking_sole.corners()
     ball_c = np.asarray(problem.ball.position, float)
     radius = problem.ball.radius
@@ -434,26 +506,31 @@ def evaluate_trajectory(
     tau_j = np.zeros((n, model.nv - 6))
     fn = np.zeros(n)
     fric = np.zeros(n)
+    yaw = np.zeros(n)
     sole_h = np.zeros(n)
     drift = np.zeros(n)
     drift_ang = np.zeros(n)
+    foot_vel = np.zeros(n)
+    foot_acc = np.zeros(n)
     clearance = np.full(n, np.inf)
     oMs0 = None
     ground = None
     for k in range(n):
         qk = q[k]
         tau = pin.rnea(model, data, qk, v[k], a[k])
-        pin.framesForwardKinematics(model, data, qk)  # oMi, oMf (rnea does not update data.oMi)
+        pin.forwardKinematics(model, data, qk, v[k], a[k])
+        pin.updateFramePlacements(model, data)
         oMs = data.oMf[fid_s].copy()
         if oMs0 is None:
             oMs0 = oMs
             ground = float(oMs0.translation[2])
-        J_c = pin.computeFrameJacobian(model, data, qk, fid_s, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        J_c = pin.computeFrameJacobian(model, data, qk, fid_s, pin.LOCAL_WORLD_ALIGNED)
         lam = np.linalg.solve(J_c[:, :6].T, tau[:6])  # [force; moment about the sole origin], world axes
         tau_j[k] = tau[6:] - J_c[:, 6:].T @ lam
         f_local = oMs.rotation.T @ lam[:3]
         fn[k] = f_local[2]
         fric[k] = np.hypot(f_local[0], f_local[1]) / f_local[2] if f_local[2] > 0 else np.inf
+        yaw[k] = _yaw_ratio(lam, oMs.rotation, d.sole, tol["ground_friction"], tol["zmp_margin"])
         # ZMP from the RNEA base wrench mapped to the world (moment about the world origin)
         w = data.oMi[1].act(pin.Force(tau[:6]))
         h = float(oMs.translation[2])
@@ -463,6 +540,8 @@ def evaluate_trajectory(
         margin[k] = rectangle_signed_distance(local[0], local[1], d.sole)
         drift[k] = np.linalg.norm(oMs.translation - oMs0.translation)
         drift_ang[k] = np.linalg.norm(pin.log3(oMs0.rotation.T @ oMs.rotation))
+        foot_vel[k] = np.linalg.norm(pin.getFrameVelocity(model, data, fid_s, pin.LOCAL).vector)
+        foot_acc[k] = np.linalg.norm(pin.getFrameClassicalAcceleration(model, data, fid_s, pin.LOCAL).vector)
         oMk = data.oMf[fid_k]
         world_corners = (oMk.rotation @ corners_k.T).T + oMk.translation
         sole_h[k] = min(world_corners[:, 2].min(), data.oMf[fid_toe].translation[2]) - ground
@@ -471,6 +550,14 @@ def evaluate_trajectory(
             dist = min(_point_rectangle_distance(local_ball, d.kicking_sole),
                        float(np.linalg.norm(ball_c - data.oMf[fid_toe].translation)))
             clearance[k] = dist - radius
+
+    # the impact, resolved forward from the pre-impact state; the flight, integrated
+    fwd = None
+    if imp_idx is not None:
+        b = problem.ball
+        fwd = resolve_impact_forward(model, q[imp_idx], v[imp_idx], d.toe_frame, d.support_foot_frame, ball_c,
+                                     b.mass, radius, b.rho, b.restitution)
+    vpost = None if fwd is None else fwd["v_post"]
 
     speeds = np.abs(v[:, 6:])
     peak = speeds.max(axis=0)
@@ -482,12 +569,14 @@ def evaluate_trajectory(
     viol = np.maximum(np.maximum(lo - q[:, 7:], q[:, 7:] - hi), 0.0)
     kp = np.unravel_index(np.argmax(viol), viol.shape)
     kz = int(np.argmin(margin))
+    ky = int(np.argmax(yaw))
 
     rep: dict[str, Any] = {
         "n_samples": n,
         "duration": float(t[-1] - t[0]),
         "impact_index": imp_idx,
         "impact_time": None if imp_idx is None else float(t[imp_idx]),
+        "velocity_limits": vlim.tolist(),
         "max_joint_velocity": float(speeds[kv]),
         "max_joint_velocity_joint": names[kv[1]],
         "max_joint_velocity_time": float(t[kv[0]]),
@@ -499,6 +588,7 @@ def evaluate_trajectory(
         "post_impact_max_joint_velocity_joint": None,
         "post_impact_max_velocity_ratio": None,
         "post_impact_max_velocity_ratio_joint": None,
+        "post_impact_velocity_error": None,
         "max_joint_torque": float(np.abs(tau_j).max()),
         "max_joint_torque_ratio": float(tratio[kt]),
         "max_joint_torque_joint": names[kt[1]],
@@ -509,66 +599,105 @@ def evaluate_trajectory(
         "min_zmp_margin_time": float(t[kz]),
         "min_normal_force": float(fn.min()),
         "max_support_friction_ratio": float(fric.max()),
+        "max_support_yaw_ratio": float(yaw[ky]),
+        "max_support_yaw_ratio_time": float(t[ky]),
         "support_foot_drift": float(drift.max()),
         "support_foot_drift_angle": float(drift_ang.max()),
+        "support_foot_max_velocity": float(foot_vel.max()),
+        "support_foot_max_acceleration": float(foot_acc.max()),
         "min_kicking_sole_height": float(sole_h.min()),
         "min_kicking_sole_height_swing": float(sole_h[1:-1].min()) if n > 2 else float(sole_h.min()),
         "position_limit_violation": float(viol[kp]),
         "position_limit_violation_joint": names[kp[1]] if viol[kp] > 0 else None,
         "toe_position_error_at_impact": None,
         "toe_velocity_at_impact": None,
-        "required_toe_velocity": None,
-        "toe_velocity_error_at_impact": None,
-        "toe_velocity_abs_error_at_impact": None,
+        "impact_gap": None,
         "min_ball_clearance_before_impact": None,
         "ball_clearance_at_impact": None,
-        "ball_v0_from_toe": None,
+        "ball_v0_forward": None,
+        "ball_omega0_forward": None,
+        "ball_v0_error": None,
+        "ball_omega0_error": None,
+        "impact_friction_ratio": None,
+        "support_impulse": None,
+        "support_impulse_normal": None,
+        "support_impulse_friction_ratio": None,
+        "support_impulse_cop_margin": None,
+        "support_impulse_yaw_ratio": None,
         "landing_point": None,
         "landing_error": None,
-        "landing_error_given_v0": None,
+        "flight_time": None,
+        "apex_height": None,
     }
-    vpost = traj.get("v_post_impact")
     if vpost is not None:
-        sp = np.abs(np.asarray(vpost, float)[6:])
+        # the joints the plan moves (a reduced plan's locked joints are free during the impact and jump
+        # too, but no servo reference follows them: reported apart)
+        active = traj.get("active_joints")
+        keep = (np.array([names.index(jn) for jn in active]) if active else np.arange(len(names)))
+        locked = np.setdiff1d(np.arange(len(names)), keep)
+        rep["post_impact_locked_max_joint_velocity"] = float(np.abs(vpost[6:][locked]).max()) if len(locked) else None
+        sp = np.zeros(len(names))
+        sp[keep] = np.abs(vpost[6:][keep])
         rp = sp / vlim
         rep["post_impact_max_joint_velocity"] = float(sp.max())
         rep["post_impact_max_joint_velocity_joint"] = names[int(np.argmax(sp))]
         rep["post_impact_max_velocity_ratio"] = float(rp.max())
         rep["post_impact_max_velocity_ratio_joint"] = names[int(np.argmax(rp))]
+        planned_post = traj.get("v_post_impact")
+        if planned_post is not None:
+            err = np.asarray(planned_post, float)[6:][keep] - vpost[6:][keep]
+            rep["post_impact_velocity_error"] = float(np.abs(err).max())
 
-    if imp_idx is not None:
+    if fwd is not None:
         imp = impact_data(problem, impact)
-        q_imp = q[imp_idx]
-        req = required_toe_velocity(robot, q_imp, problem, imp, form=toe_velocity_form)
-        pin.framesForwardKinematics(model, data, q_imp)
+        given = v0 if v0 is not None else imp["v0"]
+        pin.framesForwardKinematics(model, data, q[imp_idx])
         toe = data.oMf[fid_toe].translation.copy()
-        toe_vel = req["J_toe"] @ v[imp_idx]
-        v_rp = req["v_RP"]
         rep["toe_position_error_at_impact"] = float(np.linalg.norm(toe - imp["point"]))
-        rep["toe_velocity_at_impact"] = toe_vel.tolist()
-        rep["required_toe_velocity"] = v_rp.tolist()
-        rep["toe_velocity_abs_error_at_impact"] = float(np.linalg.norm(toe_vel - v_rp))
-        rep["toe_velocity_error_at_impact"] = float(np.linalg.norm(toe_vel - v_rp) / np.linalg.norm(v_rp))
+        rep["toe_velocity_at_impact"] = (-fwd["u_pre"]).tolist()
+        rep["impact_gap"] = fwd["gap"]
         rep["min_ball_clearance_before_impact"] = float(clearance[:imp_idx].min()) if imp_idx > 0 else None
         rep["ball_clearance_at_impact"] = float(clearance[imp_idx])
-        _, v0_toe = ball_launch_from_toe_velocity(toe_vel, imp["normal"], req["N_R"], req["N_B"], problem,
-                                                  imp["phi0"], imp["theta0"], form=toe_velocity_form)
-        land = landing_error(problem, v0_toe)
-        rep["ball_v0_from_toe"] = v0_toe.tolist()
-        rep["landing_point"] = land["landing_point"]
-        rep["landing_error"] = land["landing_error"]
+        rep["ball_v0_forward"] = fwd["v_ball"].tolist()
+        rep["ball_omega0_forward"] = fwd["omega_ball"].tolist()
+        if given is not None:
+            given = np.asarray(given, float)
+            rep["ball_v0_error"] = float(np.linalg.norm(fwd["v_ball"] - given) / np.linalg.norm(given))
+        omega_f = np.asarray(problem.goal.angular_velocity, float)  # the spin the plan claims (eq 20)
+        speed = max(float(np.linalg.norm(fwd["v_ball"])), 1e-9)
+        rep["ball_omega0_error"] = float(np.linalg.norm(fwd["omega_ball"] - omega_f) * radius / speed)
+        rep["impact_friction_ratio"] = fwd["friction_ratio"]
+        si = fwd["support_impulse"]
+        R_s = data.oMf[fid_s].rotation
+        f_loc, m_loc = R_s.T @ si[:3], R_s.T @ si[3:]
+        rep["support_impulse"] = si.tolist()
+        rep["support_impulse_normal"] = float(f_loc[2])
+        rep["support_impulse_friction_ratio"] = (float(np.hypot(f_loc[0], f_loc[1]) / f_loc[2]) if f_loc[2] > 0
+                                                 else math.inf)
+        if f_loc[2] > 0:
+            cop = np.array([-m_loc[1] / f_loc[2], m_loc[0] / f_loc[2]])
+            rep["support_impulse_cop"] = cop.tolist()
+            rep["support_impulse_cop_margin"] = rectangle_signed_distance(cop[0], cop[1], d.sole)
+        else:
+            rep["support_impulse_cop_margin"] = -math.inf
+        rep["support_impulse_yaw_ratio"] = _yaw_ratio(si, R_s, d.sole, tol["ground_friction"], tol["zmp_margin"])
+        flight = fly_ball(ball_c, fwd["v_ball"], float(problem.goal.position[2]), float(problem.gravity))
         rep["goal"] = list(problem.goal.position)
         rep["ball_start"] = list(problem.ball.position)
-        given = v0 if v0 is not None else imp["v0"]
-        if given is not None:
-            rep["landing_error_given_v0"] = landing_error(problem, given)["landing_error"]
+        rep["flight_time"] = flight["flight_time"]
+        rep["apex_height"] = flight["apex_height"]
+        if flight["landing_point"] is None:
+            rep["landing_error"] = math.inf
+        else:
+            rep["landing_point"] = np.asarray(flight["landing_point"]).tolist()
+            rep["landing_error"] = float(np.linalg.norm(flight["landing_point"] - np.asarray(problem.goal.position)))
 
-    rep["constraints"] = _constraints(rep, vlim, tlim, names, tol, v, tau_j, traj)
+    rep["constraints"] = _constraints(rep, vlim, tlim, names, tol, tau_j)
     rep["all_ok"] = all(c["ok"] for c in rep["constraints"] if c["ok"] is not None)
     return rep
 
 
-def _row(name, value, unit, limit, sense, detail=""):
+def _row(name, value, unit, limit, sense, detail="", guaranteed=False):
     if value is None:
         ok = None
     elif sense == "<=":
@@ -578,23 +707,27 @@ def _row(name, value, unit, limit, sense, detail=""):
     else:  # ">"
         ok = bool(value > limit)
     return {"name": name, "value": None if value is None else float(value), "unit": unit,
-            "limit": float(limit), "sense": sense, "ok": ok, "detail": detail}
+            "limit": float(limit), "sense": sense, "ok": ok, "detail": detail, "by_construction": guaranteed}
 
 
-def _constraints(rep, vlim, tlim, names, tol, v, tau_j, traj) -> list[dict]:
+BY_CONSTRUCTION = frozenset({"support foot drift", "support foot rotation drift", "support foot velocity",
+                             "support foot acceleration", "position limits"})
+"""Rows an NLP plan meets by its construction, not only by its constraints: the support foot is
+held by the base reconstruction (``BaseFromSupport``), joint positions by the B-spline convex hull.
+They are re-checked all the same (a sequential plan or an external trajectory can fail them)."""
+
+
+def _constraints(rep, vlim, tlim, names, tol, tau_j) -> list[dict]:
     rows = []
-    # joint speed: the worst joint by ratio, over the samples and the post-impact velocity
+    # joint speed: the worst joint by ratio, over the samples and the forward-resolved post-impact velocity
     j = names.index(rep["max_velocity_ratio_joint"])
     speed, where = rep["joint_peak_velocities"][rep["max_velocity_ratio_joint"]], "samples"
     ratio = rep["max_velocity_ratio"]
-    if rep["post_impact_max_velocity_ratio"] is not None and rep["post_impact_max_velocity_ratio"] > ratio:
+    post = rep["post_impact_max_velocity_ratio"]
+    if post is not None and post > ratio:
         j = names.index(rep["post_impact_max_velocity_ratio_joint"])
-        speed, where = abs(float(np.asarray(traj["v_post_impact"])[6 + j])), "post-impact"
-        ratio = rep["post_impact_max_velocity_ratio"]
+        speed, where, ratio = rep["post_impact_max_joint_velocity"], "just after the impact", post
     over = f"joints over the limit: {len(rep['joints_over_velocity_limit'])} in the samples"
-    if rep["post_impact_max_velocity_ratio"] is not None:
-        vp = np.abs(np.asarray(traj["v_post_impact"], float)[6:])
-        over += f", {int(np.sum(vp > vlim * tol['velocity_ratio']))} just after the impact"
     rows.append(_row("joint speed", speed, "rad/s", vlim[j] * tol["velocity_ratio"], "<=",
                      f"{names[j]} ({where}), ratio {ratio:.3g}; {over}"))
     jt = names.index(rep["max_joint_torque_joint"])
@@ -604,26 +737,48 @@ def _constraints(rep, vlim, tlim, names, tol, v, tau_j, traj) -> list[dict]:
                      f"at t = {rep['min_zmp_margin_time']:.3f} s"))
     rows.append(_row("support normal force", rep["min_normal_force"], "N", tol["normal_force"], ">"))
     rows.append(_row("support friction ratio", rep["max_support_friction_ratio"], "-", tol["ground_friction"], "<="))
-    rows.append(_row("support foot drift", rep["support_foot_drift"], "m", tol["support_drift"], "<="))
-    rows.append(_row("support foot rotation drift", rep["support_foot_drift_angle"], "rad",
-                     tol["support_drift_angle"], "<="))
+    rows.append(_row("support yaw moment", rep["max_support_yaw_ratio"], "-", tol["cone_ratio"], "<=",
+                     f"of the contact wrench cone's bound (LP, mu {tol['ground_friction']:.3g}, margin "
+                     f"{tol['zmp_margin']:.3g} m), at t = {rep['max_support_yaw_ratio_time']:.3f} s"))
+    for name, key, unit, lim in (("support foot drift", "support_foot_drift", "m", "support_drift"),
+                                 ("support foot rotation drift", "support_foot_drift_angle", "rad",
+                                  "support_drift_angle"),
+                                 ("support foot velocity", "support_foot_max_velocity", "m/s, rad/s",
+                                  "support_velocity"),
+                                 ("support foot acceleration", "support_foot_max_acceleration", "m/s2, rad/s2",
+                                  "support_acceleration")):
+        rows.append(_row(name, rep[key], unit, tol[lim], "<=", guaranteed=name in BY_CONSTRUCTION))
     rows.append(_row("kicking sole height", rep["min_kicking_sole_height"], "m", tol["sole_height"], ">="))
     rows.append(_row("position limits", rep["position_limit_violation"], "rad", tol["position_limit"], "<=",
-                     rep["position_limit_violation_joint"] or ""))
+                     rep["position_limit_violation_joint"] or "", guaranteed=True))
     rows.append(_row("toe position at impact", rep["toe_position_error_at_impact"], "m", tol["toe_position"], "<="))
-    rows.append(_row("toe velocity at impact", rep["toe_velocity_error_at_impact"], "rel", tol["toe_velocity"], "<=",
-                     "" if rep["toe_velocity_abs_error_at_impact"] is None
-                     else f"|error| {rep['toe_velocity_abs_error_at_impact']:.3g} m/s"))
+    rows.append(_row("toe-ball gap at impact", None if rep["impact_gap"] is None else abs(rep["impact_gap"]), "m",
+                     tol["toe_position"], "<=", "distance of the toe from the ball's surface"))
     rows.append(_row("ball clearance before impact", rep["min_ball_clearance_before_impact"], "m",
                      tol["ball_clearance"], ">="))
     rows.append(_row("ball clearance at impact", rep["ball_clearance_at_impact"], "m",
                      tol["ball_clearance_at_impact"], ">=",
                      "" if rep["ball_clearance_at_impact"] is None
                      else "< 0: another point of the sole is inside the ball when the toe touches it"))
+    rows.append(_row("launch velocity", rep["ball_v0_error"], "rel", tol["launch_velocity"], "<=",
+                     "collision resolved forward from the pre-impact state vs the planned v0"))
+    rows.append(_row("launch spin", rep["ball_omega0_error"], "rel", tol["launch_velocity"], "<=",
+                     "|omega - omega_f| r / |v0|, forward-resolved spin vs the goal's"))
+    rows.append(_row("toe-ball friction ratio", rep["impact_friction_ratio"], "-", tol["ball_friction"], "<=",
+                     "sticking impulse inside the ball's friction cone"))
+    rows.append(_row("post-impact velocity", rep["post_impact_velocity_error"], "rad/s", tol["post_impact_velocity"],
+                     "<=", "plan's v+ vs the forward-resolved one"))
+    rows.append(_row("support impulse normal", rep["support_impulse_normal"], "N s", 0.0, ">=",
+                     "the support sole pushes during the impact"))
+    rows.append(_row("support impulse friction ratio", rep["support_impulse_friction_ratio"], "-",
+                     tol["ground_friction"], "<="))
+    rows.append(_row("support impulse CoP margin", rep["support_impulse_cop_margin"], "m", tol["zmp_margin"], ">="))
+    rows.append(_row("support impulse yaw", rep["support_impulse_yaw_ratio"], "-", tol["cone_ratio"], "<=",
+                     "of the contact wrench cone's bound"))
     travel = float(np.hypot(*(np.asarray(rep.get("goal", [0, 0, 0]), float)[:2]
                               - np.asarray(rep.get("ball_start", [0, 0, 0]), float)[:2])))
     rows.append(_row("landing error", rep["landing_error"], "m", tol["landing"] * max(travel, 1e-3), "<=",
-                     "" if rep["landing_error"] is None else "ball launched by the pre-impact toe velocity"))
+                     "" if rep["landing_error"] is None else "forward-resolved launch, flight integrated"))
     return rows
 
 
