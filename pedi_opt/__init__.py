@@ -3,11 +3,14 @@
 After Cisneros, Yokoi and Yoshida, "Impulsive pedipulation of a spherical object
 for reaching a 3D goal position". Units are SI throughout (m, kg, s, N, rad).
 
-Public API::
+Public API (see :mod:`pedi_opt.api`)::
 
-    from pedi_opt import load_problem, solve_kick
-    sol = solve_kick(load_problem("problems/gr001_paper.yaml"))
+    import pedi_opt
+    sol = pedi_opt.solve("problems/gr001_paper.yaml")   # a YAML path, a dict or a KickProblem
     sol.status.success, sol.to_dict()["impact"]["toe_velocity"]
+    s = sol.sample(0.1)                                  # q, v, a, toe, ZMP, ball at t = 0.1 s
+    sol.to_json("solution.json"); pedi_opt.KickSolution.from_json("solution.json")
+    nlp = pedi_opt.build_kick_nlp("problems/gr001_paper.yaml")   # the KickNLP, to extend and solve
 
 Each stage is also importable on its own: ``pedi_opt.ballistics``, ``ball_contact``,
 ``impact_point``, ``robot``, ``rbd``, ``impact_pose``, ``robot_impact``, ``nlp`` (``KickNLP``,
@@ -17,21 +20,25 @@ the whole kick as a CasADi Opti to extend), ``sequential``, ``validation``, ``si
 __version__ = "0.1.0"
 
 from .exceptions import PediOptError, ProblemFileError, RobotModelError  # noqa: E402
-from .problem import KickProblem, load_problem, problem_from_dict  # noqa: E402
-from .solution import KickSolution, KickStatus, SolveStatus  # noqa: E402
+from .problem import KickProblem, problem_from_dict  # noqa: E402
+from .solution import KickSolution, KickStatus, MotionSplines, SolveStatus  # noqa: E402
 from .solve import solve_ball_side, solve_kick  # noqa: E402
+from .api import build_kick_nlp, load_problem, solve  # noqa: E402
 
 __all__ = [
     "KickProblem",
     "KickSolution",
     "KickStatus",
+    "MotionSplines",
     "PediOptError",
     "ProblemFileError",
     "RobotModelError",
     "SolveStatus",
     "__version__",
+    "build_kick_nlp",
     "load_problem",
     "problem_from_dict",
+    "solve",
     "solve_ball_side",
     "solve_kick",
 ]

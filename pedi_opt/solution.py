@@ -58,6 +58,7 @@ class SolveStatus:
     extra: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict:
+        """The ``status`` block of solution.json (``extra`` merged in)."""
         d = {
             "success": self.success,
             "code": self.code.value,
@@ -72,7 +73,7 @@ class SolveStatus:
 
 @dataclass
 class MotionSplines:
-    """The planned joint motion exactly as the NLP chose it: one clamped uniform B-spline per phase.
+    r"""The planned joint motion exactly as the NLP chose it: one clamped uniform B-spline per phase.
 
     A phase of duration :math:`\tau` is :math:`q_j(t) = \sum_i c_i B_i(t/\tau)` (paper Section VII-A,
     basis in :mod:`pedi_opt.splines`); the kick phase runs over :math:`t \in [0, \tau_{kick}]` and ends
@@ -104,10 +105,12 @@ class MotionSplines:
 
     @classmethod
     def from_dict(cls, d: dict) -> "MotionSplines":
+        """From the ``motion_splines`` block of solution.json."""
         return cls(list(d["joint_names"]), np.array(d["kick"], float), np.array(d["recovery"], float),
                    float(d["kick_duration"]), float(d["recovery_duration"]), int(d["degree"]))
 
     def to_dict(self) -> dict:
+        """The ``motion_splines`` block of solution.json."""
         return {"joint_names": list(self.joint_names), "degree": self.degree,
                 "kick_duration": self.kick_duration, "recovery_duration": self.recovery_duration,
                 "kick": self.kick.tolist(), "recovery": self.recovery.tolist()}
@@ -279,7 +282,7 @@ def _version() -> str:
 
 
 def _plain(x):
-    """numpy -> JSON-able Python values, recursively."""
+    """Plain JSON-able Python values from numpy ones, recursively."""
     if isinstance(x, dict):
         return {k: _plain(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):

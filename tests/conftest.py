@@ -9,3 +9,11 @@ from pedi_opt.robot import load_robot
 def gr001():
     """The GR-001 model, loaded once per test module."""
     return load_robot("gr001")
+
+
+@pytest.fixture(scope="session")
+def gr001_paper_solution():
+    """One cold NLP solve of problems/gr001_paper.yaml (about 10 s), shared by the modules that only read it."""
+    import pedi_opt
+
+    return pedi_opt.solve("problems/gr001_paper.yaml")

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -13,7 +12,6 @@ from pedi_opt.kick_plots import kick_trajectory, plot_kick
 from pedi_opt.robot import load_robot
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
-SAMPLE = Path("/tmp/pedi_samples/gr001_solution.json")
 NAMES = ["toe_trajectory.png", "joint_velocities.png", "zmp.png", "kick_frames.png"]
 
 
@@ -127,7 +125,7 @@ def test_bad_shape_raises(robot, tmp_path):
         plot_kick(sol, tmp_path, robot=robot)
 
 
-@pytest.mark.skipif(not SAMPLE.is_file(), reason=f"{SAMPLE} not available")
-def test_plot_kick_sample_solution(robot, tmp_path):
-    """The saved GR-001 NLP solution renders (when the sample file exists)."""
-    _check_pngs(plot_kick(json.loads(SAMPLE.read_text()), tmp_path, robot=robot), tmp_path)
+def test_plot_kick_sample_solution(robot, tmp_path, gr001_paper_solution):
+    """A real GR-001 NLP solution, as written to solution.json and read back, renders."""
+    path = gr001_paper_solution.to_json(tmp_path / "solution.json")
+    _check_pngs(plot_kick(json.loads(path.read_text()), tmp_path, robot=robot), tmp_path)

@@ -1,0 +1,134 @@
+"""pedi_opt as a library: load a problem, solve it, or build the whole-kick NLP to extend.
+
+::
+
+    import pedi_opt
+    sol = pedi_opt.solve("problems/gr001_paper.yaml")      # same solve as `pedi-opt solve`
+    sol.status.success, sol.sample(0.1).toe                  # the plan at any time [s]
+    sol.to_json("out/gr001/solution.json")
+    again = pedi_opt.KickSolution.from_json("out/gr001/solution.json")
+
+    nlp = pedi_opt.build_kick_nlp("problems/gr001_paper.yaml")
+    nlp.opti.subject_to(nlp.var["T_kick"] <= 0.2)          # your own constraint
+    result = nlp.solve()
+
+:func:`solve` runs the code path of the command line (``solve_kick`` in ``pedi_opt/solve.py``), so
+a program and ``pedi-opt solve`` give the same plan for the same problem.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Union
+
+import numpy as np
+
+from .exceptions import PediOptError
+from .problem import KickProblem, problem_from_dict
+from .problem import load_problem as _load_problem_file
+from .solution import KickSolution, read_solution_json
+
+__all__ = ["ProblemLike", "build_kick_nlp", "load_problem", "solve"]
+
+ProblemLike = Union[str, Path, dict, KickProblem]
+"""A problem as a YAML path, a plain dict of its fields, or a validated :class:`KickProblem`."""
+
+METHODS = ("nlp", "sequential", "impact", "ball_only")
+
+
+def load_problem(problem: ProblemLike) -> KickProblem:
+    """A validated :class:`KickProblem` from a YAML path, a dict of fields, or a KickProblem (returned as is).
+
+    Raises:
+        ProblemFileError: one line naming the file (or ``<dict>``) and the field.
+    """
+    if isinstance(problem, KickProblem):
+        return problem
+    if isinstance(problem, dict):
+        return problem_from_dict(problem)
+    if isinstance(problem, (str, Path)):
+        return _load_problem_file(problem)
+    raise PediOptError(f"a problem is a YAML path, a dict or a KickProblem, not {type(problem).__name__}")
+
+
+def _warm_start_dict(warm_start: Any) -> dict | None:
+    if warm_start is None or isinstance(warm_start, dict):
+        return warm_start
+    if isinstance(warm_start, KickSolution):
+        return warm_start.to_dict()
+    if isinstance(warm_start, (str, Path)):
+        return read_solution_json(warm_start)
+    raise PediOptError(f"warm_start is a solution.json path, a dict or a KickSolution, "
+                       f"not {type(warm_start).__name__}")
+
+
+def solve(problem: ProblemLike, *, method: str | None = None, warm_start: Any = None,
+          progress: bool = False) -> KickSolution:
+    """Solve a kick problem through every stage it asks for (as ``pedi-opt solve`` does).
+
+    Args:
+        problem: A YAML path, a dict of fields or a :class:`KickProblem`.
+        method: Override ``solver.method``: ``"nlp"`` (the whole kick as one NLP), ``"sequential"``
+            (the paper's pipeline), ``"impact"`` (impact configuration and toe velocity only) or
+            ``"ball_only"`` (launch, impulse and impact point; no robot).
+        warm_start: A previous solution (solution.json path, its dict, or a KickSolution) to start
+            the NLP from.
+        progress: Show the NLP's iterations on stderr.
+
+    Returns:
+        A :class:`KickSolution`. ``status.success`` is False with a reason (``status.code``,
+        ``status.message``) when a goal or a constraint cannot be met; no exception for an
+        infeasible kick.
+
+    Raises:
+        ProblemFileError: bad problem or warm-start file (one line naming the file and field).
+        GoalUnreachable: no projectile path reaches the goal at the approach angle.
+    """
+    from .solve import solve_kick  # noqa: PLC0415
+
+    p = load_problem(problem)
+    if method is not None and method not in METHODS:
+        raise PediOptError(f"method must be one of {', '.join(METHODS)}, not {method!r}")
+    ball_only = method == "ball_only"
+    if method is not None and not ball_only:
+        p = p.with_updates({"solver.method": method})
+    return solve_kick(p, warm_start=_warm_start_dict(warm_start), ball_only=ball_only, progress=progress)
+
+
+def build_kick_nlp(problem: ProblemLike, *, warm_start: Any = None, **options):
+    """The whole-kick NLP of a problem, built but not solved, to extend before :meth:`KickNLP.solve`.
+
+    Runs the stages before the NLP as :func:`solve` does (launch, impulse and impact point, the
+    robot's impact configuration by IK, the rest posture) and builds :class:`~pedi_opt.nlp.KickNLP`
+    from them. Add constraints with ``nlp.opti.subject_to(...)`` on ``nlp.var`` (decision
+    variables) and ``nlp.expr`` (toe at the impact, toe velocity, landing error ...), or change the
+    cost with ``nlp.opti.minimize(nlp.cost + ...)``; then ``result = nlp.solve(problem.solver.ipopt)``
+    and ``nlp.trajectory(result.values)``.
+
+    Args:
+        problem: A YAML path, a dict of fields or a :class:`KickProblem` naming a robot.
+        warm_start: A previous solution (path, dict or KickSolution) whose NLP state fits.
+        **options: Passed to :class:`~pedi_opt.nlp.KickNLP` (``derivatives``, ``expand``).
+
+    Raises:
+        PediOptError: the problem names no robot, or the ball-side goal cannot be met
+            (``GoalUnreachable``, an unreachable impact pose).
+    """
+    from .impact_pose import solve_impact_configuration  # noqa: PLC0415
+    from .nlp import KickNLP, rpy_matrix  # noqa: PLC0415
+    from .robot import load_robot  # noqa: PLC0415
+    from .robot_side import rest_configuration  # noqa: PLC0415
+    from .solve import solve_ball_side  # noqa: PLC0415
+
+    p = load_problem(problem)
+    if p.robot is None:
+        raise PediOptError(f"problem '{p.name}': field 'robot' missing; the kick NLP needs a robot")
+    ball_side = solve_ball_side(p)
+    rs = p.robot
+    robot = load_robot(rs.name)
+    # the same impact pose as pedi_opt.robot_side.solve_robot_side
+    waist = None if rs.waist_at_impact is None else (rpy_matrix(rs.waist_rpy), np.asarray(rs.waist_at_impact))
+    support = (rpy_matrix([0.0, 0.0, rs.support_foot_yaw]), np.asarray(rs.support_foot))
+    ik = solve_impact_configuration(robot, support, waist, ball_side.impact.point, rpy_matrix(rs.kicking_foot_rpy))
+    return KickNLP(p, robot, ball_side.ball, ball_side.impact, ik.q, warm_start=_warm_start_dict(warm_start),
+                   q_rest_guess=rest_configuration(robot, p), **options)

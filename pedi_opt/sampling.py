@@ -1,0 +1,141 @@
+r"""The planned kick at any time, evaluated from the NLP's B-splines (not from stored samples).
+
+A solved kick (``method: nlp``) carries its motion as two clamped cubic B-splines of the
+moving joints, one per phase (:class:`~pedi_opt.solution.MotionSplines`). At a time ``t`` the
+joint angles, rates and accelerations are the spline and its derivatives (paper Section
+VII-A, :mod:`pedi_opt.splines`); the locked joints stay in the standing posture; the floating
+base follows from the support foot held still (:class:`~pedi_opt.nlp.BaseFromSupport`, exact
+derivatives). The toe and the ZMP then follow from the robot's kinematics and inverse
+dynamics (:class:`~pedi_opt.rbd.CasadiRobot`; ZMP from the base wrench, :func:`~pedi_opt.rbd.zmp_from_wrench`),
+and the ball rests until the impact at ``t = kick_duration`` and then flies by eq (1).
+
+Use it through :meth:`pedi_opt.KickSolution.sample`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from .exceptions import PediOptError
+from .splines import BSplineBasis
+
+__all__ = ["KickSample", "KickSampler"]
+
+TIME_TOLERANCE = 1e-12
+"""Times this far outside ``[0, duration]`` [s] are clamped to the ends instead of refused."""
+
+
+@dataclass(frozen=True)
+class KickSample:
+    """The planned state at time ``t`` (arrays gain a leading time axis when ``t`` is an array).
+
+    Attributes:
+        t: Time from the start of the motion [s].
+        phase: ``"kick"`` (``t <= kick_duration``, up to and including the impact) or ``"recovery"``.
+        q: Full configuration, Pinocchio convention (base xyz [m], quaternion xyzw, joints [rad]). Shape (nq,).
+        v: Generalised velocity (base twist in the base frame [m/s, rad/s], joint rates [rad/s]). Shape (nv,).
+        a: Generalised acceleration, same convention [m/s^2, rad/s^2]. Shape (nv,).
+        toe: Toe frame position in the world [m]. Shape (3,).
+        toe_velocity: Toe frame origin velocity, world axes [m/s]. Shape (3,).
+        zmp: Zero-moment point of the support wrench on the support sole's plane, world frame [m]. Shape (2,).
+        ball_position: Ball centre [m]. Shape (3,).
+        ball_velocity: Ball centre velocity [m/s]. Shape (3,).
+        ball_angular_velocity: Ball spin, world frame [rad/s]. Shape (3,).
+    """
+
+    t: float | np.ndarray
+    phase: str | list[str]
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    toe: np.ndarray
+    toe_velocity: np.ndarray
+    zmp: np.ndarray
+    ball_position: np.ndarray
+    ball_velocity: np.ndarray
+    ball_angular_velocity: np.ndarray
+
+
+class KickSampler:
+    """Evaluates a solution's motion splines at any time (see module docstring).
+
+    Args:
+        robot: The robot (:func:`pedi_opt.robot.load_robot`).
+        splines: The motion's control points and durations.
+        support_foot: Support sole position in the world [m]. Shape (3,).
+        support_foot_yaw: Support sole yaw [rad].
+        ball: The planned launch (:class:`~pedi_opt.ballistics.BallLaunch`: start, v0, omega0, gravity).
+    """
+
+    def __init__(self, robot, splines, support_foot, support_foot_yaw: float, ball):
+        from .nlp import BaseFromSupport, rpy_matrix  # noqa: PLC0415
+        from .rbd import CasadiRobot, zmp_from_wrench  # noqa: PLC0415
+
+        self.robot, self.splines, self.ball = robot, splines, ball
+        d = robot.description
+        p_ws = np.asarray(support_foot, float)
+        q_stand = robot.standing_configuration(p_ws)
+        self.columns = np.array([robot.v_index(n) - 6 for n in splines.joint_names], int)
+        self.qj_stand = q_stand[7:].copy()
+        self.basis = BSplineBasis.make(splines.kick.shape[0], 2, splines.degree)
+        crobot = CasadiRobot(robot.model)
+        base = BaseFromSupport(crobot, d.support_foot_frame, rpy_matrix([0.0, 0.0, support_foot_yaw]), p_ws)
+        nj = robot.nv - 6
+        qj, dqj, ddqj = ca.SX.sym("qj", nj), ca.SX.sym("dqj", nj), ca.SX.sym("ddqj", nj)
+        q, v, a = base.function(qj, dqj, ddqj)
+        J_toe = crobot.frame_jacobian(d.toe_frame)(q)
+        zx, zy = zmp_from_wrench(crobot.base_wrench_world()(q, v, a), float(p_ws[2]))
+        self.function = ca.Function("kick_state", [qj, dqj, ddqj],
+                                    [q, v, a, crobot.frame_position(d.toe_frame)(q), J_toe[0:3, :] @ v,
+                                     ca.vertcat(zx, zy)],
+                                    ["qj", "dqj", "ddqj"], ["q", "v", "a", "toe", "toe_velocity", "zmp"])
+
+    @classmethod
+    def from_solution(cls, sol) -> "KickSampler":
+        """The sampler of a :class:`~pedi_opt.solution.KickSolution` with motion splines."""
+        if sol.splines is None:
+            raise PediOptError(f"solution '{sol.problem_name}' has no motion splines (only an NLP solve, "
+                               f"method 'nlp', writes them; this one is '{sol.status.method}')")
+        rs = (sol.problem or {}).get("robot")
+        if not rs:
+            raise PediOptError(f"solution '{sol.problem_name}': no 'problem.robot' to sample the motion with")
+        from .robot import load_robot  # noqa: PLC0415
+
+        return cls(load_robot(rs["name"]), sol.splines, rs["support_foot"], float(rs.get("support_foot_yaw", 0.0)),
+                   sol.ball)
+
+    def __call__(self, t) -> KickSample:
+        """The state at time ``t`` [s] (scalar), or at each time of an array (stacked)."""
+        if np.ndim(t) == 0:
+            return self._at(float(t))
+        samples = [self._at(float(tk)) for tk in np.asarray(t, float).ravel()]
+        return KickSample(np.array([s.t for s in samples]), [s.phase for s in samples],
+                          *[np.array([getattr(s, k) for s in samples]) for k in
+                            ("q", "v", "a", "toe", "toe_velocity", "zmp", "ball_position", "ball_velocity",
+                             "ball_angular_velocity")])
+
+    def _at(self, t: float) -> KickSample:
+        sp = self.splines
+        T1, T2 = sp.kick_duration, sp.recovery_duration
+        if not (-TIME_TOLERANCE <= t <= T1 + T2 + TIME_TOLERANCE):
+            raise PediOptError(f"t = {t} s is outside the planned motion [0, {T1 + T2}] s")
+        t = min(max(t, 0.0), T1 + T2)
+        if t <= T1:
+            phase, C, T, s = "kick", sp.kick, T1, t / T1
+        else:
+            phase, C, T, s = "recovery", sp.recovery, T2, (t - T1) / T2
+        qj, dqj, ddqj = self.qj_stand.copy(), np.zeros_like(self.qj_stand), np.zeros_like(self.qj_stand)
+        qj[self.columns] = self.basis.evaluate(C, s, 0)[0]
+        dqj[self.columns] = self.basis.evaluate(C, s, 1)[0] / T
+        ddqj[self.columns] = self.basis.evaluate(C, s, 2)[0] / T**2
+        q, v, a, toe, toe_v, zmp = (np.array(x, float).ravel() for x in self.function(qj, dqj, ddqj))
+        b = self.ball
+        if phase == "kick":  # the ball rests until the impact
+            p_ball, v_ball, w_ball = np.array(b.start, float), np.zeros(3), np.zeros(3)
+        else:
+            tau = t - T1
+            p_ball, v_ball, w_ball = b.position(tau), b.velocity(tau), np.array(b.omega0, float)
+        return KickSample(t, phase, q, v, a, toe, toe_v, zmp, p_ball, v_ball, w_ball)

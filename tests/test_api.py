@@ -1,0 +1,222 @@
+"""pedi_opt as a library: solve(), load_problem(), KickSolution.from_json() and sample(t).
+
+sample(t) is checked against computations that do not share its code: Pinocchio's forward
+kinematics and RNEA (sample uses pedi_opt's own CasADi multibody functions), finite
+differences of the sampled configurations, the trajectory the solver wrote, and the
+projectile motion written out here.
+"""
+
+import json
+
+import numpy as np
+import pinocchio as pin
+import pytest
+import yaml
+
+import pedi_opt
+from pedi_opt.cli import main as cli_main
+from pedi_opt.exceptions import PediOptError, ProblemFileError
+from pedi_opt.robot import load_robot
+from pedi_opt.robot_side import impact_state
+
+PAPER = "problems/gr001_paper.yaml"
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_robot("gr001")
+
+
+@pytest.fixture(scope="module")
+def sol(gr001_paper_solution):
+    """The paper's NLP plan (its success is test_nlp's business: these tests need its splines)."""
+    assert gr001_paper_solution.splines is not None
+    return gr001_paper_solution
+
+
+# -- solve and load_problem ---------------------------------------------------------------------
+
+def test_load_problem_accepts_path_dict_and_problem():
+    from_path = pedi_opt.load_problem(PAPER)
+    with open(PAPER) as fh:
+        from_dict = pedi_opt.load_problem(yaml.safe_load(fh))
+    assert from_dict == from_path
+    assert pedi_opt.load_problem(from_path) is from_path
+
+
+def test_load_problem_bad_dict_names_the_field():
+    with open(PAPER) as fh:
+        d = yaml.safe_load(fh)
+    d["ball"]["radius"] = -1.0
+    with pytest.raises(ProblemFileError, match=r"ball\.radius") as err:
+        pedi_opt.load_problem(d)
+    assert "\n" not in str(err.value)
+    with pytest.raises(PediOptError, match="YAML path, a dict or a KickProblem"):
+        pedi_opt.load_problem(42)
+
+
+def test_solve_ball_only_same_from_path_dict_and_problem():
+    """The three ways to give a problem give the same launch; ball-only stops before the robot."""
+    with open(PAPER) as fh:
+        d = yaml.safe_load(fh)
+    outs = [pedi_opt.solve(p, method="ball_only") for p in (PAPER, d, pedi_opt.load_problem(PAPER))]
+    for o in outs:
+        assert o.status.method == "ball_only" and o.trajectory is None
+        np.testing.assert_array_equal(o.ball.v0, outs[0].ball.v0)
+    # independent: the 0.201 m flight at -15 deg from the projectile equations, h = 0
+    p0, pg = np.array(d["ball"]["position"]), np.array(d["goal"]["position"])
+    D, th_f, g = np.hypot(*(pg - p0)[:2]), d["goal"]["approach_angle"], d["gravity"]
+    u = np.sqrt(g * D / (2 * np.tan(-th_f)))  # horizontal speed: z(T) = 0 and vz(T)/u = tan(th_f)
+    assert np.hypot(*outs[0].ball.v0[:2]) == pytest.approx(u, rel=1e-12)
+    assert outs[0].ball.v0[2] == pytest.approx(u * np.tan(-th_f), rel=1e-12)
+    with pytest.raises(PediOptError, match="method must be one of"):
+        pedi_opt.solve(PAPER, method="fast")
+
+
+def test_solve_is_the_cli_solve(sol, tmp_path):
+    """pedi_opt.solve and `pedi-opt solve` give the same plan (one code path, deterministic)."""
+    rc = cli_main(["solve", PAPER, "-o", str(tmp_path), "--no-plots", "-q"])
+    assert rc == (0 if sol.status.success else 1)
+    cli = json.loads((tmp_path / "solution.json").read_text())
+    mine = sol.to_dict()
+    assert cli["status"]["iterations"] == mine["status"]["iterations"]
+    np.testing.assert_allclose(cli["ball"]["v0"], mine["ball"]["v0"], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(cli["trajectory"]["q"], mine["trajectory"]["q"], rtol=0, atol=1e-10)
+    np.testing.assert_allclose(cli["motion_splines"]["kick"], mine["motion_splines"]["kick"], rtol=0, atol=1e-10)
+
+
+# -- solution.json round trip -------------------------------------------------------------------
+
+def _numeric(x) -> bool:
+    try:
+        return np.asarray(x).dtype.kind in "fiub"
+    except ValueError:  # ragged
+        return False
+
+
+def _assert_same(a, b, where="solution"):
+    """Field-by-field equality of two values of KickSolution's fields (dataclasses, dicts, arrays)."""
+    if hasattr(a, "__dataclass_fields__"):
+        assert type(a) is type(b), where
+        for name in a.__dataclass_fields__:
+            _assert_same(getattr(a, name), getattr(b, name), f"{where}.{name}")
+    elif isinstance(a, dict):
+        assert isinstance(b, dict) and set(a) == set(b), (where, set(a) ^ set(b))
+        for k in a:
+            _assert_same(a[k], b[k], f"{where}.{k}")
+    elif isinstance(a, np.ndarray) or (isinstance(a, (list, tuple)) and _numeric(a)):
+        np.testing.assert_array_equal(np.asarray(a, float), np.asarray(b, float), err_msg=where)
+    elif isinstance(a, (list, tuple)):
+        assert isinstance(b, (list, tuple)) and len(a) == len(b), where
+        for i, (x, y) in enumerate(zip(a, b)):
+            _assert_same(x, y, f"{where}[{i}]")
+    elif isinstance(a, float) and np.isnan(a):
+        assert isinstance(b, float) and np.isnan(b), where
+    else:
+        assert a == b, (where, a, b)
+
+
+def test_from_json_round_trip(sol, tmp_path):
+    path = sol.to_json(tmp_path / "solution.json")
+    loaded = pedi_opt.KickSolution.from_json(path)
+    _assert_same(sol, loaded)
+    # and what it would write again is byte for byte what was written
+    assert json.loads(json.dumps(loaded.to_dict())) == json.loads(path.read_text())
+    assert loaded.splines.kick.shape == (10, len(loaded.splines.joint_names))  # control_points: 10
+
+
+def test_from_json_ball_only_round_trip(tmp_path):
+    s = pedi_opt.solve(PAPER, method="ball_only")
+    _assert_same(s, pedi_opt.KickSolution.from_json(s.to_json(tmp_path / "s.json")))
+
+
+def test_from_json_bad_files_name_the_field(sol, tmp_path):
+    with pytest.raises(ProblemFileError, match="no such solution file"):
+        pedi_opt.KickSolution.from_json(tmp_path / "missing.json")
+    d = sol.to_dict()
+    del d["impact"]["phi0"]
+    (tmp_path / "bad.json").write_text(json.dumps(d))
+    with pytest.raises(ProblemFileError, match=r"bad\.json: field 'impact\.phi0' missing"):
+        pedi_opt.KickSolution.from_json(tmp_path / "bad.json")
+
+
+# -- sample(t) ----------------------------------------------------------------------------------
+
+def test_sample_matches_the_written_trajectory(sol, robot, tmp_path):
+    """At the solver's own sample times, sample(t) of the reloaded solution gives its q, v, a."""
+    loaded = pedi_opt.KickSolution.from_json(sol.to_json(tmp_path / "solution.json"))
+    tr = loaded.trajectory
+    s = loaded.sample(tr["t"])
+    dq = np.array([pin.difference(robot.model, a, b) for a, b in zip(tr["q"], s.q)])
+    assert np.abs(dq).max() < 1e-9
+    np.testing.assert_allclose(s.v, tr["v"], rtol=0, atol=1e-8)
+    np.testing.assert_allclose(s.a, tr["a"], rtol=0, atol=1e-6)
+    k = tr["impact_index"]
+    assert s.phase[k] == "kick" and s.phase[k + 1] == "recovery"
+
+
+def test_sample_toe_and_zmp_against_pinocchio(sol, robot):
+    """Between the NLP's samples too: toe by Pinocchio FK, ZMP by Pinocchio RNEA of the sampled state."""
+    T = sol.splines.duration
+    model, data = robot.model, robot.data
+    fid = robot.frame_id(robot.description.toe_frame)
+    zs = robot.description.support_foot_frame
+    p_s = np.array(sol.problem["robot"]["support_foot"])
+    for t in np.linspace(0.0, T, 37)[1:-1] + 0.0031:
+        s = sol.sample(t)
+        pin.forwardKinematics(model, data, s.q, s.v)
+        pin.updateFramePlacements(model, data)
+        np.testing.assert_allclose(s.toe, data.oMf[fid].translation, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(s.toe_velocity, pin.getFrameVelocity(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+                                   .linear, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(data.oMf[robot.frame_id(zs)].translation, p_s, atol=1e-12)  # support held
+        tau = pin.rnea(model, data, s.q, s.v, s.a)
+        w = data.oMi[1].act(pin.Force(tau[:6]))  # the base wrench in the world, about the origin
+        zmp = np.array([-w.angular[1], w.angular[0]]) / w.linear[2]  # on the ground plane z = 0
+        np.testing.assert_allclose(s.zmp, zmp, rtol=0, atol=1e-9)
+        # the ZMP stays inside the support sole (the NLP's constraint, held between its samples here)
+        sole = robot.description.sole
+        assert sole.x_min <= zmp[0] - p_s[0] <= sole.x_max and sole.y_min <= zmp[1] - p_s[1] <= sole.y_max
+
+
+def test_sample_derivatives_are_consistent(sol, robot):
+    """v and a of sample(t) are the time derivatives of its q and v (central differences)."""
+    h = 1e-6
+    for t in (0.05, 0.2 * sol.splines.kick_duration, 0.9 * sol.splines.kick_duration,
+              sol.splines.kick_duration + 0.3 * sol.splines.recovery_duration):
+        lo, mid, hi = sol.sample(t - h), sol.sample(t), sol.sample(t + h)
+        v_fd = pin.difference(robot.model, lo.q, hi.q) / (2 * h)
+        np.testing.assert_allclose(mid.v, v_fd, rtol=0, atol=1e-6 * max(1.0, np.abs(mid.v).max()))
+        np.testing.assert_allclose(mid.a[6:], (hi.v[6:] - lo.v[6:]) / (2 * h), rtol=0,
+                                   atol=1e-4 * max(1.0, np.abs(mid.a).max()))
+
+
+def test_sample_at_the_impact_and_the_ball(sol, robot):
+    """At t = T_kick the toe is at the impact point with the toe velocity the impact law asks for;
+    the ball rests before and flies by eq (1) after, whatever its launch velocity written in the file."""
+    T1 = sol.splines.kick_duration
+    imp = sol.sample(T1)
+    np.testing.assert_allclose(imp.toe, sol.impact.point, atol=1e-6)
+    problem = pedi_opt.load_problem(sol.problem)
+    required = impact_state(robot, imp.q, problem, sol.impact)["toe_velocity"]
+    assert np.linalg.norm(imp.toe_velocity - required) <= 1e-6 * np.linalg.norm(required)
+    p0, g = np.array(problem.ball.position), problem.gravity
+    v0 = np.array(sol.to_dict()["ball"]["v0"])
+    before = sol.sample(0.5 * T1)
+    np.testing.assert_array_equal(before.ball_position, p0)
+    assert not before.ball_velocity.any() and not before.ball_angular_velocity.any()
+    for tau in (1e-3, 0.05, 0.1, sol.splines.recovery_duration):
+        s = sol.sample(T1 + tau)
+        np.testing.assert_allclose(s.ball_position, p0 + v0 * tau + 0.5 * np.array([0, 0, -g]) * tau**2,
+                                   rtol=0, atol=1e-14)
+        np.testing.assert_allclose(s.ball_velocity, v0 + np.array([0, 0, -g]) * tau, rtol=0, atol=1e-14)
+        np.testing.assert_array_equal(s.ball_angular_velocity, problem.goal.angular_velocity)
+
+
+def test_sample_refuses_what_it_cannot_give(sol):
+    with pytest.raises(PediOptError, match="outside the planned motion"):
+        sol.sample(sol.splines.duration + 1e-3)
+    with pytest.raises(PediOptError, match="outside the planned motion"):
+        sol.sample(-1e-3)
+    with pytest.raises(PediOptError, match="no motion splines"):
+        pedi_opt.solve(PAPER, method="ball_only").sample(0.0)
