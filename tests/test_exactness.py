@@ -1,0 +1,188 @@
+"""A plan is exactly what it claims (issue 10): exact goals, every margin held where it is
+checked, the support impulse admissible, one gravity, and a re-check that shares nothing with
+the planner and can fail."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from pedi_opt.contact_wrench import contact_wrench_cone, inscribed_pyramid_friction, sole_wrench
+from pedi_opt.impact_law import required_toe_velocity
+from pedi_opt.nlp import KickNLP
+from pedi_opt.problem import load_problem
+from pedi_opt.robot import SoleRectangle, load_robot
+from pedi_opt.robot_impact import slaved_base_map
+from pedi_opt.robot_side import solve_robot_side
+from pedi_opt.solve import solve_ball_side
+from pedi_opt.validation import evaluate_trajectory, fly_ball, resolve_impact_forward, wrench_cone_lp
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER_V0 = np.array([1.9087, 0.19087, 0.51397])  # eq (39) of the paper
+
+
+def _round_sig(x, digits=5):
+    return float(f"{x:.{digits - 1}e}")
+
+
+@pytest.fixture(scope="module")
+def paper_plan():
+    problem = load_problem(ROOT / "problems" / "gr001_paper.yaml")
+    sol = solve_robot_side(problem, solve_ball_side(problem))
+    return problem, sol
+
+
+def _traj(sol):
+    tr = dict(sol.trajectory)
+    return {k: (np.asarray(v) if k in ("t", "q", "v", "a", "v_post_impact") else v) for k, v in tr.items()}
+
+
+def test_paper_plan_is_exact(paper_plan):
+    problem, sol = paper_plan
+    st = sol.status
+    assert st.success, st.message
+    v0 = np.asarray(sol.ball.v0)
+    assert [_round_sig(x) for x in v0] == pytest.approx(PAPER_V0.tolist(), rel=0, abs=1e-12)
+    ex = st.extra
+    assert ex["landing_error"] <= 1e-7
+    assert ex["gamma"] >= 0.0
+    # the margin the problem asks for holds on the dense re-check grid
+    assert ex["min_zmp_margin"] >= problem.motion.zmp_margin
+    assert ex["max_support_yaw_ratio"] <= 1.0 + 1e-5
+    # the support impulse pushes, inside its friction cone, centre of pressure inside the sole
+    si = sol.impact_robot["support_impulse"]
+    assert len(si["force"]) == 3 and len(si["moment"]) == 3
+    assert si["normal"] >= 0.0
+    assert si["friction_ratio"] <= problem.motion.ground_friction
+    assert si["cop_margin"] >= problem.motion.zmp_margin
+    # post-impact speeds are bounded like every other servo reference
+    assert ex["post_impact_max_joint_velocity"] <= 9.52 * problem.motion.velocity_limit_scale
+
+
+def test_forward_collision_recovers_the_launch(paper_plan):
+    problem, sol = paper_plan
+    robot = load_robot(problem.robot.name)
+    rep = evaluate_trajectory(robot, _traj(sol), problem, sol.impact.to_dict(), v0=sol.ball.v0)
+    assert rep["ball_v0_error"] < 1e-6
+    assert rep["ball_omega0_error"] < 1e-6
+    assert rep["post_impact_velocity_error"] < 1e-6
+    assert rep["all_ok"], [r for r in rep["constraints"] if r["ok"] is False]
+
+
+def test_forward_collision_catches_the_paper_eq33_law(paper_plan):
+    """A toe velocity made with the paper's tangential form of eq 33 launches the ball elsewhere."""
+    problem, sol = paper_plan
+    robot = load_robot(problem.robot.name)
+    tr = _traj(sol)
+    i = tr["impact_index"]
+    q = tr["q"][i]
+    req = required_toe_velocity(robot, q, problem, sol.impact.to_dict(), form="paper")
+    G = slaved_base_map(req["J_c"])
+    v = tr["v"].copy()
+    dqj = np.linalg.lstsq(req["J_toe"] @ G, req["v_RP"], rcond=None)[0]
+    v[i] = G @ dqj
+    assert np.linalg.norm(req["J_toe"] @ v[i] - req["v_RP"]) < 1e-9
+    tr["v"] = v
+    rep = evaluate_trajectory(robot, tr, problem, sol.impact.to_dict(), v0=sol.ball.v0)
+    rows = {r["name"]: r for r in rep["constraints"]}
+    assert rows["launch velocity"]["ok"] is False
+    assert rows["landing error"]["ok"] is False
+    assert not rep["all_ok"]
+
+
+def test_forward_collision_against_a_point_mass_robot():
+    """One-body check: a free point mass (no support) hits the ball head on; 1D restitution law."""
+    model = pin.Model()
+    jid = model.addJoint(0, pin.JointModelTranslation(), pin.SE3.Identity(), "slider")
+    model.appendBodyToJoint(jid, pin.Inertia(2.0, np.zeros(3), np.eye(3) * 1e-3), pin.SE3.Identity())
+    model.addFrame(pin.Frame("toe", jid, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
+    # a dummy 6-DoF "support" far away that does not move the toe: a second free body fixed by the contact
+    fid = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "support_base")
+    model.appendBodyToJoint(fid, pin.Inertia(1.0, np.zeros(3), np.eye(3)), pin.SE3.Identity())
+    model.addFrame(pin.Frame("sole", fid, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
+    q = pin.neutral(model)
+    v = np.zeros(model.nv)
+    v[0] = 2.0  # the point mass moves along +x at 2 m/s
+    m_r, m_b, r, e = 2.0, 0.5, 0.1, 0.6
+    out = resolve_impact_forward(model, q, v, "toe", "sole", [r, 0.0, 0.0], m_b, r, 0.4, e)
+    # central 1D impact: v_ball = (1 + e) m_r u / (m_r + m_b)
+    assert out["v_ball"] == pytest.approx([(1 + e) * m_r * 2.0 / (m_r + m_b), 0.0, 0.0], abs=1e-12)
+    assert out["v_post"][0] == pytest.approx(2.0 - (1 + e) * m_b * 2.0 / (m_r + m_b), abs=1e-12)
+    assert np.allclose(out["omega_ball"], 0.0)
+
+
+def test_integrated_flight_matches_the_parabola():
+    p0, v0, g = np.array([0.1, 0.0, 0.05]), np.array([2.0, 0.3, 1.5]), 9.81
+    out = fly_ball(p0, v0, 0.05, g)
+    T = 2 * v0[2] / g
+    assert out["flight_time"] == pytest.approx(T, rel=1e-10)
+    assert out["landing_point"] == pytest.approx((p0 + v0 * T - [0, 0, 0.5 * g * T**2]).tolist(), abs=1e-10)
+
+
+def test_closed_form_wrench_cone_equals_the_corner_force_lp():
+    sole = SoleRectangle(-0.03, 0.05, -0.02, 0.025)
+    rng = np.random.default_rng(3)
+    yaw = 0.4
+    R = pin.rpy.rpyToMatrix(0.0, 0.0, yaw)
+    mu, margin = 0.6, 0.003
+    seen = {True: 0, False: 0}
+    for _ in range(300):
+        f = np.r_[rng.normal(0, 2.0, 2), rng.uniform(1.0, 20.0)]
+        tau = np.r_[rng.normal(0, 0.2, 2), rng.normal(0, 0.15)]
+        w = np.r_[R @ f, R @ tau]
+        wc, X, Y = sole_wrench(w, R, sole, margin)
+        closed = bool(np.max(contact_wrench_cone(wc, X, Y, inscribed_pyramid_friction(mu))) <= 1e-10)
+        lp = wrench_cone_lp(w, R, sole, mu, margin)["feasible"]
+        assert closed == lp
+        seen[closed] += 1
+    assert seen[True] > 20 and seen[False] > 20  # both sides of the cone were tried
+
+
+def test_robot_dynamics_use_the_problems_gravity(gr001):
+    problem = load_problem(ROOT / "problems" / "gr001_paper.yaml").with_updates({"gravity": 3.71})
+    robot = load_robot("gr001").set_gravity(problem.gravity)
+    launch = solve_ball_side(problem)
+    nlp = KickNLP(problem, robot, launch.ball, launch.impact, None)
+    rng = np.random.default_rng(0)
+    qj = nlp.qj_stand + 0.05 * rng.standard_normal(nlp.nj)
+    dqj, ddqj = rng.standard_normal(nlp.nj), rng.standard_normal(nlp.nj)
+    q, v, a = nlp.numeric_state(qj, dqj, ddqj)
+    for g, zero in ((3.71, True), (9.81, False)):
+        model = pin.Model(nlp.model)
+        model.gravity.linear = np.array([0, 0, -g])
+        data = model.createData()
+        tau = pin.rnea(model, data, q, v, a)
+        fid = model.getFrameId(robot.description.support_foot_frame)
+        Jc = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+        lam = np.linalg.solve(Jc[:, :6].T, tau[:6])
+        balance = np.array(nlp.sample_fn(qj, dqj, ddqj, lam)[8]).ravel()
+        assert (np.abs(balance).max() < 1e-9) == zero
+
+
+def test_recheck_uses_the_scaled_speed_limit_and_the_requested_margin(paper_plan):
+    problem, sol = paper_plan
+    robot = load_robot(problem.robot.name)
+    tr = _traj(sol)
+    rep = evaluate_trajectory(robot, tr, problem.with_updates({"motion.velocity_limit_scale": 0.4}),
+                              sol.impact.to_dict(), v0=sol.ball.v0)
+    assert rep["velocity_limits"] == pytest.approx((0.4 * robot.model.velocityLimit[6:]).tolist())
+    rows = {r["name"]: r for r in rep["constraints"]}
+    assert rows["joint speed"]["ok"] is False  # the plan peaks above 40 % of 9.52 rad/s
+    # a margin the plan does not have fails
+    wider = sol.status.extra["min_zmp_margin"] + 1e-3
+    rep = evaluate_trajectory(robot, tr, problem.with_updates({"motion.zmp_margin": wider}),
+                              sol.impact.to_dict(), v0=sol.ball.v0)
+    rows = {r["name"]: r for r in rep["constraints"]}
+    assert rows["ZMP margin"]["ok"] is False and not rep["all_ok"]
+
+
+def test_velocity_bounds_cover_every_control_point(gr001):
+    problem = load_problem(ROOT / "problems" / "gr001_paper.yaml")
+    launch = solve_ball_side(problem)
+    nlp = KickNLP(problem, gr001, launch.ball, launch.impact, None)
+    n = problem.motion.control_points
+    # two phases x (upper, lower) x every velocity control point (n - 1) x every joint
+    assert nlp.block_sizes["velocity_limits"] == 2 * 2 * (n - 1) * nlp.nj
