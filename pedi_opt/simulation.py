@@ -947,12 +947,14 @@ def _heavy_robot(km):
     m = km.model
     bodies = np.array([b for b in range(1, m.nbody) if b != km.ball_body])
     saved = (m.body_mass.copy(), m.body_inertia.copy(), m.dof_armature.copy(), m.opt.gravity.copy(),
-             int(m.geom_contype[km.ball_geom]), m.actuator_gainprm[:, 0].copy(), m.actuator_biasprm[:, :3].copy())
+             int(m.geom_contype[km.ball_geom]), m.actuator_gainprm[:, 0].copy(), m.actuator_biasprm[:, :3].copy(),
+             int(m.geom_conaffinity[km.floor_geom]))
     m.body_mass[bodies] *= 1e4
     m.body_inertia[bodies] *= 1e4
     m.dof_armature[:] *= 1e4
     m.opt.gravity[:] = 0.0
     m.geom_contype[km.ball_geom] = 0  # no ball-floor contact
+    m.geom_conaffinity[km.floor_geom] = 0  # nor robot-floor: the zero posture may put the feet below the floor
     m.actuator_gainprm[:, 0] = 0.0
     m.actuator_biasprm[:, :3] = 0.0
     return saved
@@ -961,8 +963,9 @@ def _heavy_robot(km):
 def _restore_robot(km, saved):
     m = km.model
     (m.body_mass[:], m.body_inertia[:], m.dof_armature[:], m.opt.gravity[:], ct,
-     m.actuator_gainprm[:, 0], m.actuator_biasprm[:, :3]) = saved
+     m.actuator_gainprm[:, 0], m.actuator_biasprm[:, :3], ca) = saved
     m.geom_contype[km.ball_geom] = ct
+    m.geom_conaffinity[km.floor_geom] = ca
 
 
 def _one_foot_drop(km, d, speed, phase, max_steps):
@@ -1022,7 +1025,7 @@ def foot_drop_test(km: KickModel, speed: float = 1.98, phases: int = 4) -> FootD
 
     The ball-foot counterpart of :func:`drop_test`, with nothing from a plan: the robot in
     its URDF zero posture, made nearly immobile (its masses, inertias and armature scaled by 1e4,
-    gravity and servos off, no ball-floor contact), the ball started just outside the
+    gravity, servos and the floor off), the ball started just outside the
     foot's collision surface nearest to a point in front of the toe site, moving at
     ``speed`` along that surface's normal. The contact is run at the model's timestep with
     its toe-ball pairs (solref, solimp, sticking friction reference); the CoR is averaged

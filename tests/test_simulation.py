@@ -206,3 +206,196 @@ def test_sticking_toe_ball_pairs_and_digital_servos():
     assert np.all(m.actuator_gainprm[:, 0] == 1.0)
     km0 = build_kick_model(GR001_URDF, ["r_knee_joint"], ball=SimBall(), ball_position=(0.2, 0.0, None))
     assert km0.model.npair == 0 and km0.model.nexclude == 0
+
+
+# --------------------------------------------------------------------------- the judge's contact parameters
+def _gr001_kick_model(**kw):
+    from pedi_opt.simulation import build_kick_model
+
+    sole = SoleSpec("l_sole", 0.06096, 0.034, (0.0, 0.0), 0.004)
+    return build_kick_model(GR001_URDF, ["r_knee_joint"], ball=SimBall(), ball_position=(0.2, 0.0, None),
+                            soles=[sole], toe_body="r_sole", toe_offset=(0.03048, 0.0, 0.0), timestep=1e-6,
+                            contact=ball_contact_solref(0.74, contact_time=1e-4, timestep=1e-6),
+                            sole_ball_contact=False, **kw)
+
+
+def _spins(torque, friction, condim, solref, solimp, cop, length, width, mass, dt=2e-4, hold=1.0):
+    """A rigid block with the judge's sole-floor contact parameters, a constant yaw couple
+    ``torque`` [N m] applied for ``hold`` s: its yaw angle at the end [rad]."""
+    import mujoco
+
+    fr = " ".join(repr(float(x)) for x in friction)
+    sr = " ".join(repr(float(x)) for x in solref)
+    si = " ".join(repr(float(x)) for x in solimp)
+    xml = (
+        f'<mujoco><option timestep="{dt}" integrator="implicitfast" cone="elliptic"/><worldbody>'
+        f'<geom type="plane" size="1 1 .1" friction="{fr}" condim="{condim}" solref="{sr}" solimp="{si}" priority="1"/>'
+        f'<body pos="0 0 0.002"><freejoint/><inertial pos="{cop[0]} {cop[1]} 0.05" mass="{mass}" diaginertia="1e-3 1e-3 1e-3"/>'
+        f'<geom type="box" size="{length / 2} {width / 2} 0.002" condim="{condim}" solref="{sr}" solimp="{si}"/>'
+        "</body></worldbody></mujoco>"
+    )
+    m = mujoco.MjModel.from_xml_string(xml)
+    d = mujoco.MjData(m)
+    for _ in range(int(0.2 / dt)):
+        mujoco.mj_step(m, d)
+    d.xfrc_applied[1, 5] = torque
+    for _ in range(int(hold / dt)):
+        mujoco.mj_step(m, d)
+    w, z = d.qpos[3], d.qpos[6]
+    return abs(2 * np.arctan2(z, w))
+
+
+def _coulomb_yaw_bound(mu, weight, cop, length, width, n_sides=64):
+    """Largest yaw moment about the vertical through ``cop`` that four corner contacts with
+    Coulomb cones (polygonal, n_sides, inscribed) carry with the normal forces putting the CoP
+    at ``cop`` and no net tangential force: a linear programme (independent of MuJoCo)."""
+    from scipy.optimize import linprog
+
+    corners = np.array([[sx * length / 2, sy * width / 2] for sx in (1, -1) for sy in (1, -1)]) - np.asarray(cop)
+    ang = 2 * np.pi * np.arange(n_sides) / n_sides
+    dirs = np.c_[np.cos(ang), np.sin(ang)] * np.cos(np.pi / n_sides)  # inscribed polygon
+    # unknowns: f_i (4 normal), a_ik >= 0 (4 x n_sides generator weights of the tangential force)
+    nv = 4 + 4 * n_sides
+    c = np.zeros(nv)
+    a_eq, b_eq = [], []
+    a_ub, b_ub = [], []
+    for i in range(4):
+        gen = slice(4 + i * n_sides, 4 + (i + 1) * n_sides)
+        # tangential force t_i = sum_k a_ik dirs_k, with sum_k a_ik <= mu f_i
+        row = np.zeros(nv)
+        row[gen] = 1.0
+        row[i] = -mu
+        a_ub.append(row)
+        b_ub.append(0.0)
+        # yaw moment r_i x t_i, maximised
+        c[gen] -= corners[i, 0] * dirs[:, 1] - corners[i, 1] * dirs[:, 0]
+    for axis in range(2):  # no net tangential force
+        row = np.zeros(nv)
+        for i in range(4):
+            row[4 + i * n_sides : 4 + (i + 1) * n_sides] = dirs[:, axis]
+        a_eq.append(row)
+        b_eq.append(0.0)
+    row = np.zeros(nv)
+    row[:4] = 1.0
+    a_eq.append(row)
+    b_eq.append(weight)
+    for axis in range(2):  # CoP at cop: sum f_i r_i = 0
+        row = np.zeros(nv)
+        row[:4] = corners[:, axis]
+        a_eq.append(row)
+        b_eq.append(0.0)
+    res = linprog(c, A_ub=a_ub, b_ub=b_ub, A_eq=a_eq, b_eq=b_eq, bounds=[(0, None)] * nv, method="highs")
+    assert res.success, res.message
+    return -res.fun
+
+
+@pytest.mark.skipif(not os.path.isfile(GR001_URDF), reason="GR-001 URDF not written yet")
+def test_sole_floor_contact_is_coulomb_at_the_problems_friction():
+    """Every sole-floor contact uses the floor's friction (the problem's mu, condim 3: no torsional
+    friction), and a block with exactly those contact parameters resists a yaw moment only up to
+    what Coulomb friction at its four corners allows (LP bound, independent of MuJoCo)."""
+    import mujoco
+
+    km = _gr001_kick_model(floor_friction=0.7, floor_solref=(0.002, 1.0), floor_solimp=(0.999, 0.9999, 0.001, 0.5, 2.0))
+    m, d = km.model, km.data
+    d.qpos[2] = 0.3  # lift the robot, then lower it until the sole touches
+    mujoco.mj_forward(m, d)
+    sole = km.sole_geoms["l_sole"]
+    d.qpos[2] -= float(d.geom_xpos[sole][2] - 0.002) + 1e-4
+    mujoco.mj_forward(m, d)
+    cons = [d.contact[i] for i in range(d.ncon) if {int(d.contact[i].geom1), int(d.contact[i].geom2)} == {sole, km.floor_geom}]
+    assert len(cons) == 4  # one contact a corner
+    for con in cons:
+        assert con.dim == 3
+        assert con.friction[0] == pytest.approx(0.7)
+    f = m.geom_friction[km.floor_geom]
+    mass, length, width = 0.898, 0.06096, 0.034
+    weight = mass * 9.81
+    args = (f, int(m.geom_condim[km.floor_geom]), m.geom_solref[km.floor_geom], m.geom_solimp[km.floor_geom])
+    for cop in ((0.0, 0.0), (length / 2 - 0.003, width / 2 - 0.003)):  # centre; 3 mm from the front and outer edges
+        bound = _coulomb_yaw_bound(0.7, weight, cop, length, width)
+        assert _spins(0.95 * bound, *args, cop, length, width, mass) < 1e-3, cop  # holds (no creep beyond 1 mrad)
+        assert _spins(1.05 * bound, *args, cop, length, width, mass) > 0.1, cop  # spins
+    # at the centre the bound is mu N r_corner (each corner slides tangentially)
+    assert _coulomb_yaw_bound(0.7, weight, (0, 0), length, width) == pytest.approx(
+        0.7 * weight * np.hypot(length / 2, width / 2), rel=2e-3)
+
+
+@pytest.mark.skipif(not os.path.isfile(GR001_URDF), reason="GR-001 URDF not written yet")
+def test_foot_drop_test_calibrates_the_toe_ball_pairs():
+    """The ball thrown at the fixed foot (no plan) sets the pairs' damping to give e; an
+    independent model (a sphere against a fixed box with the pairs' parameters) measures e."""
+    import mujoco
+
+    from pedi_opt.simulation import calibrate_foot_contact, foot_drop_test
+
+    km = _gr001_kick_model(ball_robot_solreffriction=(-0.0, -1e5))
+    m = km.model
+    before = (m.body_mass.copy(), m.opt.gravity.copy(), m.geom_contype.copy(), m.geom_conaffinity.copy(),
+              m.dof_armature.copy(), m.pair_solref[:, 0].copy())
+    cal = calibrate_foot_contact(km, 0.74)
+    assert abs(cal.e - 0.74) <= 2e-4, cal
+    assert min(cal.e_phases) < 0.74 < max(cal.e_phases) and max(cal.e_phases) - min(cal.e_phases) < 0.01, cal
+    assert abs(cal.contact_duration - 1e-4) < 5e-6
+    for a, b in zip(before, (m.body_mass, m.opt.gravity, m.geom_contype, m.geom_conaffinity, m.dof_armature,
+                             m.pair_solref[:, 0])):
+        np.testing.assert_array_equal(a, b)  # restored; the stiffness unchanged
+    assert np.all(m.pair_solref[:, 1] == -cal.damping)
+    assert foot_drop_test(km).e == pytest.approx(cal.e, abs=1e-12)
+    # independent: a free sphere thrown at a box welded to the world, the pair's parameters
+    sr = m.pair_solref[0]
+    si = " ".join(repr(float(x)) for x in m.pair_solimp[0])
+    xml = (
+        '<mujoco><option timestep="1e-6" integrator="implicitfast" cone="elliptic" gravity="0 0 0"/><worldbody>'
+        '<geom name="foot" type="box" size="0.03 0.017 0.002"/>'
+        '<body pos="0.0543 0 0"><freejoint/><inertial pos="0 0 0" mass="0.01" diaginertia="2.4e-6 2.4e-6 2.4e-6"/>'
+        '<geom name="b" type="sphere" size="0.0243" contype="0" conaffinity="0"/></body></worldbody>'
+        f'<contact><pair geom1="foot" geom2="b" condim="3" friction="0.5 0.5 0 0 0" solref="{float(sr[0])!r} {float(sr[1])!r}" '
+        f'solimp="{si}" solreffriction="-0 -1e5"/></contact></mujoco>'
+    )
+    mm = mujoco.MjModel.from_xml_string(xml)
+    es = []
+    for phase in (0.125, 0.375, 0.625, 0.875):
+        dd = mujoco.MjData(mm)
+        dd.qpos[0] = 0.03 + 0.0243 + (1 + phase) * 1.98e-6
+        dd.qvel[0] = -1.98
+        touched = False
+        for _ in range(20000):
+            mujoco.mj_step(mm, dd)
+            if dd.ncon:
+                touched = True
+            elif touched:
+                break
+        es.append(dd.qvel[0] / 1.98)
+    assert np.mean(es) == pytest.approx(0.74, abs=5e-4), es
+
+
+@pytest.mark.skipif(not os.path.isfile(GR001_URDF), reason="GR-001 URDF not written yet")
+@pytest.mark.parametrize("delay", [0, 1])
+def test_digital_servo_delay_and_mass_scale(delay):
+    """A digital servo with a delay applies the PD torque computed ``delay`` ticks earlier
+    (recomputed here from the recorded state); body_mass_scale scales the weight on the floor."""
+    from pedi_opt.robot import load_robot
+
+    robot = load_robot("gr001")
+    q0 = robot.standing_configuration((0.0, 0.0196, 0.0))
+    names = list(robot.joint_names)
+    t = np.linspace(0.0, 0.3, 31)
+    q = np.repeat(q0[None], len(t), axis=0)
+    v = np.zeros((len(t), 6 + len(names)))
+    kp, kd = 30.0, 0.1
+    sole = SoleSpec("l_sole", 0.06096, 0.034, (0.0, 0.0), 0.004)
+    sole_r = SoleSpec("r_sole", 0.06096, 0.034, (0.0, 0.0), 0.004)
+    rep = simulate_kick(GR001_URDF, t, q, v, names, ball_start=(0.3, 0.0), soles=[sole, sole_r], kp=kp, kd=kd,
+                        control_dt=2e-4, timestep=1e-4, digital_servo=True, servo_delay_ticks=delay,
+                        body_mass_scale=1.2, floor_solref=(0.002, 1.0), floor_solimp=(0.999, 0.9999, 0.001, 0.5, 2.0),
+                        sole_ball_contact=False, t_after=0.0, stop_at_landing=False, floor_friction=0.7,
+                        armature=dict(zip(names, robot.armature)))
+    rob = rep["robot"]
+    u = kp * (rob["q_ref"] - rob["q"]) - kd * rob["dq"]  # the command computed at each tick
+    effort = np.array([robot.model.effortLimit[robot.model.joints[robot.model.getJointId(n)].idx_v] for n in names])
+    u = np.clip(u, -effort, effort)
+    # the torque recorded at tick k is the one applied during the interval before it
+    np.testing.assert_allclose(rob["tau"][2 + delay :], u[1 : len(u) - 1 - delay], atol=1e-9)
+    fz = np.array([w[2] for w in rob["ground_wrench"]])[-500:].mean()  # the last 0.1 s, standing
+    assert fz == pytest.approx(1.2 * robot.total_mass * 9.81, rel=0.02)
