@@ -108,7 +108,7 @@ def _assert_same(a, b, where="solution"):
         np.testing.assert_array_equal(np.asarray(a, float), np.asarray(b, float), err_msg=where)
     elif isinstance(a, (list, tuple)):
         assert isinstance(b, (list, tuple)) and len(a) == len(b), where
-        for i, (x, y) in enumerate(zip(a, b)):
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
             _assert_same(x, y, f"{where}[{i}]")
     elif isinstance(a, float) and np.isnan(a):
         assert isinstance(b, float) and np.isnan(b), where
@@ -147,7 +147,7 @@ def test_sample_matches_the_written_trajectory(sol, robot, tmp_path):
     loaded = pedi_opt.KickSolution.from_json(sol.to_json(tmp_path / "solution.json"))
     tr = loaded.trajectory
     s = loaded.sample(tr["t"])
-    dq = np.array([pin.difference(robot.model, a, b) for a, b in zip(tr["q"], s.q)])
+    dq = np.array([pin.difference(robot.model, a, b) for a, b in zip(tr["q"], s.q, strict=True)])
     assert np.abs(dq).max() < 1e-9
     np.testing.assert_allclose(s.v, tr["v"], rtol=0, atol=1e-8)
     np.testing.assert_allclose(s.a, tr["a"], rtol=0, atol=1e-6)
@@ -180,7 +180,7 @@ def test_sample_toe_and_zmp_against_pinocchio(sol, robot):
 
 
 def test_sample_derivatives_are_consistent(sol, robot):
-    """v and a of sample(t) are the time derivatives of its q and v (central differences)."""
+    """The v and a of sample(t) are the time derivatives of its q and v (central differences)."""
     h = 1e-6
     for t in (0.05, 0.2 * sol.splines.kick_duration, 0.9 * sol.splines.kick_duration,
               sol.splines.kick_duration + 0.3 * sol.splines.recovery_duration):
@@ -192,8 +192,10 @@ def test_sample_derivatives_are_consistent(sol, robot):
 
 
 def test_sample_at_the_impact_and_the_ball(sol, robot):
-    """At t = T_kick the toe is at the impact point with the toe velocity the impact law asks for;
-    the ball rests before and flies by eq (1) after, whatever its launch velocity written in the file."""
+    """At t = T_kick the toe is at the impact point, moving as the impact law asks.
+
+    The ball rests before and flies by eq (1) after, with the launch velocity written in the file.
+    """
     T1 = sol.splines.kick_duration
     imp = sol.sample(T1)
     np.testing.assert_allclose(imp.toe, sol.impact.point, atol=1e-6)
