@@ -244,8 +244,8 @@ def claimed_output_dir(outdir: Path):
         p = p.parent
     try:
         outdir.mkdir(parents=True, exist_ok=True)
-        probe = tempfile.NamedTemporaryFile(dir=outdir, prefix=".write-test-", delete=True)
-        probe.close()
+        if created:  # a folder that takes mkdir but no file (some virtual file systems)
+            tempfile.NamedTemporaryFile(dir=outdir, prefix=".write-test-").close()
     except OSError as err:
         _remove_empty(created)
         raise PediOptError(f"{outdir}: output folder cannot be written: {err.strerror or err}") from None

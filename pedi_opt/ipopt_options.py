@@ -78,8 +78,9 @@ def parse_documentation(doc: str) -> dict[str, tuple]:
 def check_ipopt_option(name: str, value) -> str | None:
     """Why IPOPT would refuse ``name: value`` (one phrase), or None when it accepts it.
 
-    ``name`` may carry CasADi's ``ipopt.`` prefix. Integers must be YAML integers (not
-    ``true``, not ``1.5``), reals finite numbers within the range, strings one of the values.
+    ``name`` may carry CasADi's ``ipopt.`` prefix. Integers must be whole numbers (``500`` or
+    ``500.0``; not ``true``, not ``1.5``), reals finite numbers within the range, strings one of
+    the values.
     """
     bare = name[len("ipopt."):] if name.startswith("ipopt.") else name
     if bare == name and name in CASADI_SOLVER_OPTIONS:
@@ -104,7 +105,7 @@ def check_ipopt_option(name: str, value) -> str | None:
         return None
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         return f"must be {'an integer' if kind == 'integer' else 'a number'} (got {value!r})"
-    if kind == "integer" and not isinstance(value, int):
+    if kind == "integer" and not (isinstance(value, int) or float(value).is_integer()):
         return f"must be an integer (got {value!r})"
     if not math.isfinite(value):
         return f"must be finite (got {value!r})"
@@ -115,6 +116,15 @@ def check_ipopt_option(name: str, value) -> str | None:
         hi_txt = "" if hi == math.inf else f" {'<' if hi_strict else '<='} {hi:g}"
         return f"must satisfy {lo_txt}{bare}{hi_txt} (got {value!r})"
     return None
+
+
+def normalised_ipopt_value(name: str, value):
+    """``value`` as IPOPT takes it: a whole float for an integer option becomes an int (sweep axes hold floats)."""
+    bare = name[len("ipopt."):] if name.startswith("ipopt.") else name
+    spec = IPOPT_OPTIONS.get(bare)
+    if spec and spec[0] == "integer" and isinstance(value, float) and value.is_integer():
+        return int(value)
+    return value
 
 
 def _format_table(table: dict) -> str:

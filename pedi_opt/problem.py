@@ -123,7 +123,7 @@ class RobotSpec(_Strict):
         if v is None:
             return v
         base = (info.context or {}).get("base_dir")
-        p = Path(v).expanduser()
+        p = Path(v)
         if not p.is_absolute():
             p = (Path(base) if base else Path.cwd()) / p
         if p.suffix not in (".yaml", ".yml"):
@@ -204,11 +204,13 @@ class SolverSpec(_Strict):
     def _ipopt_accepts(cls, v):
         from .ipopt_options import check_ipopt_option  # noqa: PLC0415
 
+        from .ipopt_options import normalised_ipopt_value  # noqa: PLC0415
+
         for key, value in v.items():
             why = check_ipopt_option(key, value)
             if why:
                 raise ValueError(f"solver.ipopt.{key}: {why}")
-        return v
+        return {k: normalised_ipopt_value(k, x) for k, x in v.items()}
 
 
 class KickProblem(_Strict):

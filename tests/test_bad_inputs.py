@@ -1,0 +1,521 @@
+"""Bad input of every class: exit code 2, exactly one line on stderr, no traceback, nothing written.
+
+Each case builds its inputs in a fresh folder, snapshots every file and folder there (and the
+shared ball-only solution's folder), runs ``pedi-opt`` from that folder and asserts that the
+snapshot is unchanged afterwards: no output, no empty output folder, nothing outside it.
+No case reaches IPOPT (the inputs are refused before any solve). Most cases run in-process
+(``pedi_opt.cli.main``); :data:`SUBPROCESS` repeats a representative subset as a real command.
+
+Also here: the README's other exit codes on inputs that are well-formed (an unreachable impact
+point is 1 with the result written; a problem name that is a path only names a folder under
+``out/``), output file modes, and IPOPT's option table against the installed IPOPT.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import os
+import stat
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from pedi_opt.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER_PATH = ROOT / "problems" / "gr001_paper.yaml"
+PAPER = yaml.safe_load(PAPER_PATH.read_text())
+ENV = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+
+
+# -- inputs --------------------------------------------------------------------------------------------
+def _problem(tmp: Path, change=None, text: str | None = None, name: str = "p.yaml") -> str:
+    """Write the paper's problem, changed by ``change(d)`` (or raw ``text``), and return its path."""
+    path = tmp / name
+    if text is None:
+        d = copy.deepcopy(PAPER)
+        if change is not None:
+            change(d)
+        text = yaml.safe_dump(d, allow_unicode=False)
+    path.write_text(text) if isinstance(text, str) else path.write_bytes(text)
+    return str(path)
+
+
+def _paper_text_with(extra: str) -> str:
+    """The paper's problem file with ``extra`` YAML lines appended (keys it does not have yet)."""
+    return PAPER_PATH.read_text() + extra
+
+
+def _ball_problem(tmp: Path, change=None) -> str:
+    def ch(d):
+        del d["robot"]
+        if change:
+            change(d)
+    return _problem(tmp, ch)
+
+
+def _alias_bomb(anchor_at: str) -> str:
+    """Nine levels of nine aliases: 9**9 values once expanded, from about 1 KB of YAML."""
+    lines = ["l0: &l0 [x, x, x, x, x, x, x, x, x]"]
+    for k in range(1, 9):
+        lines.append(f"l{k}: &l{k} [" + ", ".join([f"*l{k - 1}"] * 9) + "]")
+    body = "\n".join("  " + line for line in lines)
+    if anchor_at == "ipopt":
+        return PAPER_PATH.read_text().replace("ipopt: {max_iter: 500}", "ipopt:\n    max_iter: 500\n    bomb:\n  "
+                                              + body.replace("\n", "\n  "))
+    return PAPER_PATH.read_text() + "bomb:\n" + body + "\n"
+
+
+def _nested(depth: int) -> str:
+    return PAPER_PATH.read_text() + "deep: " + "[" * depth + "]" * depth + "\n"
+
+
+def _set(path: str, value):
+    def change(d):
+        node = d
+        keys = path.split(".")
+        for k in keys[:-1]:
+            node = node[k]
+        node[keys[-1]] = value
+    return change
+
+
+def _sweep(tmp: Path, body: str, base: str | None = None) -> str:
+    p = tmp / "s.yaml"
+    p.write_text(f"name: s\nbase_problem: {base or PAPER_PATH}\n" + body)
+    return str(p)
+
+
+def _sweep_dir(tmp: Path, manifest, records: list | None = None) -> str:
+    d = tmp / "sweepdir"
+    d.mkdir()
+    (d / "sweep.json").write_text(manifest if isinstance(manifest, str) else json.dumps(manifest))
+    if records is not None:
+        (d / "results.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
+    return str(d)
+
+
+GOOD_MANIFEST = {"spec": {"name": "x", "axes": [{"field": "goal.ahead", "values": [0.2]}]}, "cases": [{"index": 0}]}
+GOOD_RECORD = {"index": 0, "status": "success", "goal": [0.3, 0, 0.02], "ball": [0.1, 0, 0.02],
+               "approach_angle": -0.2, "inputs": {"goal.ahead": 0.2}}
+
+
+def _locked_sweep(tmp: Path, ctx: dict) -> list[str]:
+    """A sweep folder whose lock a live process holds (it exits when the test is done)."""
+    out = tmp / "locked"
+    code = ("import sys, time; from pedi_opt.sweep_store import SweepStore; s = SweepStore(sys.argv[1]); "
+            "s.outdir.mkdir(); s.acquire(); print('held', flush=True); time.sleep(120)")
+    holder = subprocess.Popen([sys.executable, "-c", code, str(out)], env=ENV, stdout=subprocess.PIPE, text=True)
+    ctx["cleanup"].append(holder)
+    assert holder.stdout.readline().strip() == "held"
+    ctx["holder_pid"] = holder.pid
+    return ["sweep", _sweep(tmp, "axes:\n  - {field: goal.ahead, values: [0.2]}\n"), "-o", str(out)]
+
+
+def _warm(tmp: Path, ctx: dict, *flags: str) -> list[str]:
+    return ["solve", str(PAPER_PATH), "-o", str(tmp / "o"), *flags]
+
+
+# (id, setup(tmp, ctx) -> argv, text the one-line error must contain)
+CASES = [
+    # -- the problem file: size, YAML structure, encoding
+    ("yaml_nested_1000_validate", lambda t, c: ["validate", _problem(t, text=_nested(1000))], "nested deeper than"),
+    ("yaml_nested_1000_solve", lambda t, c: ["solve", _problem(t, text=_nested(1000)), "-o", str(t / "o")],
+     "nested deeper than"),
+    ("alias_bomb_in_ipopt_solve", lambda t, c: ["solve", _problem(t, text=_alias_bomb("ipopt")), "--ball-only", "-o",
+                                                str(t / "o")], "expands to more than"),
+    ("alias_bomb_in_ipopt_validate", lambda t, c: ["validate", _problem(t, text=_alias_bomb("ipopt"))],
+     "expands to more than"),
+    ("alias_bomb_top_level", lambda t, c: ["validate", _problem(t, text=_alias_bomb("top"))], "expands to more than"),
+    ("alias_recursive", lambda t, c: ["validate", _problem(t, text=_paper_text_with("loop: &a [*a]\n"))],
+     "recursive"),
+    ("file_too_large", lambda t, c: ["validate", _problem(t, text=_paper_text_with("#" + "x" * 1_100_000 + "\n"))],
+     "bytes"),
+    ("file_not_utf8", lambda t, c: ["validate", _problem(t, text=b"name: \xff\xfe\n")], "cannot be read"),
+    ("file_is_a_directory", lambda t, c: ["validate", str(t)], "no such problem file"),
+    ("file_missing", lambda t, c: ["solve", str(t / "nope.yaml")], "no such problem file"),
+    ("file_empty", lambda t, c: ["validate", _problem(t, text="")], "must hold a mapping"),
+    ("file_a_list", lambda t, c: ["validate", _problem(t, text="- 1\n- 2\n")], "must hold a mapping"),
+    ("key_not_text", lambda t, c: ["validate", _problem(t, text=_paper_text_with("1: 2\n"))],
+     "field names must be text"),
+    # -- text fields
+    ("name_with_nul", lambda t, c: ["solve", _problem(t, _set("name", "a\0b")), "--ball-only"], "control character"),
+    ("name_lone_surrogate", lambda t, c: ["solve", _problem(t, text=_paper_text_with("").replace(
+        "name: gr001_paper", 'name: "x\\ud800"')), "--ball-only"], "lone surrogate"),
+    ("name_300_characters", lambda t, c: ["solve", _problem(t, _set("name", "k" * 300)), "--ball-only"],
+     "at most 200 characters"),
+    ("description_control_character", lambda t, c: ["validate", _problem(t, _set("description", "a\x1bb"))],
+     "control character"),
+    # -- robot names: only models/robots/*.yaml, or an explicit description_file
+    ("robot_name_is_a_path", lambda t, c: ["validate", _problem(t, _set("robot.name", "../../../../etc/passwd"))],
+     "must be a robot name"),
+    ("robot_name_readme", lambda t, c: ["validate", _problem(t, _set("robot.name", str(ROOT / "README.md")))],
+     "must be a robot name"),
+    ("robot_unknown", lambda t, c: ["validate", _problem(t, _set("robot.name", "nao"))], "unknown robot 'nao'"),
+    ("robot_description_file_missing", lambda t, c: ["validate", _problem(t, lambda d: d["robot"].update(
+        name=None, description_file="nowhere.yaml"))], "no such robot description file"),
+    ("robot_description_file_not_yaml", lambda t, c: ["validate", _problem(t, lambda d: d["robot"].update(
+        name=None, description_file=str(ROOT / "README.md")))], "must name a robot description .yaml"),
+    ("robot_name_and_description_file", lambda t, c: ["validate", _problem(t, lambda d: d["robot"].update(
+        description_file=str(ROOT / "models" / "robots" / "gr001.yaml")))], "exactly one of name and description_file"),
+    # -- numbers: finite, bounded, numbers (not booleans or text)
+    ("nan_goal_spin", lambda t, c: ["validate", _problem(t, _set("goal.angular_velocity", [float("nan"), 0, 0]))],
+     "goal.angular_velocity[0]: must be a finite number"),
+    ("nan_support_foot", lambda t, c: ["validate", _problem(t, _set("robot.support_foot", [0, float("nan"), 0]))],
+     "robot.support_foot[1]: must be a finite number"),
+    ("inf_waist_at_impact", lambda t, c: ["validate", _problem(t, _set("robot.waist_at_impact",
+                                                                        [0, 0, float("inf")]))],
+     "robot.waist_at_impact[2]: must be a finite number"),
+    ("nan_waist_rpy", lambda t, c: ["validate", _problem(t, _set("robot.waist_rpy", [float("nan"), 0, 0]))],
+     "robot.waist_rpy[0]"),
+    ("nan_kicking_foot_rpy", lambda t, c: ["validate", _problem(t, _set("robot.kicking_foot_rpy",
+                                                                         [0, 0, float("nan")]))],
+     "robot.kicking_foot_rpy[2]"),
+    ("inf_zmp_margin", lambda t, c: ["validate", _problem(t, _set("motion.zmp_margin", float("inf")))],
+     "motion.zmp_margin: must be a finite number"),
+    ("inf_ball_clearance", lambda t, c: ["validate", _problem(t, _set("motion.ball_clearance", float("inf")))],
+     "motion.ball_clearance"),
+    ("zmp_margin_a_metre", lambda t, c: ["validate", _problem(t, _set("motion.zmp_margin", 2.0))],
+     "motion.zmp_margin: Input should be less than or equal to 1"),
+    ("goal_at_1e300", lambda t, c: ["validate", _problem(t, _set("goal.position", [1e300, 0, 0.0243]))],
+     "goal.position[0]: magnitude above"),
+    ("goal_5_km_away", lambda t, c: ["validate", _problem(t, _set("goal.position", [5000.0, 0, 0.0243]))],
+     "goal.position.0: Input should be less than or equal to 1000"),
+    ("gravity_1e5", lambda t, c: ["validate", _problem(t, _set("gravity", 1e5))], "gravity: Input should be less"),
+    ("mass_true", lambda t, c: ["validate", _problem(t, _set("ball.mass", True))],
+     "ball.mass: Input should be a valid number"),
+    ("mass_quoted_text", lambda t, c: ["validate", _problem(t, _set("ball.mass", "0.01"))],
+     "ball.mass: Input should be a valid number"),
+    ("control_points_fraction", lambda t, c: ["validate", _problem(t, _set("motion.control_points", 10.5))],
+     "motion.control_points: Input should be a valid integer"),
+    ("control_points_true", lambda t, c: ["validate", _problem(t, _set("motion.control_points", True))],
+     "motion.control_points: Input should be a valid integer"),
+    # -- IPOPT options: checked against what IPOPT accepts, before any solve
+    ("ipopt_unknown_option", lambda t, c: ["solve", _problem(t, _set("solver.ipopt", {"bogus_option": 1})), "-o",
+                                           str(t / "o")], "solver.ipopt.bogus_option: not an IPOPT option"),
+    ("ipopt_max_iter_negative", lambda t, c: ["solve", _problem(t, _set("solver.ipopt", {"max_iter": -1})), "-o",
+                                              str(t / "o")], "solver.ipopt.max_iter: must satisfy 0 <= max_iter"),
+    ("ipopt_max_iter_text", lambda t, c: ["solve", _problem(t, _set("solver.ipopt", {"max_iter": "abc"})), "-o",
+                                          str(t / "o")], "solver.ipopt.max_iter: must be an integer"),
+    ("ipopt_max_iter_fraction", lambda t, c: ["validate", _problem(t, _set("solver.ipopt", {"max_iter": 2.5}))],
+     "must be an integer"),
+    ("ipopt_tol_zero", lambda t, c: ["validate", _problem(t, _set("solver.ipopt", {"tol": 0.0}))],
+     "solver.ipopt.tol: must satisfy 0 < tol"),
+    ("ipopt_tol_nan", lambda t, c: ["validate", _problem(t, _set("solver.ipopt", {"tol": float("nan")}))],
+     "solver.ipopt.tol: must be a finite number"),
+    ("ipopt_print_level_13", lambda t, c: ["validate", _problem(t, _set("solver.ipopt", {"print_level": 13}))],
+     "print_level <= 12"),
+    ("ipopt_linear_solver_not_bundled", lambda t, c: ["validate", _problem(t, _set("solver.ipopt",
+                                                                                     {"linear_solver": "ma27"}))],
+     "must be one of mumps"),
+    ("ipopt_mu_strategy_unknown", lambda t, c: ["validate", _problem(t, _set("solver.ipopt",
+                                                                               {"mu_strategy": "fast"}))],
+     "must be one of monotone, adaptive"),
+    ("ipopt_output_file", lambda t, c: ["validate", _problem(t, _set("solver.ipopt", {"output_file": "/tmp/x.txt"}))],
+     "writes a file outside the output folder"),
+    ("ipopt_value_a_mapping", lambda t, c: ["validate", _problem(t, _set("solver.ipopt", {"max_iter": {"a": 1}}))],
+     "must be an integer"),
+    # -- output folders
+    ("output_under_a_file", lambda t, c: ["solve", _ball_problem(t), "-o", str(_file(t) / "sub")],
+     "is not a directory"),
+    ("output_is_a_file", lambda t, c: ["solve", _ball_problem(t), "-o", str(_file(t))],
+     "exists and is not a directory"),
+    ("output_in_proc", lambda t, c: ["solve", _ball_problem(t), "-o", "/proc/pedi_opt_out"], "cannot be"),
+    ("output_solution_json_is_a_directory", lambda t, c: ["solve", _ball_problem(t), "-o", str(_dir_with(
+        t, "solution.json"))], "solution.json: exists and is not a regular file"),
+    # -- warm starts
+    ("warm_start_ball_only_solution", lambda t, c: _warm(t, c, "--warm-start", c["ball_solution"]),
+     "has no NLP state"),
+    ("warm_start_missing", lambda t, c: _warm(t, c, "--warm-start", str(t / "none.json")), "no such solution file"),
+    ("warm_start_not_json", lambda t, c: _warm(t, c, "--warm-start", str(_file(t, "{not json"))),
+     "not a valid solution file"),
+    ("warm_start_and_atlas", lambda t, c: _warm(t, c, "--warm-start", c["ball_solution"], "--atlas", str(t)),
+     "give one of them"),
+    ("warm_start_with_ball_only", lambda t, c: _warm(t, c, "--warm-start", c["ball_solution"], "--ball-only"),
+     "only the whole-kick NLP"),
+    ("simulate_with_ball_only", lambda t, c: _warm(t, c, "--simulate", "--ball-only"), "--simulate needs a motion"),
+    # -- simulate arguments: refused before the simulator starts
+    ("simulate_timestep_negative", lambda t, c: ["simulate", c["ball_solution"], "--timestep=-1e-5"],
+     "--timestep: must be in (0, 0.001]"),
+    ("simulate_timestep_zero", lambda t, c: ["simulate", c["ball_solution"], "--timestep", "0"], "--timestep"),
+    ("simulate_timestep_nan", lambda t, c: ["simulate", c["ball_solution"], "--timestep", "nan"], "--timestep"),
+    ("simulate_timestep_one_second", lambda t, c: ["simulate", c["ball_solution"], "--timestep", "1"],
+     "--timestep"),
+    ("simulate_kp_nan", lambda t, c: ["simulate", c["ball_solution"], "--kp", "nan"], "--kp: must be"),
+    ("simulate_kp_negative", lambda t, c: ["simulate", c["ball_solution"], "--kp=-1"], "--kp: must be"),
+    ("simulate_kd_zero", lambda t, c: ["simulate", c["ball_solution"], "--kd", "0"], "--kd: must be"),
+    ("simulate_kd_inf", lambda t, c: ["simulate", c["ball_solution"], "--kd", "inf"], "--kd: must be"),
+    ("simulate_output_is_a_file", lambda t, c: ["simulate", c["ball_solution"], "-o", str(_file(t))],
+     "exists and is not a directory"),
+    ("simulate_missing_solution", lambda t, c: ["simulate", str(t / "none.json")], "no such solution file"),
+    ("simulate_ball_only_solution", lambda t, c: ["simulate", c["ball_solution"], "-o", str(t / "sim")],
+     "no trajectory"),
+    # -- sweep folders for plot-sweep
+    ("plot_sweep_manifest_a_list", lambda t, c: ["plot-sweep", _sweep_dir(t, "[1]", [GOOD_RECORD])],
+     "not a pedi_opt sweep manifest"),
+    ("plot_sweep_manifest_corrupt", lambda t, c: ["plot-sweep", _sweep_dir(t, "{", [GOOD_RECORD])],
+     "corrupt sweep manifest"),
+    ("plot_sweep_index_text", lambda t, c: ["plot-sweep", _sweep_dir(t, GOOD_MANIFEST,
+                                                                     [dict(GOOD_RECORD, index="zero")])],
+     "index: must be a non-negative integer"),
+    ("plot_sweep_record_without_goal", lambda t, c: ["plot-sweep", _sweep_dir(t, GOOD_MANIFEST, [
+        {k: v for k, v in GOOD_RECORD.items() if k != "goal"}])], "goal: must be 3 finite numbers"),
+    ("plot_sweep_unknown_status", lambda t, c: ["plot-sweep", _sweep_dir(t, GOOD_MANIFEST, [
+        dict(GOOD_RECORD, status="great")])], "status: must be success, infeasible or failed"),
+    ("plot_sweep_on_a_file", lambda t, c: ["plot-sweep", str(_file(t))], "not a sweep folder"),
+    ("plot_sweep_no_manifest", lambda t, c: ["plot-sweep", str(t)], "no sweep.json"),
+    # -- sweep files and folders
+    ("sweep_alias_bomb", lambda t, c: ["sweep", _sweep(t, "axes:\n  - {field: goal.ahead, values: [0.2]}\n"
+                                                      + _alias_bomb("top").split("bomb:", 1)[1].join(["bomb:", ""])),
+                                       "-o", str(t / "o")], "expands to more than"),
+    ("sweep_axis_unknown_robot", lambda t, c: ["sweep", _sweep(t, "axes:\n  - {field: robot.name, values: [gr001, "
+                                                                  "no_such_robot]}\n"), "-o", str(t / "o")],
+     "case 1 (robot.name=no_such_robot): robot.name: unknown robot"),
+    ("sweep_axis_bad_ipopt_option", lambda t, c: ["sweep", _sweep(t, "axes:\n  - {field: solver.ipopt.max_iter, "
+                                                                     "values: [500, -1]}\n"), "-o", str(t / "o")],
+     "solver.ipopt.max_iter: must satisfy"),
+    ("sweep_too_many_cases", lambda t, c: ["sweep", _sweep(t, "axes:\n  - {field: goal.ahead, range: {start: 0.1, "
+                                                              "stop: 0.3, num: 1000}}\n  - {field: goal.side, range: "
+                                                              "{start: 0, stop: 0.1, num: 1000}}\n"), "-o",
+                                           str(t / "o")], "a sweep has at most"),
+    ("sweep_tiny_step", lambda t, c: ["sweep", _sweep(t, "axes:\n  - {field: goal.ahead, range: {start: 0.1, "
+                                                         "stop: 0.3, step: 1e-9}}\n"), "-o", str(t / "o")],
+     "gives more than"),
+    ("sweep_base_problem_nan", lambda t, c: ["sweep", _sweep(t, "axes:\n  - {field: goal.ahead, values: [0.2]}\n",
+                                                            _problem(t, _set("goal.angular_velocity",
+                                                                             [0, float("nan"), 0]))),
+                                             "-o", str(t / "o")], "goal.angular_velocity[1]: must be a finite"),
+    ("sweep_workers_zero", lambda t, c: ["sweep", _sweep(t, "axes:\n  - {field: goal.ahead, values: [0.2]}\n"), "-o",
+                                         str(t / "o"), "--workers", "0"], "--workers: must be in 1"),
+    ("sweep_workers_huge", lambda t, c: ["sweep", _sweep(t, "axes:\n  - {field: goal.ahead, values: [0.2]}\n"), "-o",
+                                         str(t / "o"), "--workers", "100000"], "--workers: must be in 1"),
+    ("sweep_scheduler_without_dask", lambda t, c: ["sweep", _sweep(t, "axes:\n  - {field: goal.ahead, values: "
+                                                                      "[0.2]}\n"), "-o", str(t / "o"), "--scheduler",
+                                                   "tcp://127.0.0.1:1"], "--scheduler needs --executor dask"),
+    ("sweep_output_is_a_file", lambda t, c: ["sweep", _sweep(t, "axes:\n  - {field: goal.ahead, values: [0.2]}\n"),
+                                             "-o", str(_file(t))], "exists and is not a directory"),
+    ("sweep_folder_locked_by_another_run", _locked_sweep, "another sweep is writing this folder (pid"),
+    # -- the command line itself
+    ("cli_unknown_method", lambda t, c: ["solve", str(PAPER_PATH), "--method", "magic"], "invalid choice"),
+    ("cli_timestep_not_a_number", lambda t, c: ["simulate", c["ball_solution"], "--timestep", "abc"],
+     "invalid float value"),
+    ("cli_no_command", lambda t, c: [], "required"),
+]
+
+SUBPROCESS = ["yaml_nested_1000_validate", "alias_bomb_in_ipopt_solve", "name_lone_surrogate", "robot_name_is_a_path",
+              "nan_goal_spin", "ipopt_unknown_option", "output_in_proc", "simulate_timestep_zero",
+              "plot_sweep_manifest_a_list", "sweep_folder_locked_by_another_run", "cli_unknown_method"]
+
+
+def _file(tmp: Path, text: str = "x") -> Path:
+    p = tmp / "a_file"
+    if not p.exists():
+        p.write_text(text)
+    return p
+
+
+def _dir_with(tmp: Path, name: str) -> Path:
+    d = tmp / "outdir"
+    (d / name).mkdir(parents=True)
+    return d
+
+
+def _snapshot(*roots: Path) -> dict:
+    """Every file and folder under ``roots``, with size and modification time."""
+    out = {}
+    for root in roots:
+        for dirpath, dirnames, filenames in os.walk(root):
+            for n in dirnames + filenames:
+                p = Path(dirpath) / n
+                st = p.lstat()
+                out[str(p)] = (stat.S_IFMT(st.st_mode), st.st_size, st.st_mtime_ns)
+    return out
+
+
+@pytest.fixture(scope="module")
+def ball_solution(tmp_path_factory):
+    """A real ball-only solution.json (no motion, no NLP state)."""
+    out = tmp_path_factory.mktemp("ball_solution")
+    assert main(["solve", str(PAPER_PATH), "--ball-only", "--no-plots", "-q", "-o", str(out)]) == 0
+    return out / "solution.json"
+
+
+@pytest.fixture
+def ctx(ball_solution):
+    c = {"ball_solution": str(ball_solution), "cleanup": []}
+    yield c
+    for proc in c["cleanup"]:
+        proc.kill()
+        proc.wait()
+
+
+def _run_case(case_id, tmp_path, ctx, in_process: bool, capsys=None):
+    _, setup, needle = next(c for c in CASES if c[0] == case_id)
+    work = tmp_path / "work"
+    work.mkdir()
+    argv = setup(work, ctx)
+    roots = (tmp_path, Path(ctx["ball_solution"]).parent)
+    before = _snapshot(*roots)
+    if in_process:
+        cwd = os.getcwd()
+        os.chdir(work)
+        try:
+            try:
+                rc = main(argv)
+            except SystemExit as exc:  # argparse
+                rc = exc.code
+        finally:
+            os.chdir(cwd)
+        err = capsys.readouterr().err
+    else:
+        proc = subprocess.run([sys.executable, "-m", "pedi_opt.cli", *argv], capture_output=True, text=True,
+                              env=ENV, cwd=work, timeout=120)
+        rc, err = proc.returncode, proc.stderr
+    assert rc == 2, err
+    assert "Traceback" not in err
+    assert len(err.splitlines()) == 1 and err.endswith("\n"), err
+    assert needle in err, err
+    assert _snapshot(*roots) == before, "something was written"
+    return err
+
+
+@pytest.mark.parametrize("case_id", [c[0] for c in CASES])
+def test_bad_input_in_process(case_id, tmp_path, ctx, capsys):
+    err = _run_case(case_id, tmp_path, ctx, in_process=True, capsys=capsys)
+    if case_id == "robot_name_is_a_path":
+        assert "root:" not in err  # /etc/passwd is not opened, so not echoed
+    if case_id == "sweep_folder_locked_by_another_run":
+        assert f"pid {ctx['holder_pid']} on host" in err
+
+
+@pytest.mark.parametrize("case_id", SUBPROCESS)
+def test_bad_input_as_a_command(case_id, tmp_path, ctx):
+    _run_case(case_id, tmp_path, ctx, in_process=False)
+
+
+def test_more_than_40_cases_and_unique_ids():
+    ids = [c[0] for c in CASES]
+    assert len(ids) > 40 and len(set(ids)) == len(ids)
+    assert set(SUBPROCESS) <= set(ids)
+
+
+# -- well-formed inputs: the other exit codes -----------------------------------------------------------------
+def test_problem_name_that_is_a_path_only_names_a_folder_under_out(tmp_path, capsys):
+    p = _ball_problem(tmp_path, _set("name", "../../x/y"))
+    work = tmp_path / "work"
+    work.mkdir()
+    cwd = os.getcwd()
+    os.chdir(work)
+    try:
+        assert main(["solve", p, "-q", "--no-plots"]) == 0
+    finally:
+        os.chdir(cwd)
+    assert sorted(str(q.relative_to(tmp_path)) for q in tmp_path.rglob("*")) == [
+        "p.yaml", "work", "work/out", "work/out/x_y", "work/out/x_y/solution.json"]
+    assert json.loads((work / "out" / "x_y" / "solution.json").read_text())["problem_name"] == "../../x/y"
+
+
+def test_output_files_take_their_mode_from_the_umask(tmp_path):
+    old = os.umask(0o022)
+    try:
+        assert main(["solve", str(PAPER_PATH), "--ball-only", "-q", "-o", str(tmp_path / "o")]) == 0
+        modes = {p.name: stat.S_IMODE(p.stat().st_mode) for p in (tmp_path / "o").iterdir()}
+        os.umask(0o077)
+        assert main(["solve", str(PAPER_PATH), "--ball-only", "-q", "--no-plots", "-o", str(tmp_path / "p")]) == 0
+        private = stat.S_IMODE((tmp_path / "p" / "solution.json").stat().st_mode)
+    finally:
+        os.umask(old)
+    assert modes == {"solution.json": 0o644, "ball_trajectory.png": 0o644}
+    assert private == 0o600
+
+
+def test_yaml_exponents_without_a_dot_are_numbers(tmp_path):
+    from pedi_opt.problem import load_problem
+
+    p = _problem(tmp_path, text=PAPER_PATH.read_text().replace("ipopt: {max_iter: 500}",
+                                                               "ipopt: {max_iter: 500, tol: 1e-7}"))
+    assert load_problem(p).solver.ipopt == {"max_iter": 500, "tol": 1e-7}
+
+
+def test_validate_runs_the_reach_check_exit_1_and_solve_writes_infeasible(tmp_path, capsys):
+    """Issue 10 item 8: an impact point the toe cannot reach is a problem without a solution, not bad input."""
+    p = _problem(tmp_path, lambda d: (d["ball"].update(position=[0.6, -0.02, 0.0243]),
+                                      d["goal"].update(position=[0.8, 0.0, 0.0243])))
+    assert main(["validate", p]) == 1
+    out = capsys.readouterr().out
+    assert "no solution: impact_unreachable" in out and "cannot reach impact point" in out
+    assert main(["validate", str(PAPER_PATH)]) == 0
+    assert main(["solve", p, "-o", str(tmp_path / "o"), "-q"]) == 1
+    sol = json.loads((tmp_path / "o" / "solution.json").read_text())
+    st = sol["status"]
+    assert st["success"] is False and st["code"] == "impact_unreachable"
+    assert "cannot reach impact point" in st["message"] and st["limiting_constraint"] == "impact reach (IK)"
+    assert st["ik_residual"] > 0.1  # the toe stays tens of centimetres short of a ball 0.6 m ahead
+    assert "trajectory" not in sol and (tmp_path / "o" / "ball_trajectory.png").is_file()
+    from pedi_opt.sweep import INFEASIBLE_CODES
+
+    assert st["code"] in INFEASIBLE_CODES  # a sweep counts it as infeasible, as it records it
+
+
+def test_ipopt_option_table_is_the_installed_ipopt_s():
+    """The table the problem loader checks against is what the installed IPOPT documents about itself."""
+    from pedi_opt.ipopt_options import IPOPT_OPTIONS, ipopt_documentation, parse_documentation
+
+    live = parse_documentation(ipopt_documentation())
+    assert len(live) > 250
+    assert live == IPOPT_OPTIONS
+    assert live["max_iter"][:3] == ("integer", 0.0, False) and live["print_level"][3] == 12.0
+    assert "adaptive" in live["mu_strategy"][5]
+
+
+def test_ipopt_accepts_what_the_table_accepts():
+    """A value the table accepts at a range's edge is one IPOPT really takes (no invalid-option error)."""
+    import casadi as ca
+
+    from pedi_opt.ipopt_options import check_ipopt_option
+
+    opts = {"max_iter": 0, "tol": 1e-300, "print_level": 12, "bound_frac": 0.5, "mu_strategy": "monotone"}
+    for k, v in opts.items():
+        assert check_ipopt_option(k, v) is None
+    x = ca.MX.sym("x")
+
+    def ipopt_status(options: dict) -> str:
+        try:
+            s = ca.nlpsol("s", "ipopt", {"x": x, "f": x ** 2}, {"print_time": False, "ipopt.sb": "yes",
+                                                                  **{f"ipopt.{k}": v for k, v in options.items()}})
+        except RuntimeError as err:
+            assert "Invalid options were detected by Ipopt" in str(err)
+            return "Invalid_Option"
+        s(x0=1)
+        return s.stats()["return_status"]
+
+    assert ipopt_status({**opts, "print_level": 0}) == "Maximum_Iterations_Exceeded"  # ran, with max_iter 0
+    for k, v in (("max_iter", -1), ("bound_frac", 0.6), ("print_level", 13)):
+        assert check_ipopt_option(k, v) is not None
+        assert ipopt_status({k: v}) == "Invalid_Option"  # IPOPT refuses what the table refuses
+
+
+def test_lock_is_dropped_when_its_holder_dies(tmp_path):
+    from pedi_opt.sweep_store import SweepStore
+
+    code = ("import sys, time; from pedi_opt.sweep_store import SweepStore; s = SweepStore(sys.argv[1]); "
+            "s.acquire(); print('held', flush=True); time.sleep(120)")
+    holder = subprocess.Popen([sys.executable, "-c", code, str(tmp_path)], env=ENV, stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        with pytest.raises(Exception, match=f"pid {holder.pid}"):
+            SweepStore(tmp_path).acquire()
+    finally:
+        holder.kill()  # like kill -9: no chance to clean up
+        holder.wait()
+    time.sleep(0.1)
+    store = SweepStore(tmp_path)
+    store.acquire()  # the kernel released the dead holder's lock
+    info = json.loads((tmp_path / "sweep.lock").read_text())
+    assert info["pid"] == os.getpid()
+    store.release()
