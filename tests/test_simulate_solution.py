@@ -1,7 +1,7 @@
 """Tests of pedi_opt.simulate_solution (``pedi-opt simulate``): bad inputs and a closed-loop GR-001 kick.
 
-The closed-loop test solves problems/gr001_paper.yaml itself (whole-kick NLP, ~15-70 s) in a
-module-scoped fixture, then simulates the plan (~10 s). The rest takes well under 1 s.
+The closed-loop test (slow) solves problems/gr001_paper.yaml itself (whole-kick NLP, ~10-70 s) in a
+module-scoped fixture, then simulates the plan twice (~10 s each). The rest takes well under 1 s.
 """
 
 from __future__ import annotations
@@ -148,99 +148,96 @@ def gr001_plan():
     return sol.to_dict()
 
 
+@pytest.mark.slow
 def test_closed_loop_gr001(gr001_plan, tmp_path):
-    """Tracking the plan in MuJoCo lands the ball near the goal (paper Section X: 0.52 %).
+    """The untuned judge on the GR-001 paper plan: its own calibrations hold, its verdict agrees
+    with its figures, it writes its files and the CLI exits 1 with the reason on a miss.
 
-    Every contact is on. With the defaults (toe-ball friction that sticks as the plan's impact
-    law assumes, digital servos, reference switched after the contact, 1 us steps in a 0.1 ms
-    contact, toe-ball pairs calibrated on the kick's own contact) this plan measured:
-    landing error 0.25 %, apex 100.3 %, toe speed error 0.06 %, |v0| +0.11 %, upright;
-    the toe-ball contact phase-locked (first active step at 0.5 step of approach of
-    penetration, calibration at the same phase): the run's normal-row CoR 0.73996
-    (unlocked: 0.7424, the top of the 1 us phase band; docs/simulation.md). The bounds
-    leave margin for the NLP's plan varying a little with the machine.
+    Nothing is tuned to the plan: the floor is Coulomb at the problem's friction, the toe-ball
+    pairs are calibrated by the foot drop test. Whether the plan passes (landing <= 1 %, robot
+    upright) depends on the planner (issue 11); docs/simulation.md gives today's figures.
     """
+    from pedi_opt.cli import main
+
     rep = simulate_solution(copy.deepcopy(gr001_plan), tmp_path)
     text = format_simulation_report(rep)
-    assert "landing error" in text
-    assert rep["landed"], text
-    assert rep["landing_error_pct"] < 0.5, text
-    assert abs(rep["apex_ratio"] - 1.0) < 0.03, text
-    assert rep["toe_velocity_error_pct"] < 1.0, text
-    assert rep["v0_error_pct"] < 0.5, text
-    assert abs(rep["impact_time_offset"]) < 1e-3, text
-    assert rep["upright"], text
-    assert rep["max_base_rotation_error_deg"] < 2.0, text
-    assert rep["wedging_ratio"] < 0.05, text
-    assert np.linalg.norm(rep["launch_omega0"]) < 1.0, text  # no friction-made spin
-    # toe-ball pairs calibrated on the kick's own contact at the locked phase (0.5); the run's
-    # contact starts at that phase, so its normal-row CoR is e (unlocked it roamed the 1 us
-    # step-phase band 0.7377-0.7425 of this contact)
-    cal = rep["kick_contact_calibration"]
-    assert cal["converged"] and abs(cal["cor"] - 0.74) <= 1e-4, cal
-    assert cal["lock_phase"] == 0.5 and abs(cal["first_step_penetration"][0] - 0.5) < 1e-3, cal
-    assert abs(rep["kick_contact_damping"] / rep["kick_contact_damping_drop"] - 1) < 0.02, cal
+    assert rep["contact_episodes"], text
+    assert abs(rep["foot_drop_test"].e - 0.74) <= 2e-4, rep["foot_drop_test"]
     assert abs(rep["measured_restitution"] - 0.74) < 2e-3, text  # ball-floor: drop-test calibration
-    assert abs(rep["kick_first_step_penetration"] - 0.5) < 1e-3, text
-    assert abs(rep["kick_row_cor"] - 0.74) < 1e-3, text
+    assert rep["floor_friction"] == gr001_plan["problem"]["motion"]["ground_friction"]
+    assert abs(rep["contact_duration"] - 1e-4) < 2e-5, text  # the stiffness: a 0.1 ms contact
+    # verdict = its figures
+    ok = rep["landed"] and rep["landing_error_pct"] <= 1.0 and rep["max_base_rotation_error_deg"] < 30
+    assert rep["verdict"]["success"] == ok == rep["success"], (rep["verdict"], text)
+    assert ("verdict: PASS" in text) == ok and ("verdict: FAIL" in text) == (not ok)
+    if not ok:
+        assert rep["reasons"] and all(r in text for r in rep["reasons"])
+    # the report: rounded, each file once
+    assert "0.5999999" not in text and text.count("simulation.json") == 1, text
     for name in ("simulation.json", "sim_ball_trajectory.png", "sim_toe_trajectory.png"):
         assert (tmp_path / name).stat().st_size > 0
     data = json.loads((tmp_path / "simulation.json").read_text())
-    for key in ("landing_point", "landing_error_pct", "apex_ratio", "launch_v0", "planned_v0",
-                "toe_velocity_error_pct", "impact_time_offset", "peak_joint_speed", "peak_torque",
-                "min_zmp_margin", "upright", "measured_restitution", "wedging_ratio", "traces",
-                "kick_contact_calibration", "kick_contact_damping", "kick_contact_calibration_cor",
-                "kick_row_cor", "kick_first_step_penetration"):
+    for key in ("landing_point", "landing_error_pct", "apex_ratio", "launch_v0", "planned_v0", "toe_velocity_error_pct",
+                "impact_time_offset", "min_zmp_margin", "upright", "measured_restitution", "foot_drop_test",
+                "support_sole_yaw_before_impact_deg", "verdict", "traces"):
         assert key in data, key
+    # the CLI: a tolerance the run cannot meet gives exit 1, the reason, and simulation.json anyway
+    sol_dir = tmp_path / "plan"
+    sol_dir.mkdir()
+    (sol_dir / "solution.json").write_text(json.dumps(gr001_plan))
+    out = tmp_path / "cli"
+    assert main(["simulate", str(sol_dir / "solution.json"), "-o", str(out), "--tolerance", "1e-9", "-q"]) == 1
+    assert json.loads((out / "simulation.json").read_text())["verdict"]["success"] is False
 
 
-def test_kick_contact_calibration_gr001(gr001_plan):
-    """calibrate_kick_contact: the kick's own toe-ball contact (robot at the planned impact state,
-    gravity and servos off) reaches the CoR e to 1e-4, leaves the model as it was, and is cached."""
-    import mujoco
+def test_verdict_reasons():
+    """The verdict names each failure: no contact, no landing, a landing beyond the tolerance, a fall."""
+    from pedi_opt.simulate_solution import verdict
 
-    from pedi_opt.simulate_solution import _body_and_offset, _check, _sole_spec, _urdf_links_and_collisions
-    from pedi_opt.simulation import SimBall, ball_contact_solref, build_kick_model, calibrate_kick_contact
+    base = {"contact_episodes": [(0.6, 0.6001)], "landed": True, "landing_error_pct": 0.8,
+            "max_base_rotation_error_deg": 2.0, "fall_time": None}
+    assert verdict(base, 1.0) == {"success": True, "reasons": [], "tolerance_pct": 1.0}
+    v = verdict(base, 0.5)
+    assert not v["success"] and v["reasons"] == ["landing error 0.8 % of the distance > tolerance 0.5 %"]
+    fell = dict(base, max_base_rotation_error_deg=75.0, fall_time=0.43, landing_error_pct=40.0)
+    v = verdict(fell, 1.0)
+    assert len(v["reasons"]) == 2 and "fell" in v["reasons"][1] and "0.43 s" in v["reasons"][1]
+    assert verdict(dict(base, contact_episodes=[]), 1.0)["reasons"] == ["the foot never touched the ball"]
+    assert "did not come down" in verdict(dict(base, landed=False), 1.0)["reasons"][0]
+    assert not verdict(dict(base, landing_error_pct=float("nan")), 1.0)["success"]
 
-    robot, plan, problem = _check(copy.deepcopy(gr001_plan), "plan")
-    links, _ = _urdf_links_and_collisions(robot.urdf_path)
-    desc = robot.description
-    toe_body, toe_pl = _body_and_offset(robot, desc.toe_frame, links)
-    ball = SimBall.from_any(problem["ball"])
-    contact = ball_contact_solref(ball.restitution, ball.mass, contact_time=1e-4, timestep=1e-6, radius=ball.radius)
-    km = build_kick_model(
-        str(robot.urdf_path), plan["joint_names"], ball=ball, contact=contact, timestep=1e-6,
-        soles=[_sole_spec(robot, desc.support_foot_frame, desc.sole, links, 0.004)],
-        toe_body=toe_body, toe_offset=tuple(toe_pl.translation), sole_ball_contact=False,
-        armature=dict(zip(plan["joint_names"], robot.armature)), ball_robot_solreffriction=(-0.0, -1e5),
-        digital_servo=True,
-    )
-    m = km.model
-    before = (m.pair_solref.copy(), m.opt.gravity.copy(), m.geom_contype.copy(), m.actuator_gainprm.copy())
-    k = plan["impact_index"]
-    normal = gr001_plan["impact"]["normal"]
-    cal = calibrate_kick_contact(km, plan["q"][k], plan["v"][k], normal, ball.restitution)
-    assert cal["converged"] and abs(cal["cor"] - ball.restitution) <= 1e-4, cal
-    assert cal["solref"][0] == pytest.approx(contact.solref[0])  # stiffness unchanged
-    # the toe approaches at the plan's speed along n; one contact of ~0.1 ms
-    v_rp = np.asarray(gr001_plan["impact"]["toe_velocity"]) @ np.asarray(normal)
-    assert abs(-cal["v_in"] / v_rp - 1) < 5e-3, cal
-    assert abs(cal["contact_duration"] - 1e-4) < 5e-6, cal
-    # single-contact CoR depends on the step phase, within a few 1e-3 of the mean
-    assert min(cal["cor_phases"]) < ball.restitution < max(cal["cor_phases"]), cal
-    assert max(cal["cor_phases"]) - min(cal["cor_phases"]) < 0.01, cal
-    for a, b in zip(before, (m.pair_solref, m.opt.gravity, m.geom_contype, m.actuator_gainprm)):
-        np.testing.assert_array_equal(a, b)
-    assert calibrate_kick_contact(km, plan["q"][k], plan["v"][k], normal, ball.restitution) == cal  # cached
-    # phase-locked: one contact whose first active step has exactly the chosen penetration;
-    # its damping lies between the phase band's ends, and the model is restored as well
-    locked = calibrate_kick_contact(km, plan["q"][k], plan["v"][k], normal, ball.restitution, lock_phase=0.5)
-    assert locked["converged"] and abs(locked["cor"] - ball.restitution) <= 1e-4, locked
-    assert len(locked["cor_phases"]) == 1 and abs(locked["first_step_penetration"][0] - 0.5) < 1e-3, locked
-    assert abs(locked["contact_duration"] - 1e-4) < 5e-6, locked
-    assert abs(locked["damping"] / cal["damping"] - 1) < 0.02, (locked, cal)
-    assert locked != cal
-    for a, b in zip(before, (m.pair_solref, m.opt.gravity, m.geom_contype, m.actuator_gainprm)):
-        np.testing.assert_array_equal(a, b)
-    assert m.opt.timestep == 1e-6
-    assert mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "ball") == km.ball_geom
+
+def test_landing_ellipse_holds_95_percent():
+    """The 95 % ellipse of a normal spread: semi-axes sqrt(5.991 lambda) of its covariance, and
+    about 95 % of fresh samples inside it."""
+    from pedi_opt.simulate_solution import landing_ellipse
+
+    rng = np.random.default_rng(3)
+    cov = np.array([[4e-6, 1.5e-6], [1.5e-6, 1e-6]])
+    pts = rng.multivariate_normal([0.29, 0.01], cov, size=4000)
+    el = landing_ellipse(pts)
+    lam = np.linalg.eigvalsh(cov)[::-1]
+    np.testing.assert_allclose(el["semi_axes"], np.sqrt(5.991464547107979 * lam), rtol=0.05)
+    np.testing.assert_allclose(el["mean"], [0.29, 0.01], atol=1e-4)
+    fresh = rng.multivariate_normal([0.29, 0.01], cov, size=20000) - el["mean"]
+    a, b = el["semi_axes"]
+    c, s = np.cos(el["angle"]), np.sin(el["angle"])
+    u, w = fresh @ np.array([c, s]), fresh @ np.array([-s, c])
+    inside = np.mean((u / a) ** 2 + (w / b) ** 2 <= 1)
+    assert 0.94 < inside < 0.96, inside
+
+
+def test_trial_spread_draws():
+    """Zero spread reproduces the nominal physics; the log-normal factors have the asked spread."""
+    from pedi_opt.simulate_solution import TrialSpread
+
+    rng = np.random.default_rng(0)
+    p = TrialSpread(0, 0, 0, 0, 0).draw(rng, 0.74, 0.5, 0.7, 0.01, 27, 20)
+    assert (p.restitution, p.ball_friction, p.floor_friction, p.ball_mass) == (0.74, 0.5, 0.7, 0.01)
+    assert set(p.body_mass_scale) == {1.0} and set(p.gain_scale) == {1.0} and p.servo_delay_ticks == 0
+    draws = [TrialSpread().draw(rng, 0.74, 0.5, 0.7, 0.01, 27, 20) for _ in range(400)]
+    assert np.std([d.restitution for d in draws]) == pytest.approx(0.02, rel=0.15)
+    assert np.std(np.log([d.floor_friction / 0.7 for d in draws])) == pytest.approx(0.1, rel=0.15)
+    assert np.std(np.log(np.concatenate([d.body_mass_scale for d in draws]))) == pytest.approx(0.05, rel=0.1)
+    assert np.std(np.log(np.concatenate([d.gain_scale for d in draws]))) == pytest.approx(0.1, rel=0.1)
+    assert {d.servo_delay_ticks for d in draws} == {0, 1}
