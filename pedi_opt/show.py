@@ -371,7 +371,7 @@ class GeometryTrack:
 
 
 def _meshcat_shape(geom) -> tuple[object, np.ndarray] | None:
-    """meshcat geometry and its fixed transform for a Pinocchio GeometryObject (None if unsupported)."""
+    """The meshcat geometry and fixed transform for a Pinocchio GeometryObject (None if unsupported)."""
     import meshcat.geometry as mg  # noqa: PLC0415
 
     try:
@@ -602,7 +602,7 @@ _PAGE = """<!DOCTYPE html>
 <title>__TITLE__ - pedi_opt replay</title>
 <style>
  body { margin: 0; font: 14px/1.35 system-ui, sans-serif; }
- #meshcat-pane { width: 100vw; height: 100vh; overflow: hidden; }
+ #meshcat-pane { width: 100vw; height: 100vh; overflow: hidden; background: linear-gradient(#fbfbfd, #c9ced8); }
  #pedi-info { position: absolute; top: 8px; left: 8px; background: rgba(255,255,255,0.88); padding: 8px 12px;
               border-radius: 6px; max-width: 30em; box-shadow: 0 1px 4px rgba(0,0,0,0.25); }
  #pedi-info h1 { font-size: 15px; margin: 0 0 4px 0; }
@@ -648,6 +648,7 @@ var pediReplay = __META__;
   for (var i = 0; i < cmds.length; i++) viewer.handle_command_bytearray(b64(cmds[i]));
   viewer.set_property(["Grid"], "visible", false);
   viewer.set_property(["Axes"], "visible", false);
+  viewer.set_property(["Background"], "visible", false);  // the page's CSS gradient shows through
   // camera: MeshCat's camera sits in a frame rotated +90 deg about X (three.js is Y-up): local = (x, z, -y)
   var c = pediReplay.camera, t = pediReplay.target;
   viewer.camera.position.set(c[0], c[2], -c[1]);
