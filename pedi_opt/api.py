@@ -21,8 +21,6 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Union
 
-import numpy as np
-
 from .exceptions import PediOptError
 from .problem import KickProblem, problem_from_dict
 from .problem import load_problem as _load_problem_file
@@ -84,7 +82,7 @@ def solve(problem: ProblemLike, *, method: str | None = None, warm_start: Any = 
         ProblemFileError: bad problem or warm-start file (one line naming the file and field).
         GoalUnreachable: no projectile path reaches the goal at the approach angle.
     """
-    from .solve import solve_kick  # noqa: PLC0415
+    from .solve import solve_kick
 
     p = load_problem(problem)
     if method is not None and method not in METHODS:
@@ -111,24 +109,19 @@ def build_kick_nlp(problem: ProblemLike, *, warm_start: Any = None, **options):
         **options: Passed to :class:`~pedi_opt.nlp.KickNLP` (``derivatives``, ``expand``).
 
     Raises:
-        PediOptError: the problem names no robot, or the ball-side goal cannot be met
-            (``GoalUnreachable``, an unreachable impact pose).
+        PediOptError: the problem names no robot or its robot cannot be loaded; ``GoalUnreachable``
+            (no parabola to the goal); ``UnreachableTarget`` (the toe cannot reach the impact point).
     """
-    from .impact_pose import solve_impact_configuration  # noqa: PLC0415
-    from .nlp import KickNLP, rpy_matrix  # noqa: PLC0415
-    from .robot import load_robot  # noqa: PLC0415
-    from .robot_side import rest_configuration  # noqa: PLC0415
-    from .solve import solve_ball_side  # noqa: PLC0415
+    from .nlp import KickNLP
+    from .robot_side import rest_configuration
+    from .solve import impact_configuration, load_problem_robot, solve_ball_side
 
     p = load_problem(problem)
     if p.robot is None:
         raise PediOptError(f"problem '{p.name}': field 'robot' missing; the kick NLP needs a robot")
     ball_side = solve_ball_side(p)
-    rs = p.robot
-    robot = load_robot(rs.name)
-    # the same impact pose as pedi_opt.robot_side.solve_robot_side
-    waist = None if rs.waist_at_impact is None else (rpy_matrix(rs.waist_rpy), np.asarray(rs.waist_at_impact))
-    support = (rpy_matrix([0.0, 0.0, rs.support_foot_yaw]), np.asarray(rs.support_foot))
-    ik = solve_impact_configuration(robot, support, waist, ball_side.impact.point, rpy_matrix(rs.kicking_foot_rpy))
+    # the same robot and impact pose as pedi_opt.robot_side.solve_robot_side
+    robot = load_problem_robot(p).set_gravity(p.gravity)
+    ik = impact_configuration(p, robot, ball_side.impact.point)
     return KickNLP(p, robot, ball_side.ball, ball_side.impact, ik.q, warm_start=_warm_start_dict(warm_start),
                    q_rest_guess=rest_configuration(robot, p), **options)

@@ -71,8 +71,8 @@ class KickSampler:
     """
 
     def __init__(self, robot, splines, support_foot, support_foot_yaw: float, ball):
-        from .nlp import BaseFromSupport, rpy_matrix  # noqa: PLC0415
-        from .rbd import CasadiRobot, zmp_from_wrench  # noqa: PLC0415
+        from .nlp import BaseFromSupport, rpy_matrix
+        from .rbd import CasadiRobot, zmp_from_wrench
 
         self.robot, self.splines, self.ball = robot, splines, ball
         d = robot.description
@@ -102,9 +102,11 @@ class KickSampler:
         rs = (sol.problem or {}).get("robot")
         if not rs:
             raise PediOptError(f"solution '{sol.problem_name}': no 'problem.robot' to sample the motion with")
-        from .robot import load_robot  # noqa: PLC0415
+        from .robot import load_robot
 
-        return cls(load_robot(rs["name"]), sol.splines, rs["support_foot"], float(rs.get("support_foot_yaw", 0.0)),
+        gravity = float((sol.problem or {}).get("gravity", sol.ball.gravity))
+        robot = load_robot(rs.get("description_file") or rs["name"]).set_gravity(gravity)
+        return cls(robot, sol.splines, rs["support_foot"], float(rs.get("support_foot_yaw", 0.0)),
                    sol.ball)
 
     def __call__(self, t) -> KickSample:

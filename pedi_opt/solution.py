@@ -217,7 +217,7 @@ class KickSolution:
                 solve) or ``t`` is outside the motion.
         """
         if getattr(self, "_sampler", None) is None:
-            from .sampling import KickSampler  # noqa: PLC0415 (loads Pinocchio and the robot)
+            from .sampling import KickSampler  # here: it loads Pinocchio and the robot
 
             self._sampler = KickSampler.from_solution(self)
         return self._sampler(t)
@@ -230,6 +230,13 @@ _BALL_KEYS = ("v0", "omega0", "flight_time", "launch_angle", "heading", "speed",
 _TRAJECTORY_LISTS = ("joint_names", "active_joints")
 
 
+def _vec3(x) -> np.ndarray:
+    v = np.array(x, float)
+    if v.shape != (3,):
+        raise ValueError(f"a 3-vector expected, got shape {v.shape}")
+    return v
+
+
 def _solution_from_dict(d: dict, source: str) -> KickSolution:
     def need(block: str, keys) -> dict:
         sub = d.get(block)
@@ -240,7 +247,6 @@ def _solution_from_dict(d: dict, source: str) -> KickSolution:
                 raise ProblemFileError(f"{source}: field '{block}.{k}' missing")
         return sub
 
-    vec = lambda x: np.array(x, float)  # noqa: E731
     st, im, b = need("status", _STATUS_KEYS), need("impact", _IMPACT_KEYS), need("ball", _BALL_KEYS)
     if "problem_name" not in d:
         raise ProblemFileError(f"{source}: field 'problem_name' missing")
@@ -248,29 +254,34 @@ def _solution_from_dict(d: dict, source: str) -> KickSolution:
         code = KickStatus(st["code"])
     except ValueError:
         raise ProblemFileError(f"{source}: field 'status.code': unknown code {st['code']!r}") from None
-    status = SolveStatus(bool(st["success"]), code, st["message"], st["method"], int(st["iterations"]),
-                         float(st["solve_time_s"]), {k: v for k, v in st.items() if k not in _STATUS_KEYS})
-    gravity = b.get("gravity", (d.get("problem") or {}).get("gravity", 9.81))
-    ball = BallLaunch(vec(b["v0"]), vec(b["omega0"]), float(b["flight_time"]), float(b["launch_angle"]),
-                      float(b["heading"]), float(b["speed"]), vec(b["start"]), vec(b["goal"]),
-                      float(b["approach_angle"]), float(gravity))
-    solve = im.get("ball_side_solve") or {}
-    impact = ImpactSolution(vec(im["impulse"]), float(im["phi0"]), float(im["theta0"]), vec(im["normal"]),
-                            vec(im["point"]), float(im["normal_impulse"]), vec(im["tangential_impulse"]),
-                            float(im["friction_ratio"]), float(im["gamma"]), vec(im["spin_residuals"]),
-                            vec(im["omega_achieved"]), bool(solve.get("success", st["success"])),
-                            str(solve.get("message", "")), int(solve.get("iterations", 0)),
-                            str(solve.get("ipopt_status", "")))
-    impact_robot = {k: v for k, v in im.items() if k not in _IMPACT_KEYS and k != "ball_side_solve"}
-    traj = d.get("trajectory")
-    if traj is not None:
-        traj = {k: (v if k in _TRAJECTORY_LISTS or not isinstance(v, list) else
-                    (None if v is None else np.array(v, float))) for k, v in traj.items()}
-    splines = d.get("motion_splines")
+    block = "status"
     try:
+        status = SolveStatus(bool(st["success"]), code, str(st["message"]), str(st["method"]), int(st["iterations"]),
+                             float(st["solve_time_s"]), {k: v for k, v in st.items() if k not in _STATUS_KEYS})
+        block = "ball"
+        gravity = b.get("gravity", (d.get("problem") or {}).get("gravity", 9.81))
+        ball = BallLaunch(_vec3(b["v0"]), _vec3(b["omega0"]), float(b["flight_time"]), float(b["launch_angle"]),
+                          float(b["heading"]), float(b["speed"]), _vec3(b["start"]), _vec3(b["goal"]),
+                          float(b["approach_angle"]), float(gravity))
+        block = "impact"
+        solve = im.get("ball_side_solve") or {}
+        impact = ImpactSolution(_vec3(im["impulse"]), float(im["phi0"]), float(im["theta0"]), _vec3(im["normal"]),
+                                _vec3(im["point"]), float(im["normal_impulse"]), _vec3(im["tangential_impulse"]),
+                                float(im["friction_ratio"]), float(im["gamma"]), _vec3(im["spin_residuals"]),
+                                _vec3(im["omega_achieved"]), bool(solve.get("success", st["success"])),
+                                str(solve.get("message", "")), int(solve.get("iterations", 0)),
+                                str(solve.get("ipopt_status", "")))
+        impact_robot = {k: v for k, v in im.items() if k not in _IMPACT_KEYS and k != "ball_side_solve"}
+        block = "trajectory"
+        traj = d.get("trajectory")
+        if traj is not None:
+            traj = {k: (v if k in _TRAJECTORY_LISTS or not isinstance(v, list) else np.array(v, float))
+                    for k, v in traj.items()}
+        block = "motion_splines"
+        splines = d.get("motion_splines")
         splines = None if splines is None else MotionSplines.from_dict(splines)
-    except (KeyError, TypeError, ValueError) as err:
-        raise ProblemFileError(f"{source}: field 'motion_splines' malformed ({err})") from None
+    except (AttributeError, KeyError, TypeError, ValueError) as err:
+        raise ProblemFileError(f"{source}: field '{block}' malformed ({' '.join(str(err).split())})") from None
     return KickSolution(d["problem_name"], ball, impact, status, robot=d.get("robot"), impact_robot=impact_robot,
                         trajectory=traj, problem=d.get("problem"), nlp_state=d.get("nlp_state"), splines=splines)
 

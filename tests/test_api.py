@@ -138,6 +138,12 @@ def test_from_json_bad_files_name_the_field(sol, tmp_path):
     (tmp_path / "bad.json").write_text(json.dumps(d))
     with pytest.raises(ProblemFileError, match=r"bad\.json: field 'impact\.phi0' missing"):
         pedi_opt.KickSolution.from_json(tmp_path / "bad.json")
+    d = sol.to_dict()
+    d["ball"]["v0"] = [1.0, 2.0]
+    (tmp_path / "bad2.json").write_text(json.dumps(d))
+    with pytest.raises(ProblemFileError, match=r"bad2\.json: field 'ball' malformed \(a 3-vector expected") as err:
+        pedi_opt.KickSolution.from_json(tmp_path / "bad2.json")
+    assert "\n" not in str(err.value)
 
 
 # -- sample(t) ----------------------------------------------------------------------------------
