@@ -97,8 +97,9 @@ class KickSampler:
     def from_solution(cls, sol) -> "KickSampler":
         """The sampler of a :class:`~pedi_opt.solution.KickSolution` with motion splines."""
         if sol.splines is None:
-            raise PediOptError(f"solution '{sol.problem_name}' has no motion splines (only an NLP solve, "
-                               f"method 'nlp', writes them; this one is '{sol.status.method}')")
+            why = ("it was written before solution.json carried them: solve it again" if sol.status.method == "nlp"
+                   else f"only the NLP (method 'nlp') plans with splines; this one is '{sol.status.method}'")
+            raise PediOptError(f"solution '{sol.problem_name}' has no motion splines: {why}")
         rs = (sol.problem or {}).get("robot")
         if not rs:
             raise PediOptError(f"solution '{sol.problem_name}': no 'problem.robot' to sample the motion with")

@@ -228,3 +228,15 @@ def test_sample_refuses_what_it_cannot_give(sol):
         sol.sample(-1e-3)
     with pytest.raises(PediOptError, match="no motion splines"):
         pedi_opt.solve(PAPER, method="ball_only").sample(0.0)
+
+
+def test_solve_warm_start_from_a_file_or_a_solution(sol, tmp_path):
+    """A written solution.json and the KickSolution itself both warm-start the NLP (few iterations)."""
+    path = sol.to_json(tmp_path / "solution.json")
+    for warm in (path, sol):
+        again = pedi_opt.solve(PAPER, warm_start=warm)
+        assert again.status.extra["warm_start_fit"] is True
+        assert again.status.iterations <= 15, again.status.iterations
+        np.testing.assert_allclose(again.ball.v0, sol.ball.v0, atol=1e-6)
+    with pytest.raises(PediOptError, match="warm_start is a solution.json path"):
+        pedi_opt.solve(PAPER, warm_start=3.0)

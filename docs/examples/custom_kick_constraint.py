@@ -3,9 +3,10 @@
 The kick of ``problems/gr001_paper.yaml`` (GR-001, paper Section X) with two extra
 requirements: a faster wind-up, ``T_kick <= 0.35 s`` (the default plan takes 0.6 s), and a
 via point, the toe at least 4 cm above the floor halfway through the kick phase (the default
-plan passes at about 1.7 cm). ``pedi_opt.build_kick_nlp`` builds the same NLP as
+plan passes at about 1.5 cm). ``pedi_opt.build_kick_nlp`` builds the same NLP as
 ``pedi-opt solve`` (launch, impact point and impact pose first); the constraints below are
-added to its ``casadi.Opti`` on its named variables.
+added to its ``casadi.Opti`` on its named variables. (``pedi_opt.solve`` also re-checks a plan
+densely with Pinocchio; here ``tests/test_examples.py`` does that for this plan.)
 
 Run from the repository root::
 
