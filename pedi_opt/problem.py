@@ -301,7 +301,12 @@ def format_validation_error(err: ValidationError, source: str) -> str:
             what += f" (got {got if len(got) <= 60 else got[:57] + '...'})"
     more = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
     field = f"{loc}: " if loc else ""
-    return f"{source}: {field}{what}{more}"
+    return _one_line(f"{source}: {field}{what}{more}")
+
+
+def _one_line(text: str) -> str:
+    """Line breaks and other control characters (in a key, a value) shown escaped: one line."""
+    return _CONTROL_ALL.sub(lambda m: repr(m.group())[1:-1], text)
 
 
 def problem_from_dict(data: Any, source: str = "<dict>", base_dir: str | Path | None = None) -> KickProblem:
@@ -323,6 +328,7 @@ def problem_from_dict(data: Any, source: str = "<dict>", base_dir: str | Path | 
 
 
 _CONTROL = re.compile(r"[\x00-\x08\x0b-\x1f\x7f]")
+_CONTROL_ALL = re.compile(r"[\x00-\x1f\x7f]")
 
 
 def check_plain_data(data: Any, source: str, path: str = "", depth: int = 0, bound: float = MAX_MAGNITUDE) -> None:
@@ -344,9 +350,9 @@ def check_plain_data(data: Any, source: str, path: str = "", depth: int = 0, bou
         return
     if isinstance(data, (int, float)):
         if isinstance(data, float) and not math.isfinite(data):
-            raise ProblemFileError(f"{source}: {where}: must be a finite number (got {data})")
+            raise ProblemFileError(_one_line(f"{source}: {where}: must be a finite number (got {data})"))
         if abs(data) > bound:
-            raise ProblemFileError(f"{source}: {where}: magnitude above {bound:g} (got {data:.6g})")
+            raise ProblemFileError(_one_line(f"{source}: {where}: magnitude above {bound:g} (got {data:.6g})"))
         return
     if isinstance(data, str):
         _check_text(data, source, where)
@@ -354,8 +360,10 @@ def check_plain_data(data: Any, source: str, path: str = "", depth: int = 0, bou
     if isinstance(data, dict):
         for k, v in data.items():
             if not isinstance(k, str):
-                raise ProblemFileError(f"{source}: {where}: field names must be text (got {k!r})")
+                raise ProblemFileError(_one_line(f"{source}: {where}: field names must be text (got {k!r})"))
             _check_text(k, source, where)
+            if _CONTROL_ALL.search(k):
+                raise ProblemFileError(_one_line(f"{source}: {where}: field name {k!r} holds a control character"))
             sub = f"{path}.{k}" if path else k
             check_plain_data(v, source, sub, depth + 1, math.inf if sub.endswith("solver.ipopt") else bound)
         return
@@ -375,7 +383,7 @@ def _check_text(text: str, source: str, where: str) -> None:
         raise ProblemFileError(f"{source}: {where}: text is not valid Unicode (a lone surrogate)") from None
     bad = _CONTROL.search(text)
     if bad:
-        raise ProblemFileError(f"{source}: {where}: text holds the control character {bad.group()!r}")
+        raise ProblemFileError(_one_line(f"{source}: {where}: text holds the control character {bad.group()!r}"))
 
 
 def load_problem(path: str | Path) -> KickProblem:

@@ -1,6 +1,8 @@
-"""Bad input on the robot side: each a one-line error naming the problem, exit code 2, nothing written."""
+"""The robot side from the command line: bad input is a one-line error, exit code 2, nothing written;
+an impact point the toe cannot reach is a problem without a solution, exit code 1, the result written."""
 
 import copy
+import json
 from pathlib import Path
 
 import pytest
@@ -23,12 +25,8 @@ def _robot_yaml_missing_toe(tmp_path):
 
 CASES = [
     ("unknown_robot", lambda d, tmp: d["robot"].update(name="nao"), "unknown robot 'nao'"),
-    ("missing_toe_frame", lambda d, tmp: d["robot"].update(name=_robot_yaml_missing_toe(tmp)), "r_big_toe"),
-    ("unreachable_impact_point", lambda d, tmp: (d["ball"].update(position=[0.6, -0.02, 0.0243]),
-                                                 d["goal"].update(position=[0.8, 0.0, 0.0243])),
-     "cannot reach impact point"),
-    ("waist_too_high", lambda d, tmp: d["robot"].update(waist_at_impact=[-0.0282, 0.0258, 0.30]),
-     "remaining distance"),
+    ("missing_toe_frame", lambda d, tmp: d["robot"].update(name=None, description_file=_robot_yaml_missing_toe(tmp)),
+     "r_big_toe"),
 ]
 
 
@@ -46,3 +44,25 @@ def test_robot_bad_input(tmp_path, capsys, case, change, expected):
     assert err.count("\n") == 1 and err.startswith("pedi-opt: error: "), err
     assert expected in err, err
     assert not (out / "solution.json").exists()
+
+
+UNSOLVABLE = [
+    ("unreachable_impact_point", lambda d: (d["ball"].update(position=[0.6, -0.02, 0.0243]),
+                                            d["goal"].update(position=[0.8, 0.0, 0.0243])), "cannot reach impact point"),
+    ("waist_too_high", lambda d: d["robot"].update(waist_at_impact=[-0.0282, 0.0258, 0.30]), "remaining distance"),
+]
+
+
+@pytest.mark.parametrize("case, change, expected", UNSOLVABLE, ids=[c[0] for c in UNSOLVABLE])
+def test_unreachable_impact_is_exit_1_with_the_result_written(tmp_path, capsys, case, change, expected):
+    """Issue 10 item 8: the IK cannot reach the impact point: well-formed, no solution (as a sweep records it)."""
+    d = copy.deepcopy(BASE)
+    change(d)
+    d["solver"]["method"] = "impact"
+    path = tmp_path / f"{case}.yaml"
+    path.write_text(yaml.safe_dump(d))
+    out = tmp_path / "out"
+    rc = main(["solve", str(path), "-o", str(out), "--no-plots", "-q"])
+    assert rc == 1, capsys.readouterr().err
+    st = json.loads((out / "solution.json").read_text())["status"]
+    assert st["success"] is False and st["code"] == "impact_unreachable" and expected in st["message"]
