@@ -1,12 +1,16 @@
 """Measurements of the MuJoCo validation quoted in docs/simulation.md.
 
-Run: ``python bench/bench_simulation.py [out/gr001_paper/solution.json]``. Not part of the test
-suite (about a minute; the GR-001 factor table, with a solution path, about 4 more).
+Run: ``python bench/bench_simulation.py [SOLUTION.json ...]``. Not part of the test suite. Without
+arguments: drop tests, free flights, the plate-ball contact, the sole's yaw capacity and the mesh
+feet's floor contacts (about a minute). With solutions (from ``pedi-opt solve``): the judge table
+of each (feed-forward, PD only and the diagnostic rows; about 2 minutes a solution).
 """
 
 from __future__ import annotations
 
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -50,87 +54,140 @@ def toe_ball():
                   f"floor impulse {r['floor_impulse']} contact {r['contact_duration'] * 1e3:.3f} ms")
 
 
-def talos_kick_timesteps():
-    import example_robot_data as erd
+def _spin_onset(friction, condim, noslip, cop, length=0.06096, width=0.034, mass=0.898, dt=2e-4, rate=0.02):
+    """Yaw couple [N m] at which a rigid block on the floor starts to spin (yaw rate > 0.02 rad/s).
 
-    print("== Talos scripted kick: timestep study")
-    r = erd.load("talos")
-    m = r.model
-    toe = (0.1, 0.0, 0.006)
-    plan = demo_swing_plan(m, m.referenceConfigurations["half_sitting"], "left_sole_link", "right_sole_link", toe_offset=toe)
-    soles = [SoleSpec("left_sole_link", 0.21, 0.138, (-0.005, 0)), SoleSpec("right_sole_link", 0.21, 0.138, (-0.005, 0))]
-    xb = plan["toe"][0, 0] + 0.0243 + 0.02
-    k = int(np.argmax(plan["toe"][:, 0] >= xb - 0.0243))
-    for lift in (0.012, 0.0):
-        for ff in (True,):
-            ref = None
-            for dt in (1e-5, 2e-5, 5e-5):
-                t0 = time.perf_counter()
-                rep = simulate_kick(
-                    r.urdf, plan["t"], plan["q"], plan["v"], plan["joint_names"], ball_start=(xb, -0.085),
-                    soles=soles, toe_body="right_sole_link", toe_offset=toe, timestep=dt, coarse_timestep=5e-4,
-                    t_after=0.3, impact_time=plan["t"][k], ball_floor_contact=ff,
-                    planned_toe_velocity=plan["toe_velocity"][k],
-                )
-                ref = rep["landing_point"] if ref is None else ref
-                print(f"dt={dt:g} ball_floor={ff}: landing {rep['landing_point']} (vs 1e-5: "
-                      f"{np.linalg.norm(rep['landing_point'] - ref) * 1e3:.2f} mm) v0 {rep['launch_v0']} "
-                      f"omega0 {rep['launch_omega0']} contact {rep['contact_duration'] * 1e3:.3f} ms "
-                      f"wedging {rep['wedging_ratio']:.3f} floor impulse {rep['ball_floor_impulse_during_kick']} "
-                      f"toe v err {rep['toe_velocity_error_pct']:.2f}% tilt {rep['max_tilt_deg']:.2f} "
-                      f"zmp {rep['min_zmp_margin']:.4f} wall {time.perf_counter() - t0:.1f}s")
-        break  # only the default lift: the plan is fixed
+    ``friction`` = (sole geom, floor geom) MuJoCo friction triples; MuJoCo uses their element-wise
+    maximum. The floor contact parameters are those of ``simulate_solution``.
+    """
+    import mujoco
+
+    sole_f, floor_f = friction
+    xml = (
+        f'<mujoco><option timestep="{dt}" integrator="implicitfast" cone="elliptic" noslip_iterations="{noslip}"/>'
+        f'<worldbody><geom type="plane" size="1 1 .1" friction="{floor_f}" condim="{condim}" solref="0.002 1" '
+        'solimp="0.999 0.9999 0.001 0.5 2"/>'
+        f'<body pos="0 0 0.002"><freejoint/><inertial pos="{cop[0]} {cop[1]} 0.05" mass="{mass}" '
+        'diaginertia="1e-3 1e-3 1e-3"/>'
+        f'<geom type="box" size="{length / 2} {width / 2} 0.002" friction="{sole_f}" condim="{condim}" '
+        'solref="0.002 1" solimp="0.999 0.9999 0.001 0.5 2"/></body></worldbody></mujoco>'
+    )
+    m = mujoco.MjModel.from_xml_string(xml)
+    d = mujoco.MjData(m)
+    for _ in range(int(0.2 / dt)):
+        mujoco.mj_step(m, d)
+    t0 = d.time
+    while d.time - t0 < 15.0:
+        d.xfrc_applied[1, 5] = rate * (d.time - t0)
+        mujoco.mj_step(m, d)
+        if abs(d.qvel[5]) > 0.02:
+            return float(d.xfrc_applied[1, 5])
+    return float("nan")
 
 
-#: The factor table of docs/simulation.md ("GR-001: what the launch error came from"):
-#: each row overrides the simulate_solution defaults.
-GR001_FACTORS = [
-    ("defaults", {}),
-    ("old defaults (analogue PD, dynamic toe-ball contact, 2 us steps everywhere)",
-     {"ball_robot_solreffriction": None, "digital_servo": False, "switch_after_contact": False,
-      "fine_distance": None, "timestep": 2e-6}),
-    ("dynamic toe-ball contact (MuJoCo's default friction reference)", {"ball_robot_solreffriction": None}),
-    ("dynamic toe-ball contact, impratio 100", {"ball_robot_solreffriction": None, "impratio": 100}),
-    ("stick rate 3/T", {"ball_robot_solreffriction": (-0.0, -3e4)}),
-    ("stick rate 30/T", {"ball_robot_solreffriction": (-0.0, -3e5)}),
-    ("condim 4", {"ball_robot_condim": 4}),
-    ("condim 6", {"ball_robot_condim": 6}),
-    ("analogue servo", {"digital_servo": False}),
-    ("switch at the first tick", {"switch_after_contact": False}),
-    ("dt 2 us", {"timestep": 2e-6}),
-    ("dt 0.5 us", {"timestep": 5e-7}),
-    ("contact 0.05 ms", {"contact_time": 5e-5}),
-    ("contact 0.25 ms", {"contact_time": 2.5e-4}),
-    ("noslip 0", {"noslip_iterations": 0}),
-    ("no kicking-foot floor contact", {"kicking_foot_floor": False}),
+def sole_yaw_capacity():
+    """The GR-001 support sole (61 x 34 mm, 0.898 kg): yaw couple it holds under each contact model."""
+    print("== yaw couple a 61 x 34 mm sole holds (0.898 kg, mu 0.7), spin onset at a 0.02 N m/s ramp")
+    length, width, weight = 0.06096, 0.034, 0.898 * 9.81
+    rows = [
+        ("judge: floor mu 0.7 on every sole contact, condim 3, no noslip", (("0.7 0 0", "0.7 0 0"), 3, 0)),
+        ("sole geom left at MuJoCo's default friction 1.0 (max rule), condim 3", (("1 0.005 0.0001", "0.7 0.005 0.0001"), 3, 0)),
+        ("  + noslip 10", (("1 0.005 0.0001", "0.7 0.005 0.0001"), 3, 10)),
+        ("  + torsional friction 0.01 m (condim 4) + noslip 10", (("1 0.01 0.0001", "0.7 0.01 0.0001"), 4, 10)),
+    ]
+    for cop, label in (((0.0, 0.0), "CoP at the centre"), ((length / 2 - 0.003, width / 2 - 0.003), "CoP 3 mm from front and outer edges")):
+        print(f"-- {label}; Coulomb corner bound at the centre mu N r_c = {0.7 * weight * np.hypot(length / 2, width / 2):.4f} N m")
+        sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+        from test_simulation import _coulomb_yaw_bound  # the LP bound of the test (independent of MuJoCo)
+
+        print(f"   Coulomb bound of four corner contacts (LP): {_coulomb_yaw_bound(0.7, weight, cop, length, width):.4f} N m")
+        for name, (fr, condim, noslip) in rows:
+            tau = _spin_onset(fr, condim, noslip, cop)
+            print(f"{name}: " + (f"{tau:.4f} N m" if np.isfinite(tau) else "holds more than 0.3 N m"))
+
+
+def mesh_feet_on_floor():
+    """How many contact points a URDF foot gets on the floor plane, and the area they span."""
+    import mujoco
+    from scipy.spatial import ConvexHull
+
+    from pedi_opt.robot import load_robot
+    from pedi_opt.simulation import build_kick_model
+
+    print("== URDF foot collision geometry standing on the floor (robot_floor_contact, no sole boxes)")
+    for name, kp, kd in (("talos", 8000.0, 500.0), ("gr001", 30.0, 0.1)):
+        robot = load_robot(name)
+        names = list(robot.joint_names)
+        km = build_kick_model(str(robot.urdf_path), names, ball=SimBall(), ball_position=(1.0, 0.5, None),
+                              robot_floor_contact=True, kp=kp, kd=kd, timestep=2e-4, floor_friction=0.7,
+                              floor_solref=(0.002, 1.0), floor_solimp=(0.999, 0.9999, 0.001, 0.5, 2.0),
+                              armature=dict(zip(names, robot.armature)))
+        m, d = km.model, km.data
+        q0 = robot.standing_configuration((0.0, 0.0, 0.0))
+        d.qpos[km.qpos_adr[: len(names)]] = q0[7:]
+        d.ctrl[: len(names)] = q0[7:]
+        mujoco.mj_kinematics(m, d)
+        foot = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, robot.description.support_foot_frame)
+        d.qpos[2] -= d.xpos[foot][2] - 0.0005
+        for _ in range(1000):
+            mujoco.mj_step(m, d)
+        pts = {}
+        for i in range(d.ncon):
+            c = d.contact[i]
+            if km.floor_geom in (c.geom1, c.geom2) and km.ball_geom not in (c.geom1, c.geom2):
+                other = c.geom2 if c.geom1 == km.floor_geom else c.geom1
+                pts.setdefault(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, m.geom_bodyid[other]), []).append(c.pos[:2])
+        sole = robot.description.sole
+        for body, p in pts.items():
+            p = np.array(p)
+            area = ConvexHull(p).volume if len(p) >= 3 else 0.0
+            print(f"{name} {body}: {len(p)} contact points spanning {area * 1e4:.1f} cm^2 "
+                  f"(sole rectangle {sole.length * sole.width * 1e4:.1f} cm^2)")
+
+
+#: The judge table of docs/simulation.md: each row overrides the simulate_solution defaults.
+JUDGE_ROWS = [
+    ("judge (feed-forward + PD)", {}),
+    ("PD only", {"feedforward": False}),
+    ("diagnostic: torsional friction 0.01 m + noslip 10", {"floor_torsion": 0.01, "noslip_iterations": 10}),
+    ("diagnostic: floor mu 1.0 (MuJoCo's default on the sole geoms)", {"_floor_mu": 1.0}),
+    ("diagnostic: floor mu 3", {"_floor_mu": 3.0}),
+    ("diagnostic: 0.5 us steps at the contact", {"timestep": 5e-7}),
 ]
 
 
-def gr001_factors(solution="out/gr001_paper/solution.json"):
-    """The GR-001 factor table: solve first with ``pedi-opt solve problems/gr001_paper.yaml -o out/gr001_paper``."""
+def judge_table(solution):
+    """One row per JUDGE_ROWS entry for a solution.json: the issue-11 figures."""
+    import copy
+    import json
+
     from pedi_opt.simulate_solution import simulate_solution
 
-    print(f"== GR-001 closed loop, {solution}")
-
-    def angles(v):
-        return np.arctan2(v[2], np.hypot(v[0], v[1])), np.arctan2(v[1], v[0])
-
-    for label, opts in GR001_FACTORS:
-        r = simulate_solution(solution, None, plots=False, **opts)
-        v0, pv = np.asarray(r["launch_v0"]), np.asarray(r["planned_v0"])
-        de = 1e3 * (np.asarray(angles(v0)) - np.asarray(angles(pv)))
-        print(f"{label}: landing {r['landing_error_pct']:.3f} % apex {100 * r['apex_ratio']:.2f} % toe "
-              f"{r['toe_velocity_error_pct']:.3f} % |v0| {100 * (np.linalg.norm(v0) / np.linalg.norm(pv) - 1):+.3f} % "
-              f"elevation {de[0]:+.2f} mrad heading {de[1]:+.2f} mrad spin {r['launch_omega0']} "
-              f"wall {r['total_wall_time']:.1f} s")
+    sol = json.loads(open(solution).read())
+    print(f"== judge table: {solution} ({sol['problem'].get('name')}, plan success {sol['status'].get('success')})")
+    print("| run | landing error | apex / plan | toe speed error | v0 error | support sole yaw before hit | "
+          "base vs plan | upright | verdict |")
+    for label, opts in JUDGE_ROWS:
+        opts = dict(opts)
+        s = sol
+        if "_floor_mu" in opts:
+            s = copy.deepcopy(sol)
+            s["problem"].setdefault("motion", {})["ground_friction"] = opts.pop("_floor_mu")
+        r = simulate_solution(s, None, plots=False, **opts)
+        print(f"| {label} | {r['landing_error_pct']:.3g} % | {100 * r['apex_ratio']:.1f} % | "
+              f"{r['toe_velocity_error_pct']:.3g} % | {r['v0_error_pct']:.3g} % | "
+              f"{r.get('support_sole_yaw_before_impact_deg', float('nan')):.2f} deg | "
+              f"{r['max_base_rotation_error_deg']:.1f} deg | {'yes' if r['upright'] else 'no'} | "
+              f"{'pass' if r['success'] else 'FAIL: ' + '; '.join(r['reasons'])} |", flush=True)
 
 
 if __name__ == "__main__":
-    import sys
-
-    drop_tests()
-    flights()
-    toe_ball()
-    talos_kick_timesteps()
     if len(sys.argv) > 1:
-        gr001_factors(sys.argv[1])
+        for path in sys.argv[1:]:
+            judge_table(path)
+    else:
+        drop_tests()
+        flights()
+        toe_ball()
+        sole_yaw_capacity()
+        mesh_feet_on_floor()

@@ -667,7 +667,7 @@ def _posture_vs_plan(rep, t_plan, q_plan, max_error_deg: float = 30.0):
     err = np.degrees(2 * np.arccos(np.clip(dots, -1.0, 1.0)))
     rep["max_base_rotation_error_deg"] = float(err.max())
     over = np.nonzero(err >= max_error_deg)[0]
-    rep["fall_time"] = float(rob["t"][over[0]]) if over.size else None
+    rep["fall_time"] = float(ts[over[0]]) if over.size else None  # plan clock
     rep["plan_max_tilt_deg"] = float(np.degrees(max(
         math.acos(min(1.0, 1 - 2 * (x * x + y * y))) for x, y, _z, _w in qp)))
     rep["upright_absolute"] = rep.get("upright")
@@ -893,8 +893,10 @@ def _write_outputs(rep, outdir, planned_toe, ball_sol, start, goal, gravity, plo
         if rep.get("launch_time") is not None and np.isfinite(rep["launch_time"]):
             sim_p = sim_p[bt["t"][: len(sim_p)] >= rep["first_contact_time"] - 1e-3]
         if ball_sol.get("v0") is not None:
-            files.append(plot_ball(_planned_ball_path(ball_sol["v0"], start, goal, gravity), sim_p, outdir / "sim_ball_trajectory.png"))
-        files.append(plot_toe(planned_toe, rep["toe"]["p"], rep["planned_impact_point"], outdir / "sim_toe_trajectory.png"))
+            files.append(plot_ball(_planned_ball_path(ball_sol["v0"], start, goal, gravity), sim_p, outdir / "sim_ball_trajectory.png",
+                                   goal=goal, landing_point=rep.get("landing_point") if rep.get("landed") else None))
+        files.append(plot_toe(planned_toe, rep["toe"]["p"], rep["planned_impact_point"], outdir / "sim_toe_trajectory.png",
+                              ball_center=start))
     files += (rep.get("trials") or {}).get("files", [])
     rep["files"] = [str(f) for f in files] + [str(outdir / "simulation.json")]
     write_json_atomic(outdir / "simulation.json", simulation_json(rep))
