@@ -47,6 +47,7 @@ import pinocchio as pin
 
 from .ball_contact import ball_impact_functions, impact_normal
 from .contact_wrench import contact_wrench_cone, inscribed_pyramid_friction, sole_wrench
+from .foot_geometry import foot_hull_points, split_edges, tangent_plane_points
 from .impact_point import friction_cone, spin_residuals
 from .problem import KickProblem
 from .rbd import CasadiRobot, quat_to_rot
@@ -69,6 +70,9 @@ MIN_NORMAL_FORCE_RATIO = 0.1
 GAMMA_COST = 1e4
 """Weight of the goal-attain slack in the cost; the motion cost is normalised to O(1)."""
 GAMMA_SUCCESS = 1e-6
+TANGENT_TOLERANCE = 1e-9
+"""How far [m] a point of the kicking foot's geometry may come ahead of the ball's tangent plane at
+the toe (mesh vertices near a flat front face sit within this of the plane through the toe)."""
 """gamma at or below this counts as every ball goal attained [-]."""
 
 
@@ -239,6 +243,15 @@ class KickNLP:
         g = problem.gravity
 
         self.base = BaseFromSupport(self.crobot, d.support_foot_frame, self.R_ws, self.p_ws)
+        # the kicking foot's collision geometry (kicking sole frame): the toe must be its point that
+        # meets the ball, so every other point stays behind the plane tangent to the ball at the toe
+        M_kt = robot.model.frames[robot.frame_id(d.kicking_foot_frame)].placement.inverse() \
+            * robot.model.frames[robot.frame_id(d.toe_frame)].placement
+        self.toe_local = np.asarray(M_kt.translation, float)
+        self.foot_points = foot_hull_points(robot, d.kicking_foot_frame)
+        self.tangent_points, self.tangent_edges = split_edges(tangent_plane_points(self.foot_points, self.toe_local),
+                                                              self.toe_local)
+        self.clearance_points = tangent_plane_points(self.foot_points, self.toe_local, max_points=8)
         self.sample_fn = self._sample_function(d, mass_total, g)
         impact_fn = self._impact_function(d)
 
@@ -306,16 +319,20 @@ class KickNLP:
         P_B = ca.DM(b.position)
         q_B = ca.vertcat(P_B, phi, theta, 0)
         N_B = ball_impact_functions()["N_B"](q_B, b.mass, b.radius, b.rho)
-        toe, toe_vel, kkt, N_R, dv_per_f, foot_lateral = impact_fn(qj_imp, dqj_imp, var["Y"], var["Lam"])
+        toe, toe_vel, kkt, N_R, dv_per_f, R_kick = impact_fn(qj_imp, dqj_imp, var["Y"], var["Lam"])
         from .robot_impact import toe_velocity  # noqa: PLC0415
 
         v_RP = toe_velocity(f, n_hat, N_R, N_B, b.restitution)
         add("impact_toe_position", toe - (P_B - b.radius * n_hat), "==0")  # eq (26)
         add("impact_toe_velocity", toe_vel - v_RP, "==0")  # eqs (29)-(33)
         add("impact_kkt", kkt, "==0")
-        # the front edge of the kicking sole is tangent to the ball at the toe: its lateral axis is
-        # perpendicular to the normal, so no other point of the edge enters the ball first
-        add("impact_foot_alignment", ca.dot(foot_lateral, n_hat), "==0")
+        # the toe is the foot's point that meets the ball: every point of the foot's collision geometry
+        # stays behind the plane tangent to the ball at the toe (within TANGENT_TOLERANCE)
+        if len(self.tangent_points):
+            offsets = ca.DM((self.tangent_points - self.toe_local).T)  # (3, K), kicking sole frame
+            add("impact_foot_tangency", (n_hat.T @ R_kick @ offsets).T - TANGENT_TOLERANCE)
+        if len(self.tangent_edges):  # the toe on an edge of the foot: that edge lies in the tangent plane
+            add("impact_foot_alignment", (n_hat.T @ R_kick @ ca.DM(self.tangent_edges.T)).T, "==0")
         dv = -dv_per_f @ f  # eq (28)
         # The support foot's impulse at the impact (the KKT's multipliers: M dv + J_c^T (-Lam f) = -J^T f):
         # it must push, stay in the friction cone and keep its centre of pressure inside the sole, the
@@ -390,9 +407,11 @@ class KickNLP:
             add("ground_clearance", ca.repmat(ramp, 4, 1) - sole_z[:, swing])
             if ph == "kick":
                 r2 = (b.radius + mo.ball_clearance) ** 2
-                for pts, last in ((toe_s, N - 1), (front[0:3, :], N), (front[3:6, :], N)):
-                    # the toe touches the ball at the impact sample; the sole's front corners never
-                    dist2 = ca.sum1((pts[:, 0:last] - ca.repmat(P_B, 1, last)) ** 2)
+                # before the impact sample, the toe and the front of the foot stay out of the ball (at the
+                # impact sample the tangency rows keep the foot behind the ball's tangent plane)
+                for i in range(front.shape[0] // 3 + 1):
+                    pts = toe_s if i == 0 else front[3 * (i - 1):3 * i, :]
+                    dist2 = ca.sum1((pts[:, 0:N - 1] - ca.repmat(P_B, 1, N - 1)) ** 2)
                     add("ball_clearance", r2 - dist2)
             cost_terms.append(ca.sum2(ca.sum1(ddQ**2) * ca.DM(ds).T) * T)
         self._motion_cost = cost_terms[0] + cost_terms[1]
@@ -434,8 +453,7 @@ class KickNLP:
         R_k, p_k = cr.frame_placement(d.kicking_foot_frame)(q)
         corners = [p_k + R_k @ ca.DM([c[0], c[1], 0.0]) for c in d.kicking_sole.corners()]
         sole_z = ca.vertcat(*[c[2] for c in corners])
-        xs = [c[0] for c in d.kicking_sole.corners()]
-        front = [cn for cn, c in zip(corners, d.kicking_sole.corners()) if c[0] >= max(xs) - 1e-12][:2]
+        front = [p_k + R_k @ ca.DM(c) for c in self.clearance_points]
         toe = cr.frame_position(d.toe_frame)(q)
         R_wb = quat_to_rot(q[3:7])
         # waist attitude: cosine of its tilt from the vertical, and sine of its yaw relative to the support foot
@@ -446,7 +464,7 @@ class KickNLP:
             [ca.vertcat(zx, zy), wrench[2], wrench[0] ** 2 + wrench[1] ** 2, tau_j, sole_z, toe, ca.vertcat(*front),
              attitude, balance, cone / (mass_total * g)],
             ["qj", "dqj", "ddqj", "lam"],
-            ["zmp", "fz", "f_tangential2", "tau", "kicking_sole_z", "toe", "front_corners", "waist_attitude",
+            ["zmp", "fz", "f_tangential2", "tau", "kicking_sole_z", "toe", "foot_front_points", "waist_attitude",
              "base_balance", "wrench_cone"],
         )
 
@@ -487,9 +505,9 @@ class KickNLP:
         J_toe_red = cr.frame_jacobian(d.toe_frame)(q)[0:3, :]
         dv_red = Y[self.impact_v_index.tolist(), :]  # the jump of the planned (unlocked) coordinates
         return ca.Function("kick_impact", [qj, dqj, Y, Lam],
-                           [cr.frame_position(d.toe_frame)(q), J_toe_red @ v, kkt, J_toe @ Y, dv_red, R_k[:, 1]],
+                           [cr.frame_position(d.toe_frame)(q), J_toe_red @ v, kkt, J_toe @ Y, dv_red, R_k],
                            ["qj", "dqj", "Y", "Lam"],
-                           ["toe", "toe_velocity", "kkt", "N_R", "dv_per_impulse", "foot_lateral"])
+                           ["toe", "toe_velocity", "kkt", "N_R", "dv_per_impulse", "R_kicking_sole"])
 
     def numeric_state(self, qj, dqj, ddqj):
         """Reduced-model (q, v, a) as numpy from joint values, support foot fixed."""

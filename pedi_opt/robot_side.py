@@ -231,7 +231,9 @@ def _shortfalls(ex: dict) -> dict:
 def _nlp(problem, sol, robot, q_ik, warm_start, t0, progress: bool = False) -> KickSolution:
     ball, impact = sol.ball, sol.impact
     refinements, tightenings = [], []
-    backoff = {"zmp": 0.0, "friction": 0.0}
+    # a warm start from a plan that needed tightening starts with its back-off
+    prior = ((warm_start or {}).get("nlp_state") or {}).get("backoff") if isinstance(warm_start, dict) else None
+    backoff = {"zmp": 0.0, "friction": 0.0, **(prior or {})}
     warm_fit = None
     while True:
         out = _nlp_once(problem, sol, robot, q_ik, warm_start, t0, progress, ball, impact, backoff)
@@ -286,7 +288,7 @@ def _nlp_once(problem, sol, robot, q_ik, warm_start, t0, progress, ball, impact,
                                                                                       float(v["theta0"])))
     sol.ball = _launch_from_v0(sol.ball, v["v0"])
     sol.nlp_state = {"layout": nlp.layout(), "x": res.x.tolist(), "lam_g": res.lam_g.tolist(),
-                     "cost_scale": nlp.cost_scale}
+                     "cost_scale": nlp.cost_scale, "backoff": dict(nlp.backoff)}
     sol.splines = MotionSplines.from_nlp(nlp, v)  # the motion itself, for KickSolution.sample(t)
     violations = nlp.violations()
     out = _finish(sol, robot, problem, traj, "nlp", res.iterations, t0, res.success, res.return_status,

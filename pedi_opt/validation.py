@@ -47,6 +47,7 @@ import pinocchio as pin
 
 from .ballistics import ball_position
 from .exceptions import PediOptError
+from .foot_geometry import ball_foot_distance
 from .rbd import zmp_from_wrench
 from .robot import RobotModel
 
@@ -220,7 +221,7 @@ def zmp_trajectory(robot: RobotModel, q, v, a) -> tuple[np.ndarray, np.ndarray]:
 
 def resolve_impact_forward(model: pin.Model, q: np.ndarray, v_pre: np.ndarray, toe_frame: str, support_frame: str,
                            ball_centre, ball_mass: float, ball_radius: float, ball_rho: float,
-                           restitution: float) -> dict:
+                           restitution: float, contact_point=None) -> dict:
     r"""Resolve the toe-ball collision forward from the robot's pre-impact state (numeric Pinocchio).
 
     The robot (free-floating base, its support sole held by a bilateral impulsive contact
@@ -247,6 +248,8 @@ def resolve_impact_forward(model: pin.Model, q: np.ndarray, v_pre: np.ndarray, t
         ball_centre: Ball centre at rest [m]. Shape (3,).
         ball_mass, ball_radius, ball_rho: Ball mass [kg], radius [m], inertia coefficient [-].
         restitution: e [-].
+        contact_point: Where the foot touches the ball [m], world (a point of the body of
+            ``toe_frame``); default the origin of ``toe_frame``.
 
     Returns:
         dict with ``impulse`` P on the ball [N s], ``normal``, ``v_ball`` [m/s] and
@@ -260,10 +263,13 @@ def resolve_impact_forward(model: pin.Model, q: np.ndarray, v_pre: np.ndarray, t
     M = pin.crba(model, data, q)
     M = np.triu(M) + np.triu(M, 1).T
     fid_toe, fid_s = model.getFrameId(toe_frame), model.getFrameId(support_frame)
-    J = pin.computeFrameJacobian(model, data, q, fid_toe, pin.LOCAL_WORLD_ALIGNED)[:3].copy()
+    J6 = pin.computeFrameJacobian(model, data, q, fid_toe, pin.LOCAL_WORLD_ALIGNED)
     Jc = pin.computeFrameJacobian(model, data, q, fid_s, pin.LOCAL_WORLD_ALIGNED).copy()
     pin.framesForwardKinematics(model, data, q)
-    toe = data.oMf[fid_toe].translation.copy()
+    origin = data.oMf[fid_toe].translation.copy()
+    toe = origin if contact_point is None else np.asarray(contact_point, float)
+    arm = toe - origin  # v_point = v_origin + omega x arm
+    J = J6[:3] - np.array([[0, -arm[2], arm[1]], [arm[2], 0, -arm[0]], [-arm[1], arm[0], 0]]) @ J6[3:]
     c = np.asarray(ball_centre, float)
     n = (c - toe) / np.linalg.norm(c - toe)
     r_cp = -ball_radius * n  # contact point from the ball centre
@@ -546,17 +552,24 @@ def evaluate_trajectory(
         world_corners = (oMk.rotation @ corners_k.T).T + oMk.translation
         sole_h[k] = min(world_corners[:, 2].min(), data.oMf[fid_toe].translation[2]) - ground
         if imp_idx is not None and k <= imp_idx:
-            local_ball = oMk.rotation.T @ (ball_c - oMk.translation)
-            dist = min(_point_rectangle_distance(local_ball, d.kicking_sole),
-                       float(np.linalg.norm(ball_c - data.oMf[fid_toe].translation)))
-            clearance[k] = dist - radius
+            # the foot's collision geometry (meshes by their convex hull) against the ball, signed
+            near = ball_foot_distance(robot, d.kicking_foot_frame, oMk, ball_c, radius)
+            if near["foot_point"] is None:  # no collision geometry: the sole rectangle and the toe
+                local_ball = oMk.rotation.T @ (ball_c - oMk.translation)
+                dist = min(_point_rectangle_distance(local_ball, d.kicking_sole),
+                           float(np.linalg.norm(ball_c - data.oMf[fid_toe].translation)))
+                near = {"distance": dist - radius, "foot_point": data.oMf[fid_toe].translation.copy()}
+            clearance[k] = near["distance"]
+            if k == imp_idx:
+                contact = near["foot_point"]
 
     # the impact, resolved forward from the pre-impact state; the flight, integrated
     fwd = None
     if imp_idx is not None:
         b = problem.ball
-        fwd = resolve_impact_forward(model, q[imp_idx], v[imp_idx], d.toe_frame, d.support_foot_frame, ball_c,
-                                     b.mass, radius, b.rho, b.restitution)
+        # where the foot's geometry meets the ball, not where the plan says it does
+        fwd = resolve_impact_forward(model, q[imp_idx], v[imp_idx], d.kicking_foot_frame, d.support_foot_frame,
+                                     ball_c, b.mass, radius, b.rho, b.restitution, contact_point=contact)
     vpost = None if fwd is None else fwd["v_post"]
 
     speeds = np.abs(v[:, 6:])
@@ -654,6 +667,8 @@ def evaluate_trajectory(
         pin.framesForwardKinematics(model, data, q[imp_idx])
         toe = data.oMf[fid_toe].translation.copy()
         rep["toe_position_error_at_impact"] = float(np.linalg.norm(toe - imp["point"]))
+        rep["contact_point_at_impact"] = np.asarray(contact, float).tolist()
+        rep["contact_point_error_at_impact"] = float(np.linalg.norm(np.asarray(contact) - imp["point"]))
         rep["toe_velocity_at_impact"] = (-fwd["u_pre"]).tolist()
         rep["impact_gap"] = fwd["gap"]
         rep["min_ball_clearance_before_impact"] = float(clearance[:imp_idx].min()) if imp_idx > 0 else None
@@ -752,14 +767,16 @@ def _constraints(rep, vlim, tlim, names, tol, tau_j) -> list[dict]:
     rows.append(_row("position limits", rep["position_limit_violation"], "rad", tol["position_limit"], "<=",
                      rep["position_limit_violation_joint"] or "", guaranteed=True))
     rows.append(_row("toe position at impact", rep["toe_position_error_at_impact"], "m", tol["toe_position"], "<="))
-    rows.append(_row("toe-ball gap at impact", None if rep["impact_gap"] is None else abs(rep["impact_gap"]), "m",
-                     tol["toe_position"], "<=", "distance of the toe from the ball's surface"))
+    rows.append(_row("foot-ball gap at impact", None if rep["impact_gap"] is None else abs(rep["impact_gap"]), "m",
+                     tol["toe_position"], "<=", "distance of the foot's collision geometry from the ball"))
+    rows.append(_row("contact point at impact", rep.get("contact_point_error_at_impact"), "m", tol["toe_position"],
+                     "<=", "where the foot's geometry meets the ball vs the planned impact point"))
     rows.append(_row("ball clearance before impact", rep["min_ball_clearance_before_impact"], "m",
                      tol["ball_clearance"], ">="))
     rows.append(_row("ball clearance at impact", rep["ball_clearance_at_impact"], "m",
                      tol["ball_clearance_at_impact"], ">=",
                      "" if rep["ball_clearance_at_impact"] is None
-                     else "< 0: another point of the sole is inside the ball when the toe touches it"))
+                     else "< 0: the foot's geometry is inside the ball at the planned impact"))
     rows.append(_row("launch velocity", rep["ball_v0_error"], "rel", tol["launch_velocity"], "<=",
                      "collision resolved forward from the pre-impact state vs the planned v0"))
     rows.append(_row("launch spin", rep["ball_omega0_error"], "rel", tol["launch_velocity"], "<=",

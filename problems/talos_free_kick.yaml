@@ -18,7 +18,7 @@ robot:
   name: talos
   support_foot: [0.0, 0.085, 0.0]
   waist_at_impact: null          # free: the NLP chooses it; IK for the impact-only method
-  kicking_toe_start: [0.0965, -0.085, 0.0]
+  kicking_toe_start: [0.10455, -0.085, 0.018]
   kicking_foot_rpy: [0.0, 0.0, 0.0]
   impact_model: floating_base
 motion:

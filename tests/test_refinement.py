@@ -19,24 +19,24 @@ from pedi_opt.sweep import apply_inputs
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_zmp_between_samples_triggers_a_finer_mesh_that_holds_on_the_dense_grid():
+def test_balance_between_samples_is_tightened_until_it_holds_on_the_dense_grid():
     # The goal straight ahead of the ball: with 12 samples per phase the NLP converges, but the
-    # ZMP leaves the sole by about 0.9 mm between two samples just before the impact.
+    # ZMP margin (2 mm asked) and the support sole's yaw moment fall short between samples; the
+    # NLP is solved again with those constraints backed off at the samples (or on a finer mesh).
     base = load_problem(ROOT / "problems" / "gr001_paper.yaml")
     prob = problem_from_dict(apply_inputs(base.model_dump(), {"goal.ahead": 0.2, "goal.side": 0.0}))
     assert prob.motion.samples_per_phase == 12
     sol = solve_kick(prob)
     ex = sol.status.extra
-    assert ex["refinements"], "expected the 12-sample plan to fail between samples"
-    first = ex["refinements"][0]
-    assert first["samples_per_phase"] == 12 and set(first["violated"]) <= SAMPLED_CONSTRAINTS
-    assert ex["samples_per_phase"] > 12
-    assert sol.status.success and "mesh refinement" in sol.status.message
-    # independent re-check of the refined plan: the ZMP from Pinocchio's RNEA on the dense trajectory
+    steps = ex["tightenings"] + ex["refinements"]
+    assert steps, "expected the 12-sample plan to fail between samples"
+    assert set(steps[0]["violated"]) <= SAMPLED_CONSTRAINTS
+    assert sol.status.success and ("tightening" in sol.status.message or "refinement" in sol.status.message)
+    # independent re-check of the final plan: the ZMP from Pinocchio's RNEA on the dense trajectory
     robot = load_robot("gr001")
     d = robot.description
     margin = _zmp_margin_pinocchio(robot, sol.trajectory, d.support_foot_frame, d.sole)
-    assert margin >= 0.0
+    assert margin >= prob.motion.zmp_margin
     assert np.isclose(margin, ex["min_zmp_margin"], atol=2e-4)
 
 

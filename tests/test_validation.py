@@ -8,6 +8,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from pedi_opt.impact_law import impact_data, required_toe_velocity
 from pedi_opt.impact_pose import FrameTarget, solve_ik, solve_impact_configuration
 from pedi_opt.problem import load_problem
 from pedi_opt.robot import load_robot
@@ -15,10 +16,8 @@ from pedi_opt.validation import (
     evaluate_trajectory,
     finite_differences,
     format_status,
-    impact_data,
     landing_error,
     rectangle_signed_distance,
-    required_toe_velocity,
     zmp_trajectory,
 )
 
@@ -175,7 +174,8 @@ def test_finite_differences_are_second_order_per_phase(robot):
 
 
 def test_impact_checks_and_landing_on_a_consistent_impact(robot, problem):
-    """A trajectory whose toe hits P_P with exactly the required v_RP lands on the goal."""
+    """A trajectory whose toe hits P_P with the impact law's v_RP (the planner's formula, eqs 29-33
+    with sticking) launches the ball, resolved forward by the re-check, at the planned v0."""
     imp = impact_data(problem, None)
     S = (np.eye(3), problem.robot.support_foot)
     C = (np.eye(3), problem.robot.waist_at_impact)
@@ -196,10 +196,9 @@ def test_impact_checks_and_landing_on_a_consistent_impact(robot, problem):
     }
     rep = evaluate_trajectory(robot, traj, problem, imp)
     assert rep["toe_position_error_at_impact"] < 1e-9
-    assert rep["toe_velocity_error_at_impact"] < 1e-9
-    np.testing.assert_allclose(rep["ball_v0_from_toe"], imp["v0"], rtol=1e-8)
+    np.testing.assert_allclose(rep["ball_v0_forward"], imp["v0"], rtol=1e-8)
+    assert rep["ball_v0_error"] < 1e-8
     assert rep["landing_error"] < 1e-8
-    assert rep["landing_error_given_v0"] < 1e-9
     # the flat sole's front edge (along y, through the toe) vs the ball: with phi0 != foot yaw
     # the edge passes closer to the ball centre than the toe does, by sqrt(r^2 - dy^2)
     r = problem.ball.radius
@@ -213,8 +212,8 @@ def test_impact_checks_and_landing_on_a_consistent_impact(robot, problem):
     # a toe 10 % too slow is flagged, and the ball falls short
     traj["v"][1] = 0.9 * v_imp
     slow = evaluate_trajectory(robot, traj, problem, imp)
-    assert slow["toe_velocity_error_at_impact"] == pytest.approx(0.1, rel=1e-6)
-    row = next(r for r in slow["constraints"] if r["name"] == "toe velocity at impact")
+    assert slow["ball_v0_error"] == pytest.approx(0.1, rel=1e-6)  # the impact is linear in the toe velocity
+    row = next(r for r in slow["constraints"] if r["name"] == "launch velocity")
     assert row["ok"] is False
     assert slow["landing_error"] > 0.01
 

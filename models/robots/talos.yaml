@@ -7,7 +7,10 @@ sources: >-
   Frames: left_sole_link / right_sole_link exist in the URDF (0.107 m below the ankle, on the
   sole plane).  Sole rectangle: flat bottom of the collision mesh ankle_X_collision.stl
   (vertices within 2 mm of the sole plane: x -0.108..0.0965, y -0.062..0.062 in the sole
-  frame).  Toe: front edge of that flat part, at sole height.  Standing posture: the SRDF
+  frame).  Toe: the middle of the top edge of the foot's flat front face, the point of the collision
+  mesh's convex hull that meets a ball kicked forward and upward (hull vertices (0.10455, +-0.048,
+  0.018) in the sole frame; the front face spans z 0..0.018, so a forward-upward normal finds its top
+  edge first).  Standing posture: the SRDF
   reference configuration half_sitting with the ankle rolls leg_*_6 set from -0.001708 to 0
   (so both soles are exactly level).  Armature: not overridden; example-robot-data already
   sets rotor inertia * gear ratio^2 = 1e-5 * 100^2 = 0.1 kg m^2 from the SRDF.
@@ -16,8 +19,8 @@ support_foot_frame: left_sole_link
 kicking_foot_frame: right_sole_link
 toe_frame: right_toe
 extra_frames:
-  - {name: right_toe, parent_frame: right_sole_link, translation: [0.0965, 0.0, 0.0], rpy: [0, 0, 0]}
-  - {name: left_toe, parent_frame: left_sole_link, translation: [0.0965, 0.0, 0.0], rpy: [0, 0, 0]}
+  - {name: right_toe, parent_frame: right_sole_link, translation: [0.10455, 0.0, 0.018], rpy: [0, 0, 0]}
+  - {name: left_toe, parent_frame: left_sole_link, translation: [0.10455, 0.0, 0.018], rpy: [0, 0, 0]}
 sole: {x_min: -0.108, x_max: 0.0965, y_min: -0.062, y_max: 0.062}
 kicking_sole: {x_min: -0.108, x_max: 0.0965, y_min: -0.062, y_max: 0.062}
 standing_posture:          # half_sitting (SRDF), ankle rolls zeroed

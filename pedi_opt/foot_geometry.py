@@ -1,0 +1,182 @@
+"""The kicking foot's real collision geometry, from the URDF (boxes, spheres, meshes by their convex hull).
+
+The planner kicks with a point of the foot (the toe frame) along a normal. For that to be
+what happens, the toe must lie on the foot's collision geometry and the whole foot must stay
+behind the plane tangent to the ball at the toe: otherwise another part of the foot meets the
+ball first, elsewhere and with another normal. This module gives
+
+* :func:`foot_hull_points`: points whose convex hull is the foot's collision geometry,
+  expressed in the kicking sole frame (box corners, mesh hull vertices, points on spheres);
+* :func:`tangent_plane_points`: the subset the NLP constrains at the impact (the foot's front);
+* :func:`ball_foot_distance`: the signed distance between the ball and the foot's collision
+  geometry (coal's GJK/EPA on the convex hulls), for the re-check.
+
+Lengths in m.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+__all__ = ["ball_foot_distance", "foot_collision_objects", "foot_hull_points", "split_edges", "tangent_plane_points"]
+
+
+def foot_collision_objects(robot, frame: str) -> list:
+    """Collision objects rigidly attached to ``frame``'s parent joint, with their placement in ``frame``.
+
+    Returns:
+        list of ``(geometry, M_frame_geom)`` (coal geometry, pin.SE3); empty without a collision model.
+    """
+    model, geom = robot.model, getattr(robot, "collision_model", None)
+    if geom is None:
+        return []
+    fr = model.frames[model.getFrameId(frame)]
+    out = []
+    for obj in geom.geometryObjects:
+        if obj.parentJoint == fr.parentJoint:
+            out.append((obj.geometry, fr.placement.inverse() * obj.placement, obj))
+    return out
+
+
+def _unit_sphere(n: int = 42) -> np.ndarray:
+    """``n`` nearly uniform unit vectors (Fibonacci sphere)."""
+    k = np.arange(n) + 0.5
+    z = 1.0 - 2.0 * k / n
+    phi = np.pi * (1.0 + 5**0.5) * k
+    r = np.sqrt(1.0 - z**2)
+    return np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
+
+
+def _points_of(geometry, obj) -> np.ndarray:
+    """Points (geometry frame) whose convex hull is the geometry (spheres and capsules sampled)."""
+    kind = type(geometry).__name__
+    if kind == "Box":
+        h = np.asarray(geometry.halfSide, float)
+        return np.array([[sx * h[0], sy * h[1], sz * h[2]] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+    if kind == "Sphere":
+        return geometry.radius * _unit_sphere()
+    if kind in ("Cylinder", "Capsule"):
+        r, h = geometry.radius, geometry.halfLength
+        ring = np.array([[r * np.cos(a), r * np.sin(a)] for a in np.linspace(0, 2 * np.pi, 24, endpoint=False)])
+        if kind == "Cylinder":
+            return np.vstack([np.column_stack([ring, np.full(24, z)]) for z in (-h, h)])
+        caps = r * _unit_sphere()
+        return np.vstack([caps + [0, 0, h], caps - [0, 0, h]])
+    if hasattr(geometry, "vertices"):  # meshes (BVH) and convex shapes
+        v = np.asarray(geometry.vertices(), float).reshape(-1, 3)
+        scale = np.asarray(getattr(obj, "meshScale", np.ones(3)), float)
+        v = v * scale if not np.allclose(scale, 1.0) and kind.startswith("BVH") else v
+        from scipy.spatial import ConvexHull  # noqa: PLC0415
+
+        return v[ConvexHull(v).vertices]
+    raise ValueError(f"collision geometry {kind} is not supported for the kicking foot")
+
+
+def foot_hull_points(robot, frame: str) -> np.ndarray:
+    """Points of the foot's collision geometry (convex hull vertices) in ``frame`` [m]. Shape (M, 3).
+
+    Falls back to the description's kicking sole rectangle (its 4 corners) when the robot has
+    no collision geometry on that link.
+    """
+    pts = []
+    for geometry, M, obj in foot_collision_objects(robot, frame):
+        local = _points_of(geometry, obj)
+        pts.append((M.rotation @ local.T).T + M.translation)
+    if not pts:
+        return robot.description.kicking_sole.corners()
+    return np.vstack(pts)
+
+
+def tangent_plane_points(points: np.ndarray, toe: np.ndarray, depth: float = 0.04, max_points: int = 64) -> np.ndarray:
+    """The hull points that can come ahead of the toe under a forward kick [m]. Shape (K, 3).
+
+    Points more than ``depth`` behind the toe along the foot's x axis cannot cross a plane
+    tangent to the ball at the toe for any forward normal within the foot's reach; of the rest,
+    at most ``max_points`` are kept by farthest-point sampling. The toe itself is left out.
+    """
+    toe = np.asarray(toe, float)
+    keep = points[(points[:, 0] >= toe[0] - depth) & (np.linalg.norm(points - toe, axis=1) > 1e-9)]
+    if len(keep) <= max_points:
+        return keep
+    chosen = [int(np.argmax(keep[:, 0]))]
+    d = np.linalg.norm(keep - keep[chosen[0]], axis=1)
+    while len(chosen) < max_points:
+        k = int(np.argmax(d))
+        chosen.append(k)
+        d = np.minimum(d, np.linalg.norm(keep - keep[k], axis=1))
+    return keep[chosen]
+
+
+def split_edges(points: np.ndarray, toe: np.ndarray, tol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
+    """Separate the points on a straight edge through the toe from the rest.
+
+    When the toe lies on an edge of the hull (two points on opposite sides of it on one line),
+    "both ends behind the tangent plane" means "the edge in the tangent plane": one equality
+    ``n . (v_1 - v_2) = 0`` instead of two opposite inequalities, which would make the NLP
+    degenerate.
+
+    Returns:
+        ``(others, edges)``: the points not on such an edge (K, 3) and the edge directions (E, 3).
+    """
+    d = points - toe
+    norms = np.linalg.norm(d, axis=1)
+    unit = d / norms[:, None]
+    used, edges = set(), []
+    for i in range(len(points)):
+        for j in range(i + 1, len(points)):
+            if i in used or j in used:
+                continue
+            if unit[i] @ unit[j] < -1.0 + tol:
+                used.update((i, j))
+                edges.append(points[i] - points[j])
+    keep = [k for k in range(len(points)) if k not in used]
+    return points[keep], np.array(edges, float).reshape(-1, 3)
+
+
+def ball_foot_distance(robot, frame: str, oMf: pin.SE3, centre, radius: float) -> dict:
+    """Signed distance between the ball and the foot's collision geometry (convex hulls) [m].
+
+    Each collision object of the foot (meshes by their convex hull) against a sphere, with
+    coal's GJK/EPA: negative when they overlap (penetration depth).
+
+    Args:
+        robot: The robot.
+        frame: Kicking sole frame name.
+        oMf: Placement of that frame in the world.
+        centre: Ball centre [m]. Shape (3,).
+        radius: Ball radius [m].
+
+    Returns:
+        dict with ``distance`` [m] (``inf`` without collision geometry), ``foot_point`` and
+        ``ball_point`` (world, the nearest points), ``object`` (name).
+    """
+    import coal  # noqa: PLC0415
+
+    best = {"distance": np.inf, "foot_point": None, "ball_point": None, "object": None}
+    sphere = coal.Sphere(float(radius))
+    T_ball = coal.Transform3s(np.eye(3), np.asarray(centre, float))
+    for geometry, M, obj in foot_collision_objects(robot, frame):
+        shape = _convex(geometry, obj)
+        oMg = oMf * M
+        req, res = coal.DistanceRequest(), coal.DistanceResult()
+        req.enable_signed_distance = True
+        coal.distance(shape, coal.Transform3s(oMg.rotation, oMg.translation), sphere, T_ball, req, res)
+        if res.min_distance < best["distance"]:
+            best = {"distance": float(res.min_distance), "foot_point": np.array(res.getNearestPoint1()),
+                    "ball_point": np.array(res.getNearestPoint2()), "object": obj.name}
+    return best
+
+
+_CONVEX: dict = {}
+
+
+def _convex(geometry, obj):
+    """The geometry itself when convex, else (meshes) its convex hull as a coal Convex."""
+    if not type(geometry).__name__.startswith("BVH"):
+        return geometry
+    key = id(geometry)
+    if key not in _CONVEX:
+        geometry.buildConvexHull(True, "Qt")
+        _CONVEX[key] = geometry.convex
+    return _CONVEX[key]
