@@ -1,4 +1,9 @@
-"""Plots of a whole-kick solution (paper Figs 8-10): toe path, joint speeds, ZMP, frames.
+"""Every plot of pedi_opt, one look: ball flight, toe path, joint speeds, ZMP, frames, plan vs simulation.
+
+Ball side (paper Figs 6-7): :func:`plot_ball_trajectory` (``ball_trajectory.png``, the planned
+flight in 3D and in its plane of motion, with the launch velocity) and
+:func:`plot_ball_comparison` / :func:`plot_toe_comparison` (``sim_ball_trajectory.png``,
+``sim_toe_trajectory.png``: planned vs MuJoCo-simulated ball and toe paths).
 
 :func:`plot_kick` takes a solution dict (the JSON written by the solver: keys ``trajectory``,
 ``impact``, ``ball``, ``robot``, ``status``, ``problem``) and writes four PNG files:
@@ -9,7 +14,8 @@
                          impact time and the impact's velocity jump.
 ``zmp.png``              ZMP path (coloured by time) and CoM ground projection inside the
                          support sole and its margin-shrunk rectangle.
-``kick_frames.png``      stick-figure frames of the kick, side (XZ) and front (YZ) views.
+``kick_frames.png``      stick-figure frames of the kick, one panel per instant, side (XZ)
+                         and front (YZ) views, with the ball where it is at that instant.
 
 The trajectory follows :mod:`pedi_opt.validation`'s convention: ``q`` (N, nq) with the
 free-flyer base first, ``v``/``a`` (N, nv) in Pinocchio's convention, ``v[impact_index]``
@@ -45,16 +51,58 @@ from .validation import rectangle_signed_distance, zmp_trajectory  # noqa: E402
 __all__ = [
     "KickTrajectory",
     "kick_trajectory",
+    "plot_ball_comparison",
+    "plot_ball_trajectory",
     "plot_joint_velocities",
     "plot_kick",
     "plot_kick_frames",
+    "plot_toe_comparison",
     "plot_toe_trajectory",
     "plot_zmp",
+    "skeleton",
 ]
 
 DPI = 110
 #: Half width of the impact zoom window [m] (paper Fig. 10).
 ZOOM_HALF_WIDTH = 0.005
+#: One colour per quantity in every figure.
+PLAN_COLOR, SIM_COLOR, GOAL_COLOR, LAUNCH_COLOR = "tab:blue", "tab:red", "tab:red", "tab:green"
+BALL_FACE = "0.85"
+
+
+def _tidy_3d(ax, points: np.ndarray, ground: bool = True) -> None:
+    """Readable 3D axes around ``points`` (n, 3) [m]: padded limits, a few small ticks, labels with units.
+
+    Limits leave 12 % of the largest span on every side (so no marker sits on the box
+    edge); the box aspect follows the padded ranges with the shortest side at least a
+    third of the longest, so a flat flight does not squash the plot to a line.
+    """
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    span = max(float(np.max(hi - lo)), 1e-6)
+    pad = 0.12 * span
+    lo, hi = lo - pad, hi + pad
+    if ground:
+        lo[2] = min(0.0, lo[2])
+    ranges = np.maximum(hi - lo, (hi - lo).max() / 3.0)
+    c = 0.5 * (lo + hi)
+    ax.set_xlim(c[0] - ranges[0] / 2, c[0] + ranges[0] / 2)
+    ax.set_ylim(c[1] - ranges[1] / 2, c[1] + ranges[1] / 2)
+    ax.set_zlim(max(lo[2], c[2] - ranges[2] / 2) if ground else c[2] - ranges[2] / 2,
+                c[2] + ranges[2] / 2)
+    ax.set_box_aspect(ranges)
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+        axis.set_major_locator(matplotlib.ticker.MaxNLocator(4))
+        axis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
+    ax.tick_params(labelsize=7, pad=1)
+    ax.set_xlabel("x [m]", fontsize=8, labelpad=2)
+    ax.set_ylabel("y [m]", fontsize=8, labelpad=2)
+    ax.set_zlabel("z [m]", fontsize=8, labelpad=2)
+
+
+def _plane_of_motion(points: np.ndarray, start: np.ndarray, heading: float) -> np.ndarray:
+    """Horizontal distance along the heading from ``start`` [m] of points (n, 3)."""
+    u = np.array([np.cos(heading), np.sin(heading)])
+    return (np.asarray(points, float)[:, :2] - np.asarray(start, float)[:2]) @ u
 
 
 # --------------------------------------------------------------------------------------
@@ -207,6 +255,160 @@ def _save(fig, path: Path) -> Path:
 
 
 # --------------------------------------------------------------------------------------
+# 0. Ball flight (Figs 6-7) and plan vs simulation
+# --------------------------------------------------------------------------------------
+
+
+def plot_ball_trajectory(launch, path: str | Path, samples: int = 200) -> Path:
+    """The ball's planned flight in 3D and in its plane of motion, with the launch velocity.
+
+    Args:
+        launch: The planned launch state (:class:`pedi_opt.ballistics.BallLaunch`: ``start``,
+            ``goal``, ``v0``, ``flight_time``, ``heading``, ``launch_angle``, ``position(t)``).
+        path: Output PNG path.
+        samples: Points along the flight.
+
+    Returns:
+        The written path.
+    """
+    t = np.linspace(0.0, launch.flight_time, samples)
+    p = np.asarray(launch.position(t), float)
+    start, goal, v0 = (np.asarray(x, float) for x in (launch.start, launch.goal, launch.v0))
+    fig = plt.figure(figsize=(12, 4.8))
+    ax3 = fig.add_subplot(1, 2, 1, projection="3d")
+    ax3.plot(*p.T, "-", color=PLAN_COLOR, lw=1.8, label="planned flight")
+    ax3.plot(*start, "o", color="k", ms=6, label="ball at impact")
+    ax3.plot(*goal, "*", color=GOAL_COLOR, ms=13, label="goal")
+    _tidy_3d(ax3, np.vstack([p, goal[None], start * [1, 1, 0]]))
+    ax3.view_init(elev=22, azim=np.degrees(launch.heading) - 60)
+    ax3.set_title("Ball flight (world frame)", fontsize=10)
+    ax3.legend(loc="upper left", fontsize=8)
+
+    ax = fig.add_subplot(1, 2, 2)
+    s = _plane_of_motion(p, start, launch.heading)
+    s_goal = float(_plane_of_motion(goal[None], start, launch.heading)[0])
+    ax.plot(s, p[:, 2], "-", color=PLAN_COLOR, lw=1.8, label="planned flight")
+    ax.plot([0], [start[2]], "o", color="k", ms=6, label="ball at impact")
+    ax.plot([s_goal], [goal[2]], "*", color=GOAL_COLOR, ms=14, label="goal")
+    speed = float(np.linalg.norm(v0))
+    scale = 0.15 * max(s_goal, 1e-3) / max(speed, 1e-9)
+    ax.annotate("", xy=(np.hypot(v0[0], v0[1]) * scale, start[2] + v0[2] * scale), xytext=(0, start[2]),
+                arrowprops=dict(arrowstyle="-|>", color=LAUNCH_COLOR, lw=2), zorder=5)
+    ax.plot([], [], "-", color=LAUNCH_COLOR, lw=2,
+            label=f"launch velocity v0: {speed:.3f} m/s at {np.degrees(launch.launch_angle):.1f} deg")
+    ax.axhline(0.0, color="0.4", lw=0.8)
+    ax.set_xlabel("distance along the plane of motion [m]")
+    ax.set_ylabel("height z [m]")
+    ax.set_title(f"Plane of motion: heading {np.degrees(launch.heading):.2f} deg, "
+                 f"flight time T = {launch.flight_time:.4f} s", fontsize=10)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.margins(0.08)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="upper right")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_ball_comparison(planned_p, simulated_p, path: str | Path, goal=None, landing_point=None) -> Path:
+    """Planned vs simulated ball path, 3D and in the plane of motion (paper Fig. 7).
+
+    Args:
+        planned_p: Planned ball centres [m], shape (N, 3), from the impact to the goal.
+        simulated_p: Simulated ball centres [m], shape (M, 3), from the kick to the landing.
+        path: Output PNG path.
+        goal: Goal P_G [m] (default: the planned path's last point).
+        landing_point: Where the simulated ball landed [m]; marked, and its distance to the
+            goal written in the title, when given.
+
+    Returns:
+        The written path.
+    """
+    pp, ps = np.asarray(planned_p, float), np.asarray(simulated_p, float)
+    goal = pp[-1] if goal is None else np.asarray(goal, float)
+    heading = float(np.arctan2(pp[-1, 1] - pp[0, 1], pp[-1, 0] - pp[0, 0]))
+    fig = plt.figure(figsize=(12, 4.8))
+    ax3 = fig.add_subplot(1, 2, 1, projection="3d")
+    ax3.plot(*pp.T, "-", color=PLAN_COLOR, lw=1.8, label="planned")
+    ax3.plot(*ps.T, "--", color=SIM_COLOR, lw=1.6, label="simulated (MuJoCo)")
+    ax3.plot(*pp[0], "o", color="k", ms=6, label="ball at impact")
+    ax3.plot(*goal, "*", color=GOAL_COLOR, ms=13, label="goal")
+    _tidy_3d(ax3, np.vstack([pp, ps, goal[None]]))
+    ax3.view_init(elev=22, azim=np.degrees(heading) - 60)
+    ax3.set_title("Ball flight, plan vs simulation (world frame)", fontsize=10)
+    ax3.legend(loc="upper left", fontsize=8)
+    ax = fig.add_subplot(1, 2, 2)
+    ax.plot(_plane_of_motion(pp, pp[0], heading), pp[:, 2], "-", color=PLAN_COLOR, lw=1.8, label="planned")
+    ax.plot(_plane_of_motion(ps, pp[0], heading), ps[:, 2], "--", color=SIM_COLOR, lw=1.6,
+            label="simulated (MuJoCo)")
+    ax.plot(_plane_of_motion(goal[None], pp[0], heading), [goal[2]], "*", color=GOAL_COLOR, ms=14, label="goal")
+    title = f"Plane of motion (heading {np.degrees(heading):.2f} deg)"
+    if landing_point is not None:
+        lp = np.asarray(landing_point, float)
+        ax.plot(_plane_of_motion(lp[None], pp[0], heading), [lp[2]], "x", color=SIM_COLOR, ms=9, mew=2,
+                label="simulated landing")
+        miss, dist = float(np.linalg.norm(lp[:2] - goal[:2])), float(np.linalg.norm(goal[:2] - pp[0, :2]))
+        title += (f"\nsimulated landing {1e3 * miss:.2f} mm from the goal "
+                  f"({100 * miss / max(dist, 1e-12):.2f} % of the distance)")
+    ax.axhline(0.0, color="0.4", lw=0.8)
+    ax.set_xlabel("distance along the plane of motion [m]")
+    ax.set_ylabel("height z [m]")
+    ax.set_title(title, fontsize=10)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.margins(0.08)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="upper right")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_toe_comparison(planned_toe, simulated_toe, impact_point, path: str | Path, zoom: float = 0.01,
+                        ball_center=None) -> Path:
+    """Planned vs simulated toe path in the XZ plane, with a zoom panel at the impact (Figs 9-10).
+
+    Args:
+        planned_toe: Planned toe positions [m], shape (N, 3).
+        simulated_toe: Simulated toe positions [m], shape (M, 3).
+        impact_point: Planned impact point P_P [m], shape (3,).
+        path: Output PNG path.
+        zoom: Half width of the zoom window [m].
+        ball_center: Ball centre at rest P_B0 [m]; when given the ball is drawn, its radius
+            being the distance from the centre to the impact point (which lies on its surface).
+
+    Returns:
+        The written path.
+    """
+    pt, st, ip = (np.asarray(x, float) for x in (planned_toe, simulated_toe, impact_point))
+    fig, axes = plt.subplots(1, 2, figsize=(12, 5.0), gridspec_kw={"width_ratios": [1.6, 1]})
+    k_sim = int(np.argmin(np.linalg.norm(st - ip, axis=1))) if len(st) else 0
+    miss = float(np.linalg.norm(st[k_sim] - ip)) if len(st) else float("nan")
+    for ax in axes:
+        if ball_center is not None:
+            bc = np.asarray(ball_center, float)
+            r = float(np.linalg.norm(ip - bc))
+            ax.add_patch(Circle((bc[0], bc[2]), r, fc=BALL_FACE, ec="k", lw=1.0, alpha=0.6, zorder=1,
+                                label=f"ball at rest until the impact (r = {1e3 * r:.1f} mm)"))
+        ax.plot(pt[:, 0], pt[:, 2], "-", color=PLAN_COLOR, lw=1.8, label="planned toe", zorder=2)
+        ax.plot(st[:, 0], st[:, 2], "--", color=SIM_COLOR, lw=1.4, label="simulated toe (MuJoCo)", zorder=3)
+        ax.plot(ip[0], ip[2], "kx", ms=9, mew=2, label="planned impact point", zorder=4)
+        ax.axhline(0.0, color="0.4", lw=0.8)
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("z [m]")
+        ax.grid(True, alpha=0.3)
+    axes[0].set_aspect("equal", adjustable="datalim")
+    axes[0].legend(fontsize=8, loc="upper left")
+    axes[0].set_title("Toe path in the XZ plane, plan vs simulation", fontsize=10)
+    z = axes[1]
+    z.set_xlim(ip[0] - zoom, ip[0] + zoom)
+    z.set_ylim(ip[2] - zoom, ip[2] + zoom)
+    z.set_aspect("equal", adjustable="box")
+    z.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(4))
+    z.set_title(f"Impact zoom (+-{1e3 * zoom:.0f} mm)\nsimulated toe passes {1e3 * miss:.3f} mm from the impact point",
+                fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+# --------------------------------------------------------------------------------------
 # 1. Toe trajectory (Figs 9-10)
 # --------------------------------------------------------------------------------------
 
@@ -249,9 +451,9 @@ def plot_toe_trajectory(solution: Mapping, path: str | Path, robot: RobotModel |
         ax.plot(rec[:, 0], rec[:, 2], "-", color="tab:orange", lw=1.6, label="toe, recovery phase")
         ax.plot(samples[:, 0], samples[:, 2], "k.", ms=3 if not zoom else 6, alpha=0.5, label="samples")
         if ball is not None and radius > 0:
-            ax.add_patch(Circle((ball[0], ball[2]), radius, fc="0.85", ec="k", lw=1.2,
-                                label=f"ball (r = {1e3 * radius:.1f} mm)"))
-            ax.plot(ball[0], ball[2], "k+", ms=8)
+            ax.add_patch(Circle((ball[0], ball[2]), radius, fc=BALL_FACE, ec="k", lw=1.2, alpha=0.55, zorder=3,
+                                label=f"ball at rest until the impact (r = {1e3 * radius:.1f} mm)"))
+            ax.plot(ball[0], ball[2], "k+", ms=8, zorder=3)
         ax.plot(impact[0], impact[2], "r*", ms=14 if zoom else 11, zorder=5, label="impact point")
         scale = 0.05 if not zoom else 0.4 * ZOOM_HALF_WIDTH / max(np.linalg.norm(vel[[0, 2]]), 1e-9)
         ax.annotate("", xy=(impact[0] + scale * vel[0], impact[2] + scale * vel[2]), xytext=(impact[0], impact[2]),
@@ -262,8 +464,23 @@ def plot_toe_trajectory(solution: Mapping, path: str | Path, robot: RobotModel |
         ax.set_xlabel("x [m]")
         ax.set_ylabel("z [m]")
         ax.grid(True, alpha=0.3)
+    v0 = _get(solution, "ball", "v0")
+    if ball is not None and v0 is not None:
+        # the ball leaves at the impact: its centre's flight, clipped to the view, shows that the
+        # recovery swing passes where the ball was, not through the ball
+        xl, zl = axes[0].get_xlim(), axes[0].get_ylim()
+        g = float(_get(solution, "problem", "gravity", default=9.81))
+        tau = np.linspace(0.0, float(_get(solution, "ball", "flight_time", default=0.5)), 200)
+        v0 = np.asarray(v0, float)
+        fx, fz = ball[0] + v0[0] * tau, ball[2] + v0[2] * tau - 0.5 * g * tau**2
+        inside = (fx <= xl[1]) & (fz <= zl[1])
+        axes[0].plot(fx[inside], fz[inside], ":", color="k", lw=1.2, zorder=3,
+                     label=f"ball centre after the impact (leaves at {np.linalg.norm(v0):.2f} m/s)")
+        axes[0].annotate("the recovery swing passes here\nafter the ball has left", (ball[0], ball[2] + radius),
+                         xytext=(0, 8), textcoords="offset points", ha="center", va="bottom", fontsize=8,
+                         color="0.25")
     axes[0].set_title(f"Toe trajectory, XZ plane (impact at t = {tr.impact_time:.3f} s)")
-    axes[0].legend(fontsize=8, loc="best")
+    axes[0].legend(fontsize=8, loc="upper left")
     z = axes[1]
     normal = _get(solution, "impact", "normal")
     if normal is not None:
@@ -332,19 +549,26 @@ def plot_joint_velocities(solution: Mapping, path: str | Path, robot: RobotModel
         for lim in sorted({float(limits[robot.v_index(j) - 6]) for j in joints}):
             ax.axhline(lim, color="r", ls="--", lw=1)
             ax.axhline(-lim, color="r", ls="--", lw=1)
+            for sign, va in ((1, "top"), (-1, "bottom")):  # inside the band, clear of the frame
+                ax.text(tr.t[-1], sign * lim, f"{'+' if sign > 0 else '-'}{lim:.2f} rad/s limit", color="r",
+                        fontsize=8, ha="right", va=va)
         ax.axvline(tr.impact_time, color="k", ls=":", lw=1)
-        ax.plot([], [], "r--", lw=1, label="+- velocity limit")
-        ax.plot([], [], "k:", lw=1, label="impact")
-        ax.plot([], [], "ko", ms=5, label="pre-impact")
-        ax.plot([], [], "kx", ms=7, mew=2, label="post-impact")
         ax.set_ylabel("joint velocity [rad/s]")
         ax.set_title(title, fontsize=9, loc="left")
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
+        ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5), title="joint", title_fontsize=7)
     axes[-1, 0].set_xlabel("time [s]")
-    ratio = peak / float(limits[robot.v_index(peak_joint) - 6]) if peak_joint else 0.0
-    fig.suptitle(f"Joint velocities: peak |qdot| = {peak:.3f} rad/s at {peak_joint} ({100 * ratio:.0f}% of its limit)")
-    fig.tight_layout()
+    marks = [matplotlib.lines.Line2D([], [], color="r", ls="--", lw=1, label="+- velocity limit"),
+             matplotlib.lines.Line2D([], [], color="k", ls=":", lw=1, label=f"impact (t = {tr.impact_time:.3f} s)"),
+             matplotlib.lines.Line2D([], [], color="k", marker="o", ls="", ms=5, label="pre-impact velocity"),
+             matplotlib.lines.Line2D([], [], color="k", marker="x", ls="", ms=7, mew=2,
+                                     label="post-impact velocity")]
+    lim_peak = float(limits[robot.v_index(peak_joint) - 6]) if peak_joint else float("nan")
+    ratio = peak / lim_peak if peak_joint else 0.0
+    fig.suptitle(f"Joint velocities: peak |qdot| = {peak:.3f} rad/s at {peak_joint.removesuffix('_joint')} "
+                 f"({100 * ratio:.0f} % of its {lim_peak:.2f} rad/s limit)")
+    fig.tight_layout(rect=(0, 0.05, 1, 1))
+    fig.legend(handles=marks, loc="lower center", ncol=4, fontsize=8, frameon=False)
     return _save(fig, path)
 
 
@@ -457,12 +681,27 @@ def skeleton(robot: RobotModel, q: np.ndarray) -> tuple[list[np.ndarray], list[n
     return chains, soles
 
 
+def _ball_at(solution: Mapping, t: float, impact_time: float) -> np.ndarray | None:
+    """Planned ball centre at time t [s] (at rest before the impact, projectile after, held at the goal)."""
+    start, _ = _ball(solution)
+    v0 = _get(solution, "ball", "v0")
+    if start is None:
+        return None
+    if v0 is None or t <= impact_time:
+        return start
+    g = float(_get(solution, "problem", "gravity", default=9.81))
+    tau = min(t - impact_time, float(_get(solution, "ball", "flight_time", default=np.inf)))
+    return start + tau * np.asarray(v0, float) - [0.0, 0.0, 0.5 * g * tau**2]
+
+
 def plot_kick_frames(solution: Mapping, path: str | Path, robot: RobotModel | None = None) -> Path:
-    """Stick-figure frames of the kick in side (XZ) and front (YZ) views, impact in red.
+    """Stick-figure frames of the kick, one panel per instant, side (XZ) and front (YZ) views.
 
     Each kinematic chain is a line through the joint placements (``data.oMi`` following
-    ``model.parents``), ending at the sole / toe frames; soles are their rectangles.  Frames
-    are drawn with increasing opacity over time; the ball is at its rest position.
+    ``model.parents``), ending at the sole / toe frames; soles are their rectangles.  The
+    instants are about three before the impact, the impact (red) and two after; every
+    panel of a row has the same axes, the whole toe path dotted, and the ball where the
+    plan has it at that instant (at rest, then in flight).
 
     Args:
         solution: Solution dict (see :func:`kick_trajectory`).
@@ -476,34 +715,53 @@ def plot_kick_frames(solution: Mapping, path: str | Path, robot: RobotModel | No
     tr = kick_trajectory(solution, robot)
     idx = _frame_indices(len(tr.t), tr.impact_index)
     toe, _ = _toe_states(robot, tr.q, tr.v)
-    ball, radius = _ball(solution)
-    fig, axes = plt.subplots(1, 2, figsize=(12, 6))
-    views = ((0, 2, "x [m]", "side view (XZ)"), (1, 2, "y [m]", "front view (YZ)"))
-    for ax, (h, vert, xlabel, title) in zip(axes, views, strict=True):
-        ax.plot(toe[:, h], toe[:, vert], ":", color="tab:green", lw=1, label="toe path")
+    _, radius = _ball(solution)
+    figures = [skeleton(robot, tr.q[k]) for k in idx]
+    balls = [_ball_at(solution, float(tr.t[k]), tr.impact_time) for k in idx]
+    pts = np.vstack([np.vstack(c) for c, _ in figures] + [np.vstack(s) for _, s in figures] + [toe]
+                    + [b[None] for b in balls if b is not None])
+    pad = 0.05 * np.ptp(pts, axis=0).max() + radius
+    lo, hi = pts.min(axis=0) - pad, pts.max(axis=0) + pad
+    lo[2] = min(lo[2], -0.02 * (hi[2] - lo[2]))
+    fig, axes = plt.subplots(2, len(idx), figsize=(2.3 * len(idx) + 0.8, 6.4), squeeze=False,
+                             gridspec_kw={"height_ratios": [1, 1]})
+    views = ((0, "x [m]", "side (XZ)"), (1, "y [m]", "front (YZ)"))
+    for row, (h, xlabel, view) in enumerate(views):
         for n, k in enumerate(idx):
-            chains, soles = skeleton(robot, tr.q[k])
+            ax = axes[row, n]
+            chains, soles = figures[n]
             hit = k == tr.impact_index
-            frac = n / max(len(idx) - 1, 1)
-            col, alpha, lw = ("tab:red", 1.0, 2.2) if hit else (plt.cm.viridis(0.85 * frac), 0.35 + 0.65 * frac, 1.3)
+            col = "tab:red" if hit else "#3b5b92"
+            ax.plot(toe[:, h], toe[:, 2], ":", color="tab:green", lw=1)
             for c in chains:
-                ax.plot(c[:, h], c[:, vert], "-o", color=col, alpha=alpha, lw=lw, ms=2.5, zorder=4 if hit else 2)
-            for s in soles:
-                ax.plot(s[:, h], s[:, vert], "-", color="k" if hit else col, alpha=alpha, lw=lw, zorder=4 if hit else 2)
-            ax.plot([], [], "-", color=col, alpha=alpha, lw=lw,
-                    label=f"t = {tr.t[k]:.3f} s" + (" (impact)" if hit else ""))
-        if ball is not None and radius > 0:
-            ax.add_patch(Circle((ball[h], ball[vert]), radius, fc="0.8", ec="k", alpha=0.8, label="ball"))
-        ax.axhline(0.0, color="0.4", lw=0.8)
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.set_xlabel(xlabel)
-        ax.set_ylabel("z [m]")
-        ax.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(6))
-        ax.set_title(title, fontsize=10)
-        ax.grid(True, alpha=0.3)
-    axes[1].legend(fontsize=8, loc="center left", bbox_to_anchor=(1.01, 0.5))
-    fig.suptitle(f"Kick of {robot.name}: {len(idx)} frames over {tr.t[-1]:.3f} s (impact frame in red)")
-    fig.tight_layout()
+                ax.plot(c[:, h], c[:, 2], "-o", color=col, lw=1.6, ms=2.2)
+            for sole in soles:
+                ax.plot(sole[:, h], sole[:, 2], "-", color="k", lw=1.4)
+            if balls[n] is not None and radius > 0:
+                ax.add_patch(Circle((balls[n][h], balls[n][2]), radius, fc="tab:orange", ec="k", lw=0.8, alpha=0.6))
+            ax.axhline(0.0, color="0.4", lw=0.8)
+            ax.set_xlim(lo[h], hi[h])
+            ax.set_ylim(lo[2], hi[2])
+            ax.set_aspect("equal", adjustable="box")
+            ax.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(3))
+            ax.tick_params(labelsize=7)
+            ax.set_xlabel(xlabel, fontsize=8)
+            ax.grid(True, alpha=0.3)
+            if n == 0:
+                ax.set_ylabel(f"{view}\nz [m]", fontsize=9)
+            else:
+                ax.tick_params(labelleft=False)
+            if row == 0:
+                ax.set_title(f"t = {tr.t[k]:.3f} s" + ("\nimpact" if hit else ""), fontsize=9,
+                             color="tab:red" if hit else "k")
+    handles = [matplotlib.lines.Line2D([], [], color="#3b5b92", marker="o", ms=2.2, lw=1.6, label="robot"),
+               matplotlib.lines.Line2D([], [], color="tab:red", marker="o", ms=2.2, lw=1.6, label="robot at impact"),
+               matplotlib.lines.Line2D([], [], color="k", lw=1.4, label="soles"),
+               matplotlib.lines.Line2D([], [], color="tab:green", ls=":", lw=1, label="toe path (whole kick)"),
+               Circle((0, 0), 1, fc="tab:orange", ec="k", alpha=0.8, label="ball (planned, at that instant)")]
+    fig.suptitle(f"Kick of {robot.name}: {len(idx)} instants over {tr.t[-1]:.3f} s", fontsize=11)
+    fig.tight_layout(rect=(0, 0.05, 1, 1))
+    fig.legend(handles=handles, loc="lower center", ncol=5, fontsize=8, frameon=False)
     return _save(fig, path)
 
 

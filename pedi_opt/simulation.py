@@ -2079,79 +2079,15 @@ def _plt():
     return plt
 
 
-def plot_ball_comparison(planned_p, simulated_p, path) -> str:
-    """Planned vs simulated ball path, 3D and in the plane of motion (paper Fig. 7).
+def plot_ball_comparison(planned_p, simulated_p, path, goal=None, landing_point=None) -> str:
+    """Planned vs simulated ball path (paper Fig. 7): :func:`pedi_opt.kick_plots.plot_ball_comparison`."""
+    from .kick_plots import plot_ball_comparison as plot  # noqa: PLC0415
 
-    Args:
-        planned_p: Planned ball centres [m]. Shape (N, 3).
-        simulated_p: Simulated ball centres [m]. Shape (M, 3).
-        path: Output image file (png, pdf, svg).
-
-    Returns:
-        ``path``.
-    """
-    plt = _plt()
-    pp = np.asarray(planned_p, float)
-    ps = np.asarray(simulated_p, float)
-    fig = plt.figure(figsize=(11, 4.5))
-    ax = fig.add_subplot(1, 2, 1, projection="3d")
-    ax.plot(*pp.T, "b-", label="planned")
-    ax.plot(*ps.T, "r--", label="simulated")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_zlabel("z [m]")
-    ax.legend()
-    heading = np.arctan2(pp[-1, 1] - pp[0, 1], pp[-1, 0] - pp[0, 0])
-    u = np.array([np.cos(heading), np.sin(heading)])
-    ax2 = fig.add_subplot(1, 2, 2)
-    ax2.plot((pp[:, :2] - pp[0, :2]) @ u, pp[:, 2], "b-", label="planned")
-    ax2.plot((ps[:, :2] - pp[0, :2]) @ u, ps[:, 2], "r--", label="simulated")
-    ax2.set_xlabel("distance along the plane of motion [m]")
-    ax2.set_ylabel("z [m]")
-    ax2.set_aspect("equal", adjustable="datalim")
-    ax2.grid(True)
-    ax2.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return str(path)
+    return str(plot(planned_p, simulated_p, path, goal=goal, landing_point=landing_point))
 
 
-def plot_toe_comparison(planned_toe, simulated_toe, impact_point, path, zoom: float = 0.01) -> str:
-    """Planned vs simulated toe path in the XZ plane, with a zoom at the impact (Figs 9-10).
+def plot_toe_comparison(planned_toe, simulated_toe, impact_point, path, zoom: float = 0.01, ball_center=None) -> str:
+    """Planned vs simulated toe path (Figs 9-10): :func:`pedi_opt.kick_plots.plot_toe_comparison`."""
+    from .kick_plots import plot_toe_comparison as plot  # noqa: PLC0415
 
-    Args:
-        planned_toe: Planned toe positions [m]. Shape (N, 3).
-        simulated_toe: Simulated toe positions [m]. Shape (M, 3).
-        impact_point: Planned impact point P_P [m]. Shape (3,).
-        path: Output image file.
-        zoom: Half width of the inset window [m].
-
-    Returns:
-        ``path``.
-    """
-    plt = _plt()
-    pt = np.asarray(planned_toe, float)
-    st = np.asarray(simulated_toe, float)
-    ip = np.asarray(impact_point, float)
-    fig, ax = plt.subplots(figsize=(7, 5))
-    ax.plot(pt[:, 0], pt[:, 2], "b-", label="planned")
-    ax.plot(st[:, 0], st[:, 2], "r--", label="simulated")
-    ax.plot(ip[0], ip[2], "kx", label="planned impact")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("z [m]")
-    ax.grid(True)
-    ax.legend(loc="upper left")
-    ins = ax.inset_axes([0.58, 0.08, 0.38, 0.38])
-    ins.plot(pt[:, 0], pt[:, 2], "b-")
-    ins.plot(st[:, 0], st[:, 2], "r--")
-    ins.plot(ip[0], ip[2], "kx")
-    ins.set_xlim(ip[0] - zoom, ip[0] + zoom)
-    ins.set_ylim(ip[2] - zoom, ip[2] + zoom)
-    ins.set_title("impact zoom", fontsize=8)
-    ins.tick_params(labelsize=7)
-    ax.indicate_inset_zoom(ins)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return str(path)
+    return str(plot(planned_toe, simulated_toe, impact_point, path, zoom=zoom, ball_center=ball_center))
