@@ -667,7 +667,7 @@ def _posture_vs_plan(rep, t_plan, q_plan, max_error_deg: float = 30.0):
     err = np.degrees(2 * np.arccos(np.clip(dots, -1.0, 1.0)))
     rep["max_base_rotation_error_deg"] = float(err.max())
     over = np.nonzero(err >= max_error_deg)[0]
-    rep["fall_time"] = float(rob["t"][over[0]]) if over.size else None
+    rep["fall_time"] = float(ts[over[0]]) if over.size else None  # plan clock
     rep["plan_max_tilt_deg"] = float(np.degrees(max(
         math.acos(min(1.0, 1 - 2 * (x * x + y * y))) for x, y, _z, _w in qp)))
     rep["upright_absolute"] = rep.get("upright")
