@@ -620,6 +620,12 @@ def simulate_solution(
         rep["toe_position_at_impact_plan_time"] = toe["p"][k]
     _posture_vs_plan(rep, t_r, q_r)
     rep["kick_restitution"] = _kick_restitution(rep, normal)
+    hit = rep.get("first_hit")
+    if hit is not None and np.all(np.isfinite(rep["planned_impact_point"])):
+        # the planned contact point is on the ball's surface; the simulated one is mid-penetration
+        rep["hit_point_offset"] = float(np.linalg.norm(hit["point"] - rep["planned_impact_point"]))
+        if np.all(np.isfinite(normal)):
+            rep["hit_normal_angle_deg"] = float(np.degrees(np.arccos(np.clip(hit["normal"] @ normal, -1.0, 1.0))))
     row = rep.get("kick_row_restitution")
     if row:
         rep["kick_row_cor"] = row["cor"]
@@ -946,6 +952,11 @@ def _limits_comments(rep: dict) -> list[str]:
     over = rep.get("joints_over_velocity_limit")
     if over:
         out.append(f"joint speed over the URDF limit at {', '.join(over)}")
+    off = rep.get("hit_point_offset")
+    if off is not None and off > 2e-3:
+        out.append(f"the foot met the ball {off * 1e3:.1f} mm from the planned point (normal "
+                   f"{_f(rep.get('hit_normal_angle_deg'), 2)} deg off): the foot's collision geometry is not where "
+                   "the plan's toe is")
     wedge = rep.get("wedging_ratio")
     if wedge is not None and math.isfinite(wedge) and wedge > 0.05:
         out.append(f"ball wedged between foot and floor: floor impulse {100 * wedge:.0f} % of the kick's")
@@ -977,7 +988,7 @@ def format_simulation_report(report: dict) -> str:
     rows = [
         ("", "plan", "simulated", "difference"),
         ("landing point [mm]", _v(r.get("goal"), 1e3, 1), _v(r.get("landing_point"), 1e3, 1),
-         f"{_f(land_err * 1e3 if land_err is not None else None)} mm = {_f(r.get('landing_error_pct'))} % of {_f(dist * 1e3 if dist else None)} mm"),
+         f"{_f(land_err * 1e3 if land_err is not None else None)} mm = {_f(r.get('landing_error_pct'))} % of {(dist or float('nan')) * 1e3:.0f} mm"),
         ("apex above the start [mm]", _f(1e3 * r.get("planned_apex_height", float("nan"))),
          _f(1e3 * r.get("apex_height", float("nan"))), f"{_f(100 * r.get('apex_ratio', float('nan')))} % of plan"),
         ("launch velocity v0 [m/s]", _v(r.get("planned_v0")), _v(r.get("launch_v0")), f"{_f(r.get('v0_error_pct'))} %"),
@@ -987,7 +998,11 @@ def format_simulation_report(report: dict) -> str:
         ("impact time [ms]", _f(1e3 * (r.get("planned_impact_time", float("nan")) - settle), 5),
          _f(1e3 * (r.get("first_contact_time", float("nan")) - settle), 5),
          f"{1e3 * r.get('impact_time_offset', float('nan')):+.2f} ms"),
-        ("contact [ms]", "", f"{_f(1e3 * r.get('contact_duration', float('nan')))} ms", f"CoR {_f(r.get('kick_row_cor'), 4)} (normal row)"),
+        ("contact [ms]", "", f"{_f(1e3 * r.get('contact_duration', float('nan')))} ms",
+         f"CoR {_f(r.get('kick_row_cor'), 4)} (normal row)"),
+        ("first foot-ball contact", "toe point, normal n", f"{_attr(r.get('first_hit'), 'geom')} on "
+         f"{_attr(r.get('first_hit'), 'body')}", f"{_f(1e3 * r.get('hit_point_offset', float('nan')), 2)} mm from the "
+         f"planned point, normal {_f(r.get('hit_normal_angle_deg'), 2)} deg off"),
         ("support sole, before the hit", "fixed", f"yaw {_f(r.get('support_sole_yaw_before_impact_deg'), 2)} deg, "
          f"slip {_f(1e3 * r.get('support_sole_slip_before_impact', float('nan')), 2)} mm", ""),
         ("base orientation", "", f"max {_f(r.get('max_base_rotation_error_deg'), 2)} deg from plan",

@@ -1433,6 +1433,7 @@ def simulate_kick(
     n_fine = n_coarse = 0
     ball_max_pen_before = 0.0
     row_in = row_last = None
+    first_hit = None
     kick_row = None
 
     def ball_state():
@@ -1559,6 +1560,11 @@ def simulate_kick(
                             if row_in is None:
                                 row_in = (float(d.efc_vel[d.contact.efc_address[i]]),
                                           -float(d.contact.dist[i]), dt)
+                                first_hit = {  # where and with what the foot first meets the ball
+                                    "point": d.contact.pos[i].copy(), "normal": nrm.copy(),
+                                    "geom": mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, other) or str(other),
+                                    "body": mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, int(m.geom_bodyid[other])),
+                                }
                 elif other == floor_geom and episodes and launch is None:
                     floor_impulse_kick += f_world * dt
                 if other == floor_geom and not episodes:
@@ -1617,6 +1623,7 @@ def simulate_kick(
         plan={"t": t - t[0], "q": q, "v": v, "toe": None if planned_toe is None else np.asarray(planned_toe, float)},
         joint_names=joint_names,
         foot_drop_test=foot_drop,
+        first_hit=first_hit,
         kick_row_restitution=kick_row,
     )
     return report
