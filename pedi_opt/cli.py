@@ -380,7 +380,9 @@ def _cmd_sweep(args) -> int:
     from .problem import safe_folder_name  # noqa: PLC0415
 
     outdir = Path(args.output) if args.output else Path("out") / "sweeps" / safe_folder_name(sweep.spec.name, "sweep")
-    check_output_dir(outdir, ("sweep.json", "results.jsonl", "states", "sweep.lock"))
+    check_output_dir(outdir, ("sweep.json", "results.jsonl", "sweep.lock"))
+    if (outdir / "states").exists() and not (outdir / "states").is_dir():
+        raise PediOptError(f"{outdir / 'states'}: exists and is not a directory; choose another OUTDIR")
     import signal  # noqa: PLC0415
 
     def _terminate(signum, frame):  # SIGTERM: stop like Ctrl-C, so that the workers are stopped too
