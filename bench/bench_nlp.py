@@ -1,85 +1,112 @@
-"""Benchmark: whole-kick NLP vs the paper's sequential pipeline.
+"""Benchmark: whole-kick NLP vs the paper's sequential pipeline, through the solve users get.
 
-Prints, per problem, the median over ``--runs`` runs of: the cold solve (build + IPOPT),
-the warm re-solve after moving the goal 1 cm (same built solver, previous primal-dual
-point), and the sequential pipeline; with ratios against the cold NLP, all measured in
-this process. "deriv" is the part of the cold time spent deriving the NLP's Jacobian and
-Hessian (``KickNLP.derivative_time_s``). ``--derivatives casadi`` measures CasADi's own AD
-(the behaviour before ``SampledDerivatives``).
-Run: ``python bench/bench_nlp.py [--runs 5] [--problems gr001_paper ...] [--derivatives casadi]``.
+Every measurement calls ``pedi_opt.solve.solve_kick`` (what ``pedi-opt solve`` and
+``pedi_opt.solve`` call), so the figures are those of the command line:
+
+* cold: ``solve_kick(problem)`` from the validated problem to the re-checked plan (ball side,
+  impact IK, NLP build and derivatives, IPOPT, the Pinocchio re-check and any tightening or
+  mesh-refinement re-solve it triggers);
+* warm 1 cm: ``solve_kick(problem with the goal moved 1 cm along x, warm_start=cold solution)``,
+  the path of ``pedi-opt solve --warm-start solution.json`` (the NLP is built again and started
+  from the stored primal-dual point);
+* sequential: ``solve_kick`` with ``solver.method: sequential`` (``--method sequential``).
+
+Prints, per problem, the median over ``--runs`` runs (all in this process, after one uncounted
+warm-up solve that loads the robot), the IPOPT iterations of every NLP solve (``a+b`` when a
+tightening or refinement re-solved), the time spent building the NLP and deriving its
+derivatives (``KickNLP.build_time_s``, ``KickNLP.derivative_time_s``), and the ratios against the
+cold solve. ``bench/bench_peer.py`` measures each solve in a fresh process instead.
+
+Run: ``python bench/bench_nlp.py [--runs 5] [--problems gr001_paper talos_free_kick] [--no-sequential]``.
 """
 
 from __future__ import annotations
 
 import argparse
 import statistics
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from pedi_opt.problem import load_problem
-from pedi_opt.robot import load_robot
-from pedi_opt.robot_side import rest_configuration
-from pedi_opt.sequential import solve_sequential
-from pedi_opt.solve import solve_ball_side
-from pedi_opt.nlp import KickNLP
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_peer import _instrument_nlp_solves  # noqa: E402
+
+from pedi_opt.problem import load_problem  # noqa: E402
+from pedi_opt.solve import solve_kick  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _cold_and_warm(problem, robot, derivatives="sampled"):
-    sol = solve_ball_side(problem)
+def _timed(record: list, problem, **kwargs) -> dict:
+    """One ``solve_kick`` with its wall time [s] and the NLP solves it made."""
+    start = len(record)
     t0 = time.perf_counter()
-    nlp = KickNLP(problem, robot, sol.ball, sol.impact, None, q_rest_guess=rest_configuration(robot, problem),
-                  derivatives=derivatives)
-    res = nlp.solve(problem.solver.ipopt)
-    cold = time.perf_counter() - t0
-    goal = np.array(problem.goal.position) + np.array([0.01, 0.0, 0.0])
-    nlp.set_goal(goal, problem.goal.approach_angle, problem.goal.angular_velocity)
-    nlp.warm_start_from_last()
-    t1 = time.perf_counter()
-    res2 = nlp.solve(problem.solver.ipopt)
-    warm = time.perf_counter() - t1
-    return cold, warm, res.iterations, res2.iterations, res.success and res2.success, nlp.derivative_time_s
+    sol = solve_kick(problem, **kwargs)
+    wall = time.perf_counter() - t0
+    nlp = record[start:]
+    return {"sol": sol, "wall": wall, "iters": "+".join(str(s["iterations"]) for s in nlp) or "-",
+            "build": sum(s["build_s"] or 0.0 for s in nlp), "derive": sum(s["derive_s"] or 0.0 for s in nlp),
+            "motion_cost": nlp[-1]["motion_cost"] if nlp else None, "ok": bool(sol.status.success)}
+
+
+def moved_goal(problem, dx: float = 0.01):
+    """The problem with its goal moved ``dx`` [m] along +x."""
+    goal = (np.asarray(problem.goal.position, float) + np.array([dx, 0.0, 0.0])).tolist()
+    return problem.with_updates({"goal.position": goal})
+
+
+def _median_iters(runs: list) -> str:
+    its = sorted({r["iters"] for r in runs})
+    return its[0] if len(its) == 1 else "/".join(its)
 
 
 def main() -> None:
+    """Command line (see the module docstring)."""
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--runs", type=int, default=5, help="runs per measurement (median reported)")
     ap.add_argument("--problems", nargs="+", default=["gr001_paper"], help="problem names under problems/")
     ap.add_argument("--no-sequential", action="store_true", help="skip the sequential baseline")
-    ap.add_argument("--derivatives", choices=("sampled", "casadi"), default="sampled",
-                    help="NLP derivatives: SampledDerivatives (default) or CasADi's MX AD")
+    ap.add_argument("--no-warm", action="store_true", help="skip the warm re-solve after moving the goal 1 cm")
     args = ap.parse_args()
+    record: list = []
+    _instrument_nlp_solves(record)
     rows = []
     for name in args.problems:
         problem = load_problem(ROOT / "problems" / f"{name}.yaml")
-        robot = load_robot(problem.robot.name)
-        cw = [_cold_and_warm(problem, robot, args.derivatives) for _ in range(args.runs)]
-        deriv = statistics.median(c[5] for c in cw)
-        cold = statistics.median(c[0] for c in cw)
-        warm = statistics.median(c[1] for c in cw)
-        ok = all(c[4] for c in cw)
-        it_c, it_w = statistics.median(c[2] for c in cw), statistics.median(c[3] for c in cw)
-        seq = None
-        if not args.no_sequential:
-            times = []
-            for _ in range(args.runs):
-                sol = solve_ball_side(problem)
-                t0 = time.perf_counter()
-                solve_sequential(problem, robot, sol.ball, sol.impact)
-                times.append(time.perf_counter() - t0)
-            seq = statistics.median(times)
-        rows.append((name, cold, deriv, it_c, warm, it_w, seq, ok))
-    print(f"derivatives: {args.derivatives}")
-    print(f"{'problem':<18} {'nlp cold [s]':>12} {'deriv [s]':>9} {'iters':>6} {'warm 1cm [s]':>13} {'iters':>6} "
-          f"{'warm/cold':>9} {'sequential [s]':>15} {'seq/cold':>9} {'all ok':>7}")
-    for name, cold, deriv, it_c, warm, it_w, seq, ok in rows:
-        s = f"{seq:15.2f} {seq / cold:9.2f}" if seq is not None else f"{'-':>15} {'-':>9}"
-        print(f"{name:<18} {cold:12.2f} {deriv:9.2f} {it_c:6.0f} {warm:13.2f} {it_w:6.0f} {warm / cold:9.3f} {s} "
-              f"{str(ok):>7}")
-    print(f"(medians of {args.runs} runs; targets for GR-001 on 2 cores: cold <= 1 s, warm <= 0.1 s)")
+        solve_kick(problem)  # warm-up: robot loading and module imports, outside the clock
+        cold, warm, seq = [], [], []
+        near = moved_goal(problem)
+        seq_problem = problem.with_updates({"solver.method": "sequential"})
+        for _ in range(args.runs):
+            cold.append(_timed(record, problem))
+            if not args.no_warm:
+                warm.append(_timed(record, near, warm_start=cold[-1]["sol"].to_dict()))
+            if not args.no_sequential:
+                seq.append(_timed(record, seq_problem))
+        rows.append((name, cold, warm, seq))
+    print(f"{'problem':<18} {'cold [s]':>9} {'build [s]':>9} {'deriv [s]':>9} {'iters':>7} {'motion cost':>11} "
+          f"{'warm 1cm [s]':>12} {'iters':>6} {'warm/cold':>9} {'sequential [s]':>14} {'seq/cold':>8} {'all ok':>6}")
+    for name, cold, warm, seq in rows:
+        c = statistics.median(r["wall"] for r in cold)
+        line = (f"{name:<18} {c:9.2f} {statistics.median(r['build'] for r in cold):9.2f} "
+                f"{statistics.median(r['derive'] for r in cold):9.2f} {_median_iters(cold):>7} "
+                f"{statistics.median(r['motion_cost'] for r in cold):11.5g} ")
+        if warm:
+            w = statistics.median(r["wall"] for r in warm)
+            line += f"{w:12.2f} {_median_iters(warm):>6} {w / c:9.3f} "
+        else:
+            line += f"{'-':>12} {'-':>6} {'-':>9} "
+        if seq:
+            s = statistics.median(r["wall"] for r in seq)
+            line += f"{s:14.2f} {s / c:8.2f} "
+        else:
+            line += f"{'-':>14} {'-':>8} "
+        line += f"{str(all(r['ok'] for r in cold + warm + seq)):>6}"
+        print(line)
+    print(f"(medians of {args.runs} runs in one process; 'all ok' = every plan passed the re-check; targets from "
+          "issue 13: GR-001 sequential/cold >= 20 with <= 25 IPOPT iterations, warm/cold <= 0.02)")
 
 
 if __name__ == "__main__":

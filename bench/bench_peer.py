@@ -58,9 +58,13 @@ def _instrument_nlp_solves(record: list) -> None:
     wall time, the build and derivation times [s], the objective IPOPT minimised and the unscaled
     motion cost. The solve itself is unchanged.
     """
-    from pedi_opt.nlp import KickNLP  # noqa: PLC0415
+    from pedi_opt.nlp import KickNLP, SampledDerivatives  # noqa: PLC0415
 
     original = KickNLP.solve
+    if not getattr(KickNLP, "_bench_instrumented", False):
+        KickNLP.__init__ = _with_cpu_time(KickNLP.__init__, "_bench_build_cpu_s")
+        SampledDerivatives.__init__ = _with_cpu_time(SampledDerivatives.__init__, "_bench_cpu_s")
+        KickNLP._bench_instrumented = True
 
     def solve(self, *args, **kwargs):
         res = original(self, *args, **kwargs)
@@ -69,14 +73,52 @@ def _instrument_nlp_solves(record: list) -> None:
         record.append({
             "iterations": res.iterations, "return_status": res.return_status, "ipopt_s": res.solve_time_s,
             "build_s": getattr(self, "build_time_s", None), "derive_s": getattr(self, "derivative_time_s", None),
+            "build_cpu_s": getattr(self, "_bench_build_cpu_s", None),
+            "derive_cpu_s": getattr((getattr(self, "_sampled", None) or (None, None))[1], "_bench_cpu_s", None),
             "objective": float(value(self.opti.f)),
             "motion_cost": None if motion is None else float(value(motion)),
             "cost_scale": getattr(self, "cost_scale", None),
             "nx": int(self.opti.nx), "ng": int(self.opti.ng),
+            "callbacks": _callback_times(self.opti.stats()), "structure": _structure(self),
         })
         return res
 
     KickNLP.solve = solve
+
+
+def _with_cpu_time(init, attribute: str):
+    """``init`` that also stores the CPU time it took (every thread of the process) [s] on the instance."""
+
+    def timed(self, *args, **kwargs):
+        c0 = time.process_time()
+        init(self, *args, **kwargs)
+        setattr(self, attribute, time.process_time() - c0)
+
+    return timed
+
+
+def _callback_times(stats: dict) -> dict:
+    """CasADi's per-callback figures of the last IPOPT run: calls, wall and CPU time [s]."""
+    out = {}
+    for name in ("nlp_f", "nlp_g", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l", "callback_fun"):
+        if f"n_call_{name}" in stats:
+            out[name] = {"calls": int(stats[f"n_call_{name}"]), "wall_s": float(stats.get(f"t_wall_{name}", 0.0)),
+                         "cpu_s": float(stats.get(f"t_proc_{name}", 0.0))}
+    return out
+
+
+def _structure(nlp) -> dict:
+    """Sizes of the NLP's multibody samples (from its SampledDerivatives, when it has one)."""
+    sampled = getattr(nlp, "_sampled", None)
+    if not sampled:
+        return {}
+    sd = sampled[1]
+    return {"samples": int(sd.ns), "sample_inputs": int(sd.nz), "sample_outputs": int(sd.ny),
+            "sample_instructions": int(sd.sample.n_instructions()),
+            "sample_jac_instructions": int(sd.sample_jac.n_instructions()),
+            "sample_hess_instructions": int(sd.sample_hess.n_instructions()),
+            "sample_hess_nnz": int(sd.hess_sp.nnz()), "sample_jac_nnz": int(sd.jac_sp.nnz()),
+            "jac_g_nnz": int(sd.jac_g.sparsity_out(1).nnz()), "hess_nnz": int(sd.hess_lag.sparsity_out(0).nnz())}
 
 
 def child_pedi(problem_path: str, method: str | None) -> dict:
@@ -120,6 +162,19 @@ def _cpu_model() -> str:
     except OSError:
         pass
     return platform.processor() or platform.machine()
+
+
+def code_state() -> str:
+    """The checkout measured: commit, and the files of ``pedi_opt/`` changed since it."""
+    try:
+        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True,
+                              check=True).stdout.strip()
+        changed = subprocess.run(["git", "status", "--porcelain", "--", "pedi_opt"], cwd=ROOT, capture_output=True,
+                                 text=True, check=True).stdout.split("\n")
+    except (OSError, subprocess.CalledProcessError):
+        return "not a git checkout"
+    files = [ln[3:] for ln in changed if ln.strip()]
+    return f"commit {head}" + (f", uncommitted changes in {', '.join(files)}" if files else "")
 
 
 def _load() -> str:
@@ -345,7 +400,8 @@ def main() -> int:
           f"python {platform.python_version()}, pedi_opt {getattr(pedi_opt, '__version__', '?')}, casadi "
           f"{casadi.__version__}, pinocchio {pinocchio.__version__}; PEDI_OPT_THREADS="
           f"{os.environ.get('PEDI_OPT_THREADS', 'default')}")
-    out = {"machine": {"cpus": os.cpu_count(), "platform": platform.platform()}}
+    print(f"code: {code_state()}")
+    out = {"machine": {"cpus": os.cpu_count(), "platform": platform.platform()}, "code": code_state()}
     if "peer" in args.compare:
         out["peer"] = compare_peer(args)
         v = out["peer"]["peer"][0]["versions"]

@@ -1,0 +1,205 @@
+"""Where the time of one cold solve goes: IPOPT's timing statistics next to the NLP's own figures.
+
+Runs ``pedi_opt.solve.solve_kick`` on one problem (the solve of ``pedi-opt solve``) with
+``print_timing_statistics`` added to the problem's ``solver.ipopt`` options, and prints for every
+NLP solve it makes (a tightening or a mesh refinement re-solves):
+
+* the NLP build time and the time to derive its Jacobian and Hessian (``SampledDerivatives``);
+* IPOPT's iterations, its wall and CPU time, split by IPOPT into function evaluations and the
+  linear solver (MUMPS: symbolic and numeric factorisation, back-solves), and the iterations
+  whose KKT matrix needed an inertia correction (each costs extra factorisations);
+* CasADi's per-callback figures (calls, wall and CPU time of the objective, constraints,
+  gradient, constraint Jacobian and Lagrangian Hessian);
+* the structure: decision variables, constraints, multibody samples, the per-sample function's
+  instruction counts and the nonzeros of the Jacobian and the Hessian.
+
+Extra IPOPT options go through the same ``solver.ipopt`` mapping a problem file has
+(``--ipopt mu_strategy=monotone --ipopt linear_solver=spral``); nothing in the code's defaults
+changes. ``--json`` writes every figure.
+
+Run: ``python bench/profile_solve.py problems/talos_free_kick.yaml [--ipopt KEY=VALUE ...] [--json F]``.
+For a sampling profile of the Python side: ``py-spy record -o profile.svg -- python bench/profile_solve.py ...``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import sys
+import tempfile
+import time
+from contextlib import contextmanager
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_peer import _instrument_nlp_solves  # noqa: E402
+
+ITER_ROW = re.compile(r"^\s*\d+r?\s+[-+0-9.e]+\s+[0-9.e+-]+\s+[0-9.e+-]+\s+[-0-9.]+\s+[0-9.e+-]+\s+\S+\s+"
+                      r"[0-9.e+-]+\s+[0-9.e+-]+[a-zA-Z]?\s+\d+")
+"""One iteration row of IPOPT's log: iter objective inf_pr inf_du lg(mu) ||d|| lg(rg) alpha_du alpha_pr ls."""
+TIMING_ROW = re.compile(r"^\s*([A-Za-z][A-Za-z0-9 ]*?)\.+:\s*([0-9.]+) \(sys:\s*([0-9.]+) wall:\s*([0-9.]+)\)")
+"""One row of IPOPT's timing statistics: name, user CPU, system CPU and wall time [s]."""
+
+
+@contextmanager
+def captured_stdout_fd():
+    """Capture what C/C++ code writes to file descriptor 1 (IPOPT prints there).
+
+    Yields a list that receives the captured text on exit.
+    """
+    sys.stdout.flush()
+    saved = os.dup(1)
+    out: list[str] = []
+    with tempfile.TemporaryFile(mode="w+b") as tmp:
+        os.dup2(tmp.fileno(), 1)
+        try:
+            yield out
+        finally:
+            sys.stdout.flush()
+            os.dup2(saved, 1)
+            os.close(saved)
+            tmp.seek(0)
+            out.append(tmp.read().decode(errors="replace"))
+
+
+def parse_ipopt_output(text: str) -> list[dict]:
+    """IPOPT's per-run summaries in ``text``: iterations, evaluation counts and timing rows."""
+    runs, pending, cur = [], {}, None
+    for line in text.splitlines():
+        if ITER_ROW.match(line) and cur is None:  # iteration rows come before their run's summary
+            f = line.split()
+            pending["regularised"] = pending.get("regularised", 0) + (f[6] != "-")
+            pending["line_search_trials"] = pending.get("line_search_trials", 0) + (int(f[9]) if f[9].isdigit()
+                                                                                    else 0)
+        elif line.startswith("Number of Iterations....:"):
+            cur = {"iterations": int(line.split(":")[1]), "timing": {}, "counts": {}, "regularised": 0,
+                   "line_search_trials": 0, **pending}
+            runs.append(cur)
+            pending = {}
+        elif cur is None:
+            continue
+        elif line.startswith("Number of ") and "=" in line:
+            k, v = line.split("=", 1)
+            cur["counts"][k.replace("Number of", "").strip()] = int(v)
+        elif line.startswith("EXIT:"):
+            cur["exit"] = line[5:].strip()
+            cur = None  # the next run's iteration rows follow
+
+        else:
+            m = TIMING_ROW.match(line)
+            if m:
+                name, user, sys_, wall = m.groups()
+                cur["timing"][name] = {"cpu_s": float(user) + float(sys_), "wall_s": float(wall)}
+    return runs
+
+
+def profile(problem_path: str, ipopt: dict, method: str | None = None) -> dict:
+    """One cold ``solve_kick`` of the problem with IPOPT's timing statistics; returns the figures."""
+    from pedi_opt.problem import load_problem  # noqa: PLC0415
+    from pedi_opt.solve import solve_kick  # noqa: PLC0415
+
+    import pedi_opt.robot_side  # noqa: F401, PLC0415
+
+    record: list = []
+    _instrument_nlp_solves(record)
+    problem = load_problem(problem_path)
+    opts = {**problem.solver.ipopt, **ipopt, "print_level": 5, "print_timing_statistics": "yes"}
+    updates = {"solver.ipopt": opts}
+    if method:
+        updates["solver.method"] = method
+    problem = problem.with_updates(updates)
+    t0, c0 = time.perf_counter(), time.process_time()
+    with captured_stdout_fd() as out:
+        sol = solve_kick(problem)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    ipopt_runs = parse_ipopt_output(out[0])
+    for rec, ip in zip(record, ipopt_runs, strict=False):
+        rec["ipopt"] = ip
+    return {"problem": problem_path, "ipopt_options": ipopt, "solve_s": wall, "solve_cpu_s": cpu,
+            "success": bool(sol.status.success), "code": sol.status.code.value, "nlp_solves": record,
+            "optimal": sol.status.extra.get("optimal"), "samples_per_phase": sol.status.extra.get("samples_per_phase"),
+            "ipopt_output": out[0]}
+
+
+def _cpu(rec: dict, key: str) -> str:
+    v = rec.get(key)
+    return "-" if v is None else f"{v:.2f} s"
+
+
+def _t(timing: dict, name: str) -> dict:
+    return timing.get(name, {"cpu_s": float("nan"), "wall_s": float("nan")})
+
+
+def report(res: dict) -> str:
+    """The figures of :func:`profile` as text."""
+    lines = [f"{Path(res['problem']).name}  options {res['ipopt_options'] or 'defaults'}: solve_kick "
+             f"{res['solve_s']:.2f} s wall, {res['solve_cpu_s']:.2f} s CPU; {res['code']} "
+             f"(optimal {res['optimal']}, {res['samples_per_phase']} samples per phase)"]
+    for i, s in enumerate(res["nlp_solves"], 1):
+        st = s.get("structure", {})
+        lines.append(f" NLP solve {i}: {s['iterations']} iterations, {s['return_status']}, objective "
+                     f"{s['objective']:.6g}, motion cost {s['motion_cost']:.6g}")
+        lines.append(f"   build {s['build_s']:.2f} s wall ({_cpu(s, 'build_cpu_s')} CPU), derive {s['derive_s']:.2f} s "
+                     f"wall ({_cpu(s, 'derive_cpu_s')} CPU), IPOPT {s['ipopt_s']:.2f} s wall")
+        if st:
+            lines.append(f"   structure: {s['nx']} variables, {s['ng']} constraints, {st['samples']} multibody "
+                         f"samples ({st['sample_inputs']} inputs, {st['sample_outputs']} outputs; instructions: "
+                         f"value {st['sample_instructions']}, Jacobian {st['sample_jac_instructions']}, Hessian "
+                         f"{st['sample_hess_instructions']}); jac_g nnz {st['jac_g_nnz']}, hess nnz {st['hess_nnz']}")
+        cb = s.get("callbacks", {})
+        if cb:
+            lines.append("   CasADi callbacks (calls, wall s, CPU s): " + ", ".join(
+                f"{k[4:] if k.startswith('nlp_') else k} {v['calls']} {v['wall_s']:.2f} {v['cpu_s']:.2f}"
+                for k, v in cb.items()))
+        ip = s.get("ipopt")
+        if ip:
+            tm, n = ip["timing"], max(1, ip["iterations"])
+            tot, fe = _t(tm, "OverallAlgorithm"), _t(tm, "FunctionEvaluations")
+            fac, sym = _t(tm, "LinearSystemFactorization"), _t(tm, "LinearSystemSymbolicFactorization")
+            bs = _t(tm, "LinearSystemBackSolve")
+            nfac = ip["counts"].get("Lagrangian Hessian evaluations")
+            lines.append(f"   IPOPT timing (wall / CPU s): overall {tot['wall_s']:.2f} / {tot['cpu_s']:.2f}, "
+                         f"function evaluations {fe['wall_s']:.2f} / {fe['cpu_s']:.2f}, factorisation "
+                         f"{fac['wall_s']:.2f} / {fac['cpu_s']:.2f}, symbolic {sym['wall_s']:.2f}, back-solve "
+                         f"{bs['wall_s']:.2f}")
+            lines.append(f"   per iteration (wall ms): overall {1e3 * tot['wall_s'] / n:.0f}, function evaluations "
+                         f"{1e3 * fe['wall_s'] / n:.0f}, factorisation {1e3 * fac['wall_s'] / n:.0f}; "
+                         f"{ip['regularised']} iterations with an inertia correction, "
+                         f"{ip['line_search_trials']} line-search trials; Hessian evaluations {nfac}")
+    return "\n".join(lines)
+
+
+def _option(text: str) -> tuple[str, object]:
+    key, sep, val = text.partition("=")
+    if not sep or not key:
+        raise argparse.ArgumentTypeError(f"--ipopt {text!r}: give KEY=VALUE")
+    for conv in (int, float):
+        try:
+            return key, conv(val)
+        except ValueError:
+            pass
+    return key, val
+
+
+def main() -> int:
+    """Command line (see the module docstring)."""
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("problem", help="problem YAML")
+    ap.add_argument("--ipopt", type=_option, action="append", default=[], metavar="KEY=VALUE",
+                    help="an IPOPT option added to the problem's solver.ipopt (repeatable)")
+    ap.add_argument("--method", choices=("nlp", "sequential"), default=None, help="override solver.method")
+    ap.add_argument("--json", default=None, help="write every figure to this file")
+    args = ap.parse_args()
+    res = profile(args.problem, dict(args.ipopt), args.method)
+    a1, a5, _ = os.getloadavg()
+    print(report(res))
+    print(f"load average (1 / 5 min) after: {a1:.2f} / {a5:.2f}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(res, indent=1, default=float))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
