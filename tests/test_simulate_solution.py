@@ -154,8 +154,9 @@ def test_closed_loop_gr001(gr001_plan, tmp_path):
     with its figures, it writes its files and the CLI exits 1 with the reason on a miss.
 
     Nothing is tuned to the plan: the floor is Coulomb at the problem's friction, the toe-ball
-    pairs are calibrated by the foot drop test. Whether the plan passes (landing <= 1 %, robot
-    upright) depends on the planner (issue 11); docs/simulation.md gives today's figures.
+    pairs are calibrated by the foot drop test. The plan must then meet issue 11's target:
+    landing <= 1 % of the distance, apex within 5 %, toe speed error <= 1 %, upright (measured:
+    0.046 %, 100.0 %, 0.04 %, 0.2 deg from the plan; docs/simulation.md).
     """
     from pedi_opt.cli import main
 
@@ -172,6 +173,10 @@ def test_closed_loop_gr001(gr001_plan, tmp_path):
     assert ("verdict: PASS" in text) == ok and ("verdict: FAIL" in text) == (not ok)
     if not ok:
         assert rep["reasons"] and all(r in text for r in rep["reasons"])
+    # issue 11's target for a plan whose support wrench stays in the contact wrench cone
+    assert rep["landing_error_pct"] <= 1.0 and abs(rep["apex_ratio"] - 1) <= 0.05, text
+    assert rep["toe_velocity_error_pct"] <= 1.0 and rep["upright"], text
+    assert rep["support_sole_yaw_before_impact_deg"] < 0.2, text  # the support foot does not spin
     # the report: rounded, each file once
     assert "0.5999999" not in text and text.count("simulation.json") == 1, text
     for name in ("simulation.json", "sim_ball_trajectory.png", "sim_toe_trajectory.png"):
