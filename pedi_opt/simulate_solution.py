@@ -240,19 +240,23 @@ def solution_feedforward(robot, q, v, a) -> np.ndarray:
 
 
 def _body_and_offset(robot, frame_name, body_names):
-    """The URDF link a Pinocchio frame sits on, and the frame's placement in it."""
-    import pinocchio as pin  # noqa: PLC0415
+    """The URDF link a Pinocchio frame sits on, and the frame's placement in that link's frame.
 
+    Pinocchio gives every frame's placement relative to its parent *joint*; the link found by
+    walking up the parent frames is on the same joint (only fixed frames lie between), so the
+    placement in the link is ``link.placement^-1 * frame.placement``.
+    """
     model = robot.model
+    target = model.frames[robot.frame_id(frame_name)]
     fid = robot.frame_id(frame_name)
-    placement = pin.SE3.Identity()
     while True:
         fr = model.frames[fid]
         if fr.name in body_names:
-            return fr.name, placement
+            if fr.parentJoint != target.parentJoint:
+                raise ProblemFileError(f"robot '{robot.name}': frame '{frame_name}' is not fixed to link '{fr.name}'")
+            return fr.name, fr.placement.inverse() * target.placement
         if fr.parentFrame == fid or fid == 0:
             raise ProblemFileError(f"robot '{robot.name}': frame '{frame_name}' is not on a URDF link")
-        placement = fr.placement * placement
         fid = fr.parentFrame
 
 

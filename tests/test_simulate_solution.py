@@ -246,3 +246,26 @@ def test_trial_spread_draws():
     assert np.std(np.log(np.concatenate([d.body_mass_scale for d in draws]))) == pytest.approx(0.05, rel=0.1)
     assert np.std(np.log(np.concatenate([d.gain_scale for d in draws]))) == pytest.approx(0.1, rel=0.1)
     assert {d.servo_delay_ticks for d in draws} == {0, 1}
+
+
+@pytest.mark.parametrize("name", ["gr001", "talos", "g1"])
+def test_toe_and_sole_frames_in_their_links(name):
+    """The toe site and sole boxes go where the robot description puts the frames: the link's
+    world placement times the returned offset is the frame's world placement (Pinocchio FK)."""
+    import pinocchio as pin
+
+    from pedi_opt.robot import load_robot
+    from pedi_opt.simulate_solution import _body_and_offset, _urdf_links_and_collisions
+
+    robot = load_robot(name)
+    links, _ = _urdf_links_and_collisions(robot.urdf_path)
+    q = robot.standing_configuration((0.0, 0.0, 0.0))
+    q[7:] += 0.1  # a posture where the frames of different links do not line up by chance
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, q)
+    desc = robot.description
+    for frame in (desc.toe_frame, desc.support_foot_frame, desc.kicking_foot_frame):
+        body, placement = _body_and_offset(robot, frame, links)
+        assert body in links
+        world = data.oMf[robot.model.getFrameId(body)] * placement
+        np.testing.assert_allclose(world.homogeneous, data.oMf[robot.model.getFrameId(frame)].homogeneous, atol=1e-12)
