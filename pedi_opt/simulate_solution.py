@@ -759,8 +759,8 @@ def run_trials(
             "success": rep["verdict"]["success"], "reasons": rep["verdict"]["reasons"],
         }
         trials.append(row)
-        _say(progress, f"trial {i + 1}/{n_trials}: e {pert.restitution:.3f}, delay {pert.servo_delay_ticks}: "
-                       + ("pass" if row["success"] else "; ".join(row["reasons"])))
+        _say(progress, f"trial {i + 1}/{n_trials}: e {pert.restitution:.3f}, delay {pert.servo_delay_ticks}: landing "
+                       f"{_v(rep['landing_point'], 1e3, 1)} mm, " + ("pass" if row["success"] else "; ".join(row["reasons"])))
     landed = [r["landing_point"] for r in trials if r["landed"]]
     out = {
         "n": len(trials), "seed": int(seed), "spread": asdict(spread), "tolerance_pct": float(tolerance),
