@@ -129,3 +129,142 @@ def test_plot_kick_sample_solution(robot, tmp_path, gr001_paper_solution):
     """A real GR-001 NLP solution, as written to solution.json and read back, renders."""
     path = gr001_paper_solution.to_json(tmp_path / "solution.json")
     _check_pngs(plot_kick(json.loads(path.read_text()), tmp_path, robot=robot), tmp_path)
+
+
+# ----------------------------------------------------------------------------- what the figures show
+#
+# The figures are inspected before they are closed: ``plt.close`` is held back for these tests
+# (matplotlib only; nothing of the solver or the plotted data is replaced).
+
+
+@pytest.fixture
+def figures(monkeypatch):
+    """Keep every figure a plot function makes open; yield a function returning them."""
+    import matplotlib.pyplot as plt
+
+    close = plt.close
+    plt.close("all")
+    monkeypatch.setattr(plt, "close", lambda *a, **k: None)
+    yield lambda: [plt.figure(n) for n in plt.get_fignums()]
+    close("all")
+
+
+def _labels(fig):
+    legends = [lg for ax in fig.axes for lg in [ax.get_legend()] if lg] + list(fig.legends)
+    return [t.get_text() for lg in legends for t in lg.get_texts()]
+
+
+def test_joint_velocity_limit_written_and_legend_once(robot, tmp_path, figures):
+    """The limit's value is written on the plot; the marker legend appears once for all panels."""
+    from pedi_opt.kick_plots import plot_joint_velocities
+
+    sol = synthetic_solution(robot)
+    plot_joint_velocities(sol, tmp_path / "jv.png", robot=robot)
+    (fig,) = figures()
+    limits = {float(robot.velocity_limits[robot.v_index(j) - 6]) for j in robot.kicking_leg_joints}
+    texts = [t.get_text() for ax in fig.axes for t in ax.texts]
+    for lim in limits:
+        assert f"+{lim:.2f} rad/s limit" in texts and f"-{lim:.2f} rad/s limit" in texts
+    labels = _labels(fig)
+    for generic in ("+- velocity limit", "pre-impact velocity", "post-impact velocity"):
+        assert labels.count(generic) == 1, (generic, labels)
+    assert len(labels) == len(set(labels))
+
+
+def _inside_with_margin(ax, points, frac=0.04):
+    for lim, x in ((ax.get_xlim(), points[:, 0]), (ax.get_ylim(), points[:, 1]), (ax.get_zlim(), points[:, 2])):
+        span = lim[1] - lim[0]
+        if not (np.all(x >= lim[0] + frac * span) and np.all(x <= lim[1] - frac * span)):
+            return False
+    return True
+
+
+def test_ball_trajectory_launch_in_legend_and_3d_readable(tmp_path, figures):
+    """The launch arrow has a legend entry; the 3D axes have few ticks and no marker on the box edge."""
+    from pedi_opt.ballistics import solve_launch
+    from pedi_opt.kick_plots import plot_ball_trajectory
+
+    start, goal = np.array([0.09, -0.02, 0.0243]), np.array([0.29, 0.0, 0.0243])
+    launch = solve_launch(start, goal, approach_angle=-0.2618)
+    plot_ball_trajectory(launch, tmp_path / "ball.png")
+    (fig,) = figures()
+    ax3 = next(ax for ax in fig.axes if ax.name == "3d")
+    speed = np.linalg.norm(launch.v0)
+    assert any(lab.startswith(f"launch velocity v0: {speed:.3f} m/s") for lab in _labels(fig))
+    fig.canvas.draw()
+    for axis in (ax3.xaxis, ax3.yaxis, ax3.zaxis):
+        lo, hi = axis.get_view_interval()
+        assert sum(lo <= t <= hi for t in axis.get_ticklocs()) <= 5
+    assert _inside_with_margin(ax3, np.vstack([start, goal]))
+
+
+def test_kick_frames_one_instant_per_panel(robot, tmp_path, figures):
+    """Each panel holds one stick figure: as many chain lines as the model has leaf joints."""
+    from pedi_opt.kick_plots import plot_kick_frames
+
+    sol = synthetic_solution(robot)
+    plot_kick_frames(sol, tmp_path / "frames.png", robot=robot)
+    (fig,) = figures()
+    parents = list(robot.model.parents)
+    leaves = [j for j in range(1, robot.model.njoints) if j not in parents[2:]]
+    panels = [ax for ax in fig.axes if ax.get_lines()]
+    assert len(panels) % 2 == 0 and len(panels) >= 4
+    for ax in panels:
+        chains = [ln for ln in ax.get_lines() if ln.get_marker() == "o"]
+        assert len(chains) == len(leaves)
+
+
+def test_toe_trajectory_ball_over_the_recovery(robot, tmp_path, figures):
+    """The ball is drawn translucent above the recovery path, and its departure is drawn."""
+    from matplotlib.patches import Circle
+
+    from pedi_opt.kick_plots import plot_toe_trajectory
+
+    sol = synthetic_solution(robot)
+    sol["ball"]["v0"] = [1.9, 0.19, 0.51]
+    sol["ball"]["flight_time"] = 0.1
+    plot_toe_trajectory(sol, tmp_path / "toe.png", robot=robot)
+    (fig,) = figures()
+    main = fig.axes[0]
+    ball = next(p for p in main.patches if isinstance(p, Circle))
+    recovery = next(ln for ln in main.get_lines() if ln.get_label() == "toe, recovery phase")
+    assert ball.get_zorder() > recovery.get_zorder() and ball.get_alpha() < 1
+    assert any(lab.startswith("ball centre after the impact") for lab in _labels(fig))
+
+
+def test_toe_comparison_title_ball_and_zoom_beside(tmp_path, figures):
+    """Plan vs simulation toe plot: titled, with the ball, and its zoom beside the path, not over it."""
+    from matplotlib.patches import Circle
+
+    from pedi_opt.kick_plots import plot_toe_comparison
+
+    s = np.linspace(0, 1, 50)
+    planned = np.c_[0.1 * s, np.zeros_like(s), 0.02 * np.sin(np.pi * s)]
+    simulated = planned + [0.0, 0.0, 1e-4]
+    centre = np.array([0.06, 0.0, 0.0243])
+    impact = centre - 0.0243 * np.array([1.0, 0.0, 0.0])
+    plot_toe_comparison(planned, simulated, impact, tmp_path / "toe.png", ball_center=centre)
+    (fig,) = figures()
+    main, zoom = fig.axes
+    assert main.get_title() and zoom.get_title()
+    ball = next(p for p in main.patches if isinstance(p, Circle))
+    assert ball.get_radius() == pytest.approx(0.0243)
+    fig.canvas.draw()
+    a, b = main.get_position(), zoom.get_position()
+    assert a.x1 <= b.x0  # side by side
+    closest = np.min(np.linalg.norm(simulated - impact, axis=1))
+    assert f"{1e3 * closest:.3f} mm" in zoom.get_title()
+
+
+def test_ball_comparison_landing_in_title(tmp_path, figures):
+    """The simulated landing's distance to the goal, computed here, is the one in the title."""
+    from pedi_opt.kick_plots import plot_ball_comparison
+
+    t = np.linspace(0, 0.1, 40)[:, None]
+    planned = np.array([0.09, -0.02, 0.0243]) + t * [2.0, 0.2, 0.5] - 0.5 * 9.81 * t**2 * [0, 0, 1]
+    goal = planned[-1]
+    landing = goal + [0.003, -0.004, 0.0]
+    plot_ball_comparison(planned, planned[:-2] + [0, 0.001, 0], tmp_path / "b.png", goal=goal, landing_point=landing)
+    (fig,) = figures()
+    title = " ".join(ax.get_title() for ax in fig.axes)
+    assert "5.00 mm from the goal" in title
