@@ -9,15 +9,17 @@ of each (feed-forward, PD only and the diagnostic rows; about 2 minutes a soluti
 from __future__ import annotations
 
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
 from pedi_opt.ballistics import solve_launch
 from pedi_opt.simulation import (
-    SimBall, SoleSpec, ball_contact_solref, demo_swing_plan, drop_test, measure_toe_ball_contact,
-    simulate_ball_flight, simulate_kick,
+    SimBall,
+    ball_contact_solref,
+    drop_test,
+    measure_toe_ball_contact,
+    simulate_ball_flight,
 )
 
 np.set_printoptions(precision=5, suppress=True)
@@ -30,9 +32,11 @@ def drop_tests():
             lin = ball_contact_solref(e, timestep=dt, calibrate=False)
             cal = ball_contact_solref(e, timestep=dt)
             r = drop_test(e, SimBall(restitution=e), timestep=dt, contact=cal)
-            print(f"e={e} dt={dt:g}: linear-model e={lin.measured_e:.4f}  calibrated e={r.e:.4f} "
-                  f"(height {r.e_height:.4f}) zeta {lin.damping_ratio:.4f}->{cal.damping_ratio:.4f} "
-                  f"contact {r.contact_duration * 1e3:.3f} ms pen {r.max_penetration * 1e3:.3f} mm")
+            print(
+                f"e={e} dt={dt:g}: linear-model e={lin.measured_e:.4f}  calibrated e={r.e:.4f} "
+                f"(height {r.e_height:.4f}) zeta {lin.damping_ratio:.4f}->{cal.damping_ratio:.4f} "
+                f"contact {r.contact_duration * 1e3:.3f} ms pen {r.max_penetration * 1e3:.3f} mm"
+            )
 
 
 def flights():
@@ -49,9 +53,11 @@ def toe_ball():
     for el in (0.2618, 0.0, -0.2):
         for floor in (True, False):
             r = measure_toe_ball_contact(elevation=el, ball_floor_contact=floor)
-            print(f"elev {el:+.3f} floor={floor}: v0 {r['v0']} pred {r['predicted_v0']} speed err "
-                  f"{r['speed_error_pct']:+.2f}% dir err {r['direction_error_deg']:.2f} deg omega {r['omega0']} "
-                  f"floor impulse {r['floor_impulse']} contact {r['contact_duration'] * 1e3:.3f} ms")
+            print(
+                f"elev {el:+.3f} floor={floor}: v0 {r['v0']} pred {r['predicted_v0']} speed err "
+                f"{r['speed_error_pct']:+.2f}% dir err {r['direction_error_deg']:.2f} deg omega {r['omega0']} "
+                f"floor impulse {r['floor_impulse']} contact {r['contact_duration'] * 1e3:.3f} ms"
+            )
 
 
 def _spin_onset(friction, condim, noslip, cop, length=0.06096, width=0.034, mass=0.898, dt=2e-4, rate=0.02):
@@ -91,16 +97,26 @@ def sole_yaw_capacity():
     length, width, weight = 0.06096, 0.034, 0.898 * 9.81
     rows = [
         ("judge: floor mu 0.7 on every sole contact, condim 3, no noslip", (("0.7 0 0", "0.7 0 0"), 3, 0)),
-        ("sole geom left at MuJoCo's default friction 1.0 (max rule), condim 3", (("1 0.005 0.0001", "0.7 0.005 0.0001"), 3, 0)),
+        (
+            "sole geom left at MuJoCo's default friction 1.0 (max rule), condim 3",
+            (("1 0.005 0.0001", "0.7 0.005 0.0001"), 3, 0),
+        ),
         ("  + noslip 10", (("1 0.005 0.0001", "0.7 0.005 0.0001"), 3, 10)),
         ("  + torsional friction 0.01 m (condim 4) + noslip 10", (("1 0.01 0.0001", "0.7 0.01 0.0001"), 4, 10)),
     ]
-    for cop, label in (((0.0, 0.0), "CoP at the centre"), ((length / 2 - 0.003, width / 2 - 0.003), "CoP 3 mm from front and outer edges")):
-        print(f"-- {label}; Coulomb corner bound at the centre mu N r_c = {0.7 * weight * np.hypot(length / 2, width / 2):.4f} N m")
+    for cop, label in (
+        ((0.0, 0.0), "CoP at the centre"),
+        ((length / 2 - 0.003, width / 2 - 0.003), "CoP 3 mm from front and outer edges"),
+    ):
+        print(
+            f"-- {label}; Coulomb corner bound at the centre mu N r_c = {0.7 * weight * np.hypot(length / 2, width / 2):.4f} N m"
+        )
         sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
         from test_simulation import _coulomb_yaw_bound  # the LP bound of the test (independent of MuJoCo)
 
-        print(f"   Coulomb bound of four corner contacts (LP): {_coulomb_yaw_bound(0.7, weight, cop, length, width):.4f} N m")
+        print(
+            f"   Coulomb bound of four corner contacts (LP): {_coulomb_yaw_bound(0.7, weight, cop, length, width):.4f} N m"
+        )
         for name, (fr, condim, noslip) in rows:
             tau = _spin_onset(fr, condim, noslip, cop)
             print(f"{name}: " + (f"{tau:.4f} N m" if np.isfinite(tau) else "holds more than 0.3 N m"))
@@ -118,10 +134,20 @@ def mesh_feet_on_floor():
     for name, kp, kd in (("talos", 8000.0, 500.0), ("gr001", 30.0, 0.1)):
         robot = load_robot(name)
         names = list(robot.joint_names)
-        km = build_kick_model(str(robot.urdf_path), names, ball=SimBall(), ball_position=(1.0, 0.5, None),
-                              robot_floor_contact=True, kp=kp, kd=kd, timestep=2e-4, floor_friction=0.7,
-                              floor_solref=(0.002, 1.0), floor_solimp=(0.999, 0.9999, 0.001, 0.5, 2.0),
-                              armature=dict(zip(names, robot.armature)))
+        km = build_kick_model(
+            str(robot.urdf_path),
+            names,
+            ball=SimBall(),
+            ball_position=(1.0, 0.5, None),
+            robot_floor_contact=True,
+            kp=kp,
+            kd=kd,
+            timestep=2e-4,
+            floor_friction=0.7,
+            floor_solref=(0.002, 1.0),
+            floor_solimp=(0.999, 0.9999, 0.001, 0.5, 2.0),
+            armature=dict(zip(names, robot.armature)),
+        )
         m, d = km.model, km.data
         q0 = robot.standing_configuration((0.0, 0.0, 0.0))
         d.qpos[km.qpos_adr[: len(names)]] = q0[7:]
@@ -136,13 +162,17 @@ def mesh_feet_on_floor():
             c = d.contact[i]
             if km.floor_geom in (c.geom1, c.geom2) and km.ball_geom not in (c.geom1, c.geom2):
                 other = c.geom2 if c.geom1 == km.floor_geom else c.geom1
-                pts.setdefault(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, m.geom_bodyid[other]), []).append(c.pos[:2])
+                pts.setdefault(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, m.geom_bodyid[other]), []).append(
+                    c.pos[:2]
+                )
         sole = robot.description.sole
         for body, p in pts.items():
             p = np.array(p)
             area = ConvexHull(p).volume if len(p) >= 3 else 0.0
-            print(f"{name} {body}: {len(p)} contact points spanning {area * 1e4:.1f} cm^2 "
-                  f"(sole rectangle {sole.length * sole.width * 1e4:.1f} cm^2)")
+            print(
+                f"{name} {body}: {len(p)} contact points spanning {area * 1e4:.1f} cm^2 "
+                f"(sole rectangle {sole.length * sole.width * 1e4:.1f} cm^2)"
+            )
 
 
 #: The judge table of docs/simulation.md: each row overrides the simulate_solution defaults.
@@ -165,8 +195,10 @@ def judge_table(solution):
 
     sol = json.loads(open(solution).read())
     print(f"== judge table: {solution} ({sol['problem'].get('name')}, plan success {sol['status'].get('success')})")
-    print("| run | landing error | apex / plan | toe speed error | v0 error | support sole yaw before hit | "
-          "base vs plan | upright | verdict |")
+    print(
+        "| run | landing error | apex / plan | toe speed error | v0 error | support sole yaw before hit | "
+        "base vs plan | upright | verdict |"
+    )
     for label, opts in JUDGE_ROWS:
         opts = dict(opts)
         s = sol
@@ -174,11 +206,14 @@ def judge_table(solution):
             s = copy.deepcopy(sol)
             s["problem"].setdefault("motion", {})["ground_friction"] = opts.pop("_floor_mu")
         r = simulate_solution(s, None, plots=False, **opts)
-        print(f"| {label} | {r['landing_error_pct']:.3g} % | {100 * r['apex_ratio']:.1f} % | "
-              f"{r['toe_velocity_error_pct']:.3g} % | {r['v0_error_pct']:.3g} % | "
-              f"{r.get('support_sole_yaw_before_impact_deg', float('nan')):.2f} deg | "
-              f"{r['max_base_rotation_error_deg']:.1f} deg | {'yes' if r['upright'] else 'no'} | "
-              f"{'pass' if r['success'] else 'FAIL: ' + '; '.join(r['reasons'])} |", flush=True)
+        print(
+            f"| {label} | {r['landing_error_pct']:.3g} % | {100 * r['apex_ratio']:.1f} % | "
+            f"{r['toe_velocity_error_pct']:.3g} % | {r['v0_error_pct']:.3g} % | "
+            f"{r.get('support_sole_yaw_before_impact_deg', float('nan')):.2f} deg | "
+            f"{r['max_base_rotation_error_deg']:.1f} deg | {'yes' if r['upright'] else 'no'} | "
+            f"{'pass' if r['success'] else 'FAIL: ' + '; '.join(r['reasons'])} |",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

@@ -30,8 +30,14 @@ import numpy as np
 from .exceptions import PediOptError, ProblemFileError
 
 __all__ = [
-    "DEFAULT_GAINS", "Perturbation", "TrialSpread", "format_simulation_report", "run_trials", "simulate_solution",
-    "solution_feedforward", "verdict",
+    "DEFAULT_GAINS",
+    "Perturbation",
+    "TrialSpread",
+    "format_simulation_report",
+    "run_trials",
+    "simulate_solution",
+    "solution_feedforward",
+    "verdict",
 ]
 
 #: Default servo gains per robot name: (kp [N m/rad], kd [N m s/rad], coarse timestep [s]).
@@ -103,7 +109,11 @@ def _check(sol: dict, src: str):
             "solve it with method 'nlp' or 'sequential' first"
         )
     problem = sol.get("problem")
-    if not isinstance(problem, dict) or not isinstance(problem.get("ball"), dict) or not isinstance(problem.get("goal"), dict):
+    if (
+        not isinstance(problem, dict)
+        or not isinstance(problem.get("ball"), dict)
+        or not isinstance(problem.get("goal"), dict)
+    ):
         raise ProblemFileError(f"{src}: the solution has no 'problem' with 'ball' and 'goal'")
     names = []
     for where in (sol.get("robot"), problem.get("robot")):
@@ -157,7 +167,11 @@ def _check(sol: dict, src: str):
             raise ProblemFileError(f"{src}: trajectory 'v_post_impact' must have {6 + nj} entries")
         v_post = np.concatenate([v_post[:6], v_post[6:][perm]])
     plan = {
-        "t": t, "q": q, "v": v, "a": a, "joint_names": model_names,
+        "t": t,
+        "q": q,
+        "v": v,
+        "a": a,
+        "joint_names": model_names,
         "impact_index": None if k_imp is None else int(k_imp),
         "impact_time": None if t_imp is None else float(t_imp),
         "v_post_impact": v_post,
@@ -274,7 +288,9 @@ def _sole_spec(robot, frame, rect, links, thickness):
 
     body, pl = _body_and_offset(robot, frame, links)
     if not np.allclose(pl.rotation, np.eye(3), atol=1e-9) or abs(pl.translation[2]) > 1e-9:
-        raise ProblemFileError(f"robot '{robot.name}': sole frame '{frame}' must be a URDF link or a pure x-y offset of one")
+        raise ProblemFileError(
+            f"robot '{robot.name}': sole frame '{frame}' must be a URDF link or a pure x-y offset of one"
+        )
     cx = 0.5 * (rect.x_min + rect.x_max) + pl.translation[0]
     cy = 0.5 * (rect.y_min + rect.y_max) + pl.translation[1]
     return SoleSpec(body=body, length=rect.length, width=rect.width, offset=(cx, cy), thickness=thickness)
@@ -345,8 +361,10 @@ class TrialSpread:
 
 # --------------------------------------------------------------------------- main entry
 def _settle_and_resample(plan, robot, control_dt, settle, feedforward):
-    """The plan on the control grid with ``settle`` s of the resting first state before it,
-    the feed-forward torques and the planned toe path."""
+    """The plan on the control grid, the feed-forward torques [N m] and the planned toe path [m].
+
+    ``settle`` seconds of the plan's first (resting) state are prepended.
+    """
     import pinocchio as pin  # noqa: PLC0415
 
     t_r, q_r, v_r, a_r = _resample(plan, control_dt)
@@ -517,8 +535,7 @@ def simulate_solution(
     else:
         sol, src = _load_solution(solution_path_or_dict)
         robot, plan, problem = _check(sol, src)
-    _say(progress, f"{src}: robot {robot.name}, {len(plan['t'])} samples, impact at "
-                   f"{_f(plan['impact_time'], 6)} s")
+    _say(progress, f"{src}: robot {robot.name}, {len(plan['t'])} samples, impact at {_f(plan['impact_time'], 6)} s")
     if robot.urdf_path is None:
         raise ProblemFileError(f"robot '{robot.name}' has no URDF file to simulate")
     pert = perturbation or Perturbation()
@@ -534,7 +551,9 @@ def simulate_solution(
         digital_servo = name in DIGITAL_SERVO_ROBOTS
     if isinstance(ball_robot_solreffriction, str):
         if ball_robot_solreffriction != "stick":
-            raise ValueError(f"ball_robot_solreffriction must be 'stick', None or a pair (got {ball_robot_solreffriction!r})")
+            raise ValueError(
+                f"ball_robot_solreffriction must be 'stick', None or a pair (got {ball_robot_solreffriction!r})"
+            )
         # slip decays with time constant contact_time / STICK_RATE (Coulomb friction acting in the contact)
         ball_robot_solreffriction = (-0.0, -STICK_RATE / contact_time)
     coarse = coarse0 if coarse_timestep is None else coarse_timestep
@@ -543,7 +562,9 @@ def simulate_solution(
         if val is not None:
             bp[key] = val
     ball = SimBall.from_any(bp)
-    contact = ball_contact_solref(ball.restitution, ball.mass, contact_time=contact_time, timestep=timestep, radius=ball.radius)
+    contact = ball_contact_solref(
+        ball.restitution, ball.mass, contact_time=contact_time, timestep=timestep, radius=ball.radius
+    )
     replanned = False
     if replan_restitution:
         e_meas = drop_test(ball=ball, contact=contact, timestep=timestep).e
@@ -580,25 +601,56 @@ def simulate_solution(
     mu_floor = float(problem.get("motion", {}).get("ground_friction", 0.7))
     if pert.floor_friction is not None:
         mu_floor = float(pert.floor_friction)
-    _say(progress, f"simulating (kp {np.round(kp, 4).tolist() if kp.ndim else kp}, dt {timestep:g}/{coarse:g} s, "
-                   f"feed-forward {feedforward})")
+    _say(
+        progress,
+        f"simulating (kp {np.round(kp, 4).tolist() if kp.ndim else kp}, dt {timestep:g}/{coarse:g} s, "
+        f"feed-forward {feedforward})",
+    )
     rep = simulate_kick(
-        str(robot.urdf_path), t_r, q_r, v_r, plan["joint_names"],
-        ball=ball, ball_start=start[:2], goal=goal,
-        planned_v0=ball_sol.get("v0"), planned_omega0=ball_sol.get("omega0"),
-        impact_time=t_imp, planned_toe=planned_toe,
+        str(robot.urdf_path),
+        t_r,
+        q_r,
+        v_r,
+        plan["joint_names"],
+        ball=ball,
+        ball_start=start[:2],
+        goal=goal,
+        planned_v0=ball_sol.get("v0"),
+        planned_omega0=ball_sol.get("omega0"),
+        impact_time=t_imp,
+        planned_toe=planned_toe,
         planned_toe_velocity=imp.get("toe_velocity"),
-        toe_body=toe_body, toe_offset=tuple(toe_pl.translation),
-        soles=soles, kp=kp, kd=kd, tau_ff=tau_ff, control_dt=control_dt,
-        timestep=timestep, coarse_timestep=coarse, t_after=t_after, contact=contact,
-        gravity=gravity, armature=dict(zip(plan["joint_names"], robot.armature)),
-        sole_ball_contact=sole_ball, floor_solref=floor_solref, floor_solimp=floor_solimp,
-        stop_at_landing=False, impact_switch=impact_switch, noslip_iterations=noslip_iterations,
-        floor_torsion=floor_torsion, flight_timestep=flight_timestep,
-        impratio=impratio, ball_robot_solreffriction=ball_robot_solreffriction, ball_robot_condim=ball_robot_condim,
-        fine_distance=fine_distance, digital_servo=digital_servo,
-        switch_after_contact=switch_after_contact, foot_calibration=foot_calibration,
-        floor_friction=mu_floor, servo_delay_ticks=pert.servo_delay_ticks, body_mass_scale=pert.body_mass_scale,
+        toe_body=toe_body,
+        toe_offset=tuple(toe_pl.translation),
+        soles=soles,
+        kp=kp,
+        kd=kd,
+        tau_ff=tau_ff,
+        control_dt=control_dt,
+        timestep=timestep,
+        coarse_timestep=coarse,
+        t_after=t_after,
+        contact=contact,
+        gravity=gravity,
+        armature=dict(zip(plan["joint_names"], robot.armature)),
+        sole_ball_contact=sole_ball,
+        floor_solref=floor_solref,
+        floor_solimp=floor_solimp,
+        stop_at_landing=False,
+        impact_switch=impact_switch,
+        noslip_iterations=noslip_iterations,
+        floor_torsion=floor_torsion,
+        flight_timestep=flight_timestep,
+        impratio=impratio,
+        ball_robot_solreffriction=ball_robot_solreffriction,
+        ball_robot_condim=ball_robot_condim,
+        fine_distance=fine_distance,
+        digital_servo=digital_servo,
+        switch_after_contact=switch_after_contact,
+        foot_calibration=foot_calibration,
+        floor_friction=mu_floor,
+        servo_delay_ticks=pert.servo_delay_ticks,
+        body_mass_scale=pert.body_mass_scale,
     )
     _say(progress, f"simulated in {rep['wall_time']:.1f} s")
     # ---- extra diagnostics
@@ -638,23 +690,50 @@ def simulate_solution(
     rep["verdict"] = verdict(rep, tolerance)
     rep["success"], rep["reasons"] = rep["verdict"]["success"], rep["verdict"]["reasons"]
     opts = dict(
-        kp=kp, kd=kd, timestep=timestep, feedforward=feedforward, coarse_timestep=coarse_timestep,
-        control_dt=control_dt, contact_time=contact_time, floor_solref=floor_solref, floor_solimp=floor_solimp,
-        impact_switch=impact_switch, kicking_foot_floor=kicking_foot_floor, noslip_iterations=noslip_iterations,
-        floor_torsion=floor_torsion, flight_timestep=flight_timestep, t_after=t_after, settle=settle,
-        impratio=impratio, ball_robot_solreffriction=ball_robot_solreffriction, ball_robot_condim=ball_robot_condim,
-        fine_distance=fine_distance, digital_servo=digital_servo, switch_after_contact=switch_after_contact,
+        kp=kp,
+        kd=kd,
+        timestep=timestep,
+        feedforward=feedforward,
+        coarse_timestep=coarse_timestep,
+        control_dt=control_dt,
+        contact_time=contact_time,
+        floor_solref=floor_solref,
+        floor_solimp=floor_solimp,
+        impact_switch=impact_switch,
+        kicking_foot_floor=kicking_foot_floor,
+        noslip_iterations=noslip_iterations,
+        floor_torsion=floor_torsion,
+        flight_timestep=flight_timestep,
+        t_after=t_after,
+        settle=settle,
+        impratio=impratio,
+        ball_robot_solreffriction=ball_robot_solreffriction,
+        ball_robot_condim=ball_robot_condim,
+        fine_distance=fine_distance,
+        digital_servo=digital_servo,
+        switch_after_contact=switch_after_contact,
         foot_calibration=foot_calibration,
     )
     if trials:
         if perturbation is not None:
             raise ValueError("trials start from the nominal physics: do not pass a perturbation with trials")
-        rep["trials"] = run_trials(sol, int(trials), outdir, spread=spread, seed=seed, tolerance=tolerance,
-                                   progress=progress, nominal=rep, _prepared=(sol, src, robot, plan, problem), **opts)
+        rep["trials"] = run_trials(
+            sol,
+            int(trials),
+            outdir,
+            spread=spread,
+            seed=seed,
+            tolerance=tolerance,
+            progress=progress,
+            nominal=rep,
+            _prepared=(sol, src, robot, plan, problem),
+            **opts,
+        )
     files = []
     if outdir is not None:
-        files = _write_outputs(rep, outdir, planned_toe, ball_sol, start, goal, gravity, plots,
-                               plot_ball_comparison, plot_toe_comparison)
+        files = _write_outputs(
+            rep, outdir, planned_toe, ball_sol, start, goal, gravity, plots, plot_ball_comparison, plot_toe_comparison
+        )
     rep["files"] = files
     rep["total_wall_time"] = time.perf_counter() - wall0
     return rep
@@ -678,8 +757,9 @@ def _posture_vs_plan(rep, t_plan, q_plan, max_error_deg: float = 30.0):
     rep["max_base_rotation_error_deg"] = float(err.max())
     over = np.nonzero(err >= max_error_deg)[0]
     rep["fall_time"] = float(ts[over[0]]) if over.size else None  # plan clock
-    rep["plan_max_tilt_deg"] = float(np.degrees(max(
-        math.acos(min(1.0, 1 - 2 * (x * x + y * y))) for x, y, _z, _w in qp)))
+    rep["plan_max_tilt_deg"] = float(
+        np.degrees(max(math.acos(min(1.0, 1 - 2 * (x * x + y * y))) for x, y, _z, _w in qp))
+    )
     rep["upright_absolute"] = rep.get("upright")
     rep["upright"] = bool(err.max() < max_error_deg)
 
@@ -700,8 +780,13 @@ def landing_ellipse(points, level: float = CHI2_2DOF_95) -> dict:
     cov = np.cov(pts.T) if len(pts) > 1 else np.zeros((2, 2))
     w, vec = np.linalg.eigh(cov)
     w = np.clip(w, 0.0, None)
-    return {"mean": mean, "cov": cov, "semi_axes": np.sqrt(level * w[::-1]),
-            "angle": float(math.atan2(vec[1, 1], vec[0, 1])), "n": len(pts)}
+    return {
+        "mean": mean,
+        "cov": cov,
+        "semi_axes": np.sqrt(level * w[::-1]),
+        "angle": float(math.atan2(vec[1, 1], vec[0, 1])),
+        "n": len(pts),
+    }
 
 
 def run_trials(
@@ -743,40 +828,65 @@ def run_trials(
     goal = np.asarray(problem["goal"]["position"], float)
     trials = []
     for i in range(int(n_trials)):
-        pert = spread.draw(rng, float(bp["restitution"]), float(bp["friction"]), mu_floor, float(bp["mass"]),
-                           len(links), len(plan["joint_names"]))
-        rep = simulate_solution(sol, None, plots=False, tolerance=tolerance, perturbation=pert,
-                                _prepared=_prepared, **options)
+        pert = spread.draw(
+            rng,
+            float(bp["restitution"]),
+            float(bp["friction"]),
+            mu_floor,
+            float(bp["mass"]),
+            len(links),
+            len(plan["joint_names"]),
+        )
+        rep = simulate_solution(
+            sol, None, plots=False, tolerance=tolerance, perturbation=pert, _prepared=_prepared, **options
+        )
         row = {
-            "restitution": pert.restitution, "ball_friction": pert.ball_friction,
-            "floor_friction": pert.floor_friction, "ball_mass": pert.ball_mass,
+            "restitution": pert.restitution,
+            "ball_friction": pert.ball_friction,
+            "floor_friction": pert.floor_friction,
+            "ball_mass": pert.ball_mass,
             "body_mass_scale_range": [min(pert.body_mass_scale), max(pert.body_mass_scale)],
             "gain_scale_range": [min(pert.gain_scale), max(pert.gain_scale)],
             "servo_delay_ticks": pert.servo_delay_ticks,
-            "landed": bool(rep["landed"]), "landing_point": rep["landing_point"],
-            "landing_error_pct": rep["landing_error_pct"], "apex_ratio": rep["apex_ratio"],
-            "toe_velocity_error_pct": rep["toe_velocity_error_pct"], "upright": bool(rep["upright"]),
-            "success": rep["verdict"]["success"], "reasons": rep["verdict"]["reasons"],
+            "landed": bool(rep["landed"]),
+            "landing_point": rep["landing_point"],
+            "landing_error_pct": rep["landing_error_pct"],
+            "apex_ratio": rep["apex_ratio"],
+            "toe_velocity_error_pct": rep["toe_velocity_error_pct"],
+            "upright": bool(rep["upright"]),
+            "success": rep["verdict"]["success"],
+            "reasons": rep["verdict"]["reasons"],
         }
         trials.append(row)
-        _say(progress, f"trial {i + 1}/{n_trials}: e {pert.restitution:.3f}, delay {pert.servo_delay_ticks}: landing "
-                       f"{_v(rep['landing_point'], 1e3, 1)} mm, " + ("pass" if row["success"] else "; ".join(row["reasons"])))
+        _say(
+            progress,
+            f"trial {i + 1}/{n_trials}: e {pert.restitution:.3f}, delay {pert.servo_delay_ticks}: landing "
+            f"{_v(rep['landing_point'], 1e3, 1)} mm, " + ("pass" if row["success"] else "; ".join(row["reasons"])),
+        )
     landed = [r["landing_point"] for r in trials if r["landed"]]
     out = {
-        "n": len(trials), "seed": int(seed), "spread": asdict(spread), "tolerance_pct": float(tolerance),
-        "goal": goal, "trials": trials,
+        "n": len(trials),
+        "seed": int(seed),
+        "spread": asdict(spread),
+        "tolerance_pct": float(tolerance),
+        "goal": goal,
+        "trials": trials,
         "landing": landing_ellipse(landed) if len(landed) >= 2 else None,
         "passed": sum(r["success"] for r in trials),
         "fallen": sum(not r["upright"] for r in trials),
         "not_landed": sum(not r["landed"] for r in trials),
-        "landing_error_pct_mean": float(np.nanmean([r["landing_error_pct"] for r in trials])) if trials else float("nan"),
+        "landing_error_pct_mean": float(np.nanmean([r["landing_error_pct"] for r in trials]))
+        if trials
+        else float("nan"),
         "landing_error_pct_max": float(np.nanmax([r["landing_error_pct"] for r in trials])) if landed else float("nan"),
         "nominal_landing": None if nominal is None else nominal.get("landing_point"),
         "files": [],
     }
     if outdir is not None and landed:
         Path(outdir).mkdir(parents=True, exist_ok=True)
-        out["files"] = [plot_landing_spread(out, np.asarray(bp["position"], float), Path(outdir) / "sim_landing_spread.png")]
+        out["files"] = [
+            plot_landing_spread(out, np.asarray(bp["position"], float), Path(outdir) / "sim_landing_spread.png")
+        ]
     return out
 
 
@@ -800,14 +910,26 @@ def plot_landing_spread(trials: dict, start, path) -> str:
     if (~ok).any():
         ax.plot(rel[~ok, 0], rel[~ok, 1], "x", ms=5, color="tab:red", label=f"trial, failed ({(~ok).sum()})")
     tol = trials["tolerance_pct"] / 100 * dist * mm
-    ax.add_patch(plt.Circle((0, 0), tol, fill=False, ls="--", color="0.4", label=f"tolerance {trials['tolerance_pct']:g} %"))
+    ax.add_patch(
+        plt.Circle((0, 0), tol, fill=False, ls="--", color="0.4", label=f"tolerance {trials['tolerance_pct']:g} %")
+    )
     ax.plot(0, 0, "*", ms=14, color="tab:green", label="goal")
     land = trials.get("landing")
     if land:
         c = (np.asarray(land["mean"]) - goal[:2]) * mm
         a, b = np.asarray(land["semi_axes"]) * mm
-        ax.add_patch(Ellipse(c, 2 * a, 2 * b, angle=math.degrees(land["angle"]), fill=False, lw=2,
-                             color="tab:orange", label="95 % ellipse"))
+        ax.add_patch(
+            Ellipse(
+                c,
+                2 * a,
+                2 * b,
+                angle=math.degrees(land["angle"]),
+                fill=False,
+                lw=2,
+                color="tab:orange",
+                label="95 % ellipse",
+            )
+        )
         ax.plot(*c, "+", ms=12, mew=2, color="tab:orange", label="mean landing")
     if trials.get("nominal_landing") is not None and np.all(np.isfinite(trials["nominal_landing"])):
         nl = (np.asarray(trials["nominal_landing"])[:2] - goal[:2]) * mm
@@ -903,10 +1025,24 @@ def _write_outputs(rep, outdir, planned_toe, ball_sol, start, goal, gravity, plo
         if rep.get("launch_time") is not None and np.isfinite(rep["launch_time"]):
             sim_p = sim_p[bt["t"][: len(sim_p)] >= rep["first_contact_time"] - 1e-3]
         if ball_sol.get("v0") is not None:
-            files.append(plot_ball(_planned_ball_path(ball_sol["v0"], start, goal, gravity), sim_p, outdir / "sim_ball_trajectory.png",
-                                   goal=goal, landing_point=rep.get("landing_point") if rep.get("landed") else None))
-        files.append(plot_toe(planned_toe, rep["toe"]["p"], rep["planned_impact_point"], outdir / "sim_toe_trajectory.png",
-                              ball_center=start))
+            files.append(
+                plot_ball(
+                    _planned_ball_path(ball_sol["v0"], start, goal, gravity),
+                    sim_p,
+                    outdir / "sim_ball_trajectory.png",
+                    goal=goal,
+                    landing_point=rep.get("landing_point") if rep.get("landed") else None,
+                )
+            )
+        files.append(
+            plot_toe(
+                planned_toe,
+                rep["toe"]["p"],
+                rep["planned_impact_point"],
+                outdir / "sim_toe_trajectory.png",
+                ball_center=start,
+            )
+        )
     files += (rep.get("trials") or {}).get("files", [])
     rep["files"] = [str(f) for f in files] + [str(outdir / "simulation.json")]
     write_json_atomic(outdir / "simulation.json", simulation_json(rep))
@@ -940,27 +1076,35 @@ def _limits_comments(rep: dict) -> list[str]:
     out = []
     zmp = rep.get("min_zmp_margin")
     if zmp is not None and math.isfinite(zmp) and zmp < 5e-4:
-        out.append(f"centre of pressure at the sole edge (min margin {zmp * 1e3:.1f} mm): the support foot "
-                   "can tip or spin there; the planner's zmp_margin is used up")
+        out.append(
+            f"centre of pressure at the sole edge (min margin {zmp * 1e3:.1f} mm): the support foot "
+            "can tip or spin there; the planner's zmp_margin is used up"
+        )
     yaw = rep.get("support_sole_yaw_before_impact_deg")
     if yaw is not None and yaw > 0.2:
-        out.append(f"support sole spun {yaw:.2f} deg on the floor before the hit: the plan asks more yaw moment "
-                   f"than Coulomb friction mu = {_f(rep.get('floor_friction'))} gives at its corners")
+        out.append(
+            f"support sole spun {yaw:.2f} deg on the floor before the hit: the plan asks more yaw moment "
+            f"than Coulomb friction mu = {_f(rep.get('floor_friction'))} gives at its corners"
+        )
     slip = rep.get("support_sole_slip_before_impact")
     if slip is not None and slip > 1e-3:
         out.append(f"support sole slid {slip * 1e3:.1f} mm before the hit")
     sat = rep.get("torque_saturation_fraction")
     if sat:
-        out.append(f"a servo torque at its limit in {100 * sat:.1f} % of the ticks "
-                   f"(peak {_f(rep.get('peak_torque'))} N m at {rep.get('peak_torque_joint')})")
+        out.append(
+            f"a servo torque at its limit in {100 * sat:.1f} % of the ticks "
+            f"(peak {_f(rep.get('peak_torque'))} N m at {rep.get('peak_torque_joint')})"
+        )
     over = rep.get("joints_over_velocity_limit")
     if over:
         out.append(f"joint speed over the URDF limit at {', '.join(over)}")
     off = rep.get("hit_point_offset")
     if off is not None and off > 2e-3:
-        out.append(f"the foot met the ball {off * 1e3:.1f} mm from the planned point (normal "
-                   f"{_f(rep.get('hit_normal_angle_deg'), 2)} deg off): the foot's collision geometry is not where "
-                   "the plan's toe is")
+        out.append(
+            f"the foot met the ball {off * 1e3:.1f} mm from the planned point (normal "
+            f"{_f(rep.get('hit_normal_angle_deg'), 2)} deg off): the foot's collision geometry is not where "
+            "the plan's toe is"
+        )
     wedge = rep.get("wedging_ratio")
     if wedge is not None and math.isfinite(wedge) and wedge > 0.05:
         out.append(f"ball wedged between foot and floor: floor impulse {100 * wedge:.0f} % of the kick's")
@@ -980,37 +1124,74 @@ def format_simulation_report(report: dict) -> str:
     dist = r.get("planned_distance")
     kp, kd = np.asarray(r.get("kp", np.nan), float), np.asarray(r.get("kd", np.nan), float)
     gains = f"kp {_f(kp.mean())} N m/rad, kd {_f(kd.mean())} N m s/rad" + (" (mean)" if kp.ndim else "")
+    servos = "digital" if r.get("digital_servo") else "analogue"
+    e_target = _f(_attr(r.get("contact_params"), "target_e"))
+    e_foot = _f(_attr(r.get("foot_drop_test"), "e"), 4)
     head = [
         f"MuJoCo check of '{r.get('problem_name')}' on {r.get('robot_name')}: {gains}, "
-        f"feed-forward {'on' if r.get('feedforward') else 'off'}, {'digital' if r.get('digital_servo') else 'analogue'} servos",
-        f"floor friction {_f(r.get('floor_friction'))} (the problem's), ball e {_f(_attr(r.get('contact_params'), 'target_e'))}: "
-        f"floor drop test {_f(r.get('measured_restitution'), 4)}, foot drop test {_f(_attr(r.get('foot_drop_test'), 'e'), 4)}",
-        f"the run starts {settle:.2f} s before the plan's t = 0, holding its first state while the feet settle on the floor",
+        f"feed-forward {'on' if r.get('feedforward') else 'off'}, {servos} servos",
+        f"floor friction {_f(r.get('floor_friction'))} (the problem's), ball e {e_target}: "
+        f"floor drop test {_f(r.get('measured_restitution'), 4)}, foot drop test {e_foot}",
+        f"the run starts {settle:.2f} s before the plan's t = 0, holding its first state while the feet settle "
+        "on the floor",
         "",
     ]
     land_err = r.get("landing_error")
     rows = [
         ("", "plan", "simulated", "difference"),
-        ("landing point [mm]", _v(r.get("goal"), 1e3, 1), _v(r.get("landing_point"), 1e3, 1),
-         f"{_f(land_err * 1e3 if land_err is not None else None)} mm = {_f(r.get('landing_error_pct'))} % of {(dist or float('nan')) * 1e3:.0f} mm"),
-        ("apex above the start [mm]", _f(1e3 * r.get("planned_apex_height", float("nan"))),
-         _f(1e3 * r.get("apex_height", float("nan"))), f"{_f(100 * r.get('apex_ratio', float('nan')))} % of plan"),
+        (
+            "landing point [mm]",
+            _v(r.get("goal"), 1e3, 1),
+            _v(r.get("landing_point"), 1e3, 1),
+            f"{_f(land_err * 1e3 if land_err is not None else None)} mm = {_f(r.get('landing_error_pct'))} % "
+            f"of {(dist or float('nan')) * 1e3:.0f} mm",
+        ),
+        (
+            "apex above the start [mm]",
+            _f(1e3 * r.get("planned_apex_height", float("nan"))),
+            _f(1e3 * r.get("apex_height", float("nan"))),
+            f"{_f(100 * r.get('apex_ratio', float('nan')))} % of plan",
+        ),
         ("launch velocity v0 [m/s]", _v(r.get("planned_v0")), _v(r.get("launch_v0")), f"{_f(r.get('v0_error_pct'))} %"),
         ("launch spin [rad/s]", _v(r.get("planned_omega0"), digits=2), _v(r.get("launch_omega0"), digits=2), ""),
-        ("toe velocity at contact [m/s]", _v(r.get("planned_toe_velocity")), _v(r.get("toe_velocity_at_impact")),
-         f"{_f(r.get('toe_velocity_error_pct'))} %"),
-        ("impact time [ms]", _f(1e3 * (r.get("planned_impact_time", float("nan")) - settle), 5),
-         _f(1e3 * (r.get("first_contact_time", float("nan")) - settle), 5),
-         f"{1e3 * r.get('impact_time_offset', float('nan')):+.2f} ms"),
-        ("contact [ms]", "", f"{_f(1e3 * r.get('contact_duration', float('nan')))} ms",
-         f"CoR {_f(r.get('kick_row_cor'), 4)} (normal row)"),
-        ("first foot-ball contact", "toe point, normal n", f"{_attr(r.get('first_hit'), 'geom')} on "
-         f"{_attr(r.get('first_hit'), 'body')}", f"{_f(1e3 * r.get('hit_point_offset', float('nan')), 2)} mm from the "
-         f"planned point, normal {_f(r.get('hit_normal_angle_deg'), 2)} deg off"),
-        ("support sole, before the hit", "fixed", f"yaw {_f(r.get('support_sole_yaw_before_impact_deg'), 2)} deg, "
-         f"slip {_f(1e3 * r.get('support_sole_slip_before_impact', float('nan')), 2)} mm", ""),
-        ("base orientation", "", f"max {_f(r.get('max_base_rotation_error_deg'), 2)} deg from plan",
-         "upright" if r.get("upright") else "FELL"),
+        (
+            "toe velocity at contact [m/s]",
+            _v(r.get("planned_toe_velocity")),
+            _v(r.get("toe_velocity_at_impact")),
+            f"{_f(r.get('toe_velocity_error_pct'))} %",
+        ),
+        (
+            "impact time [ms]",
+            _f(1e3 * (r.get("planned_impact_time", float("nan")) - settle), 5),
+            _f(1e3 * (r.get("first_contact_time", float("nan")) - settle), 5),
+            f"{1e3 * r.get('impact_time_offset', float('nan')):+.2f} ms",
+        ),
+        (
+            "contact [ms]",
+            "",
+            f"{_f(1e3 * r.get('contact_duration', float('nan')))} ms",
+            f"CoR {_f(r.get('kick_row_cor'), 4)} (normal row)",
+        ),
+        (
+            "first foot-ball contact",
+            "toe point, normal n",
+            f"{_attr(r.get('first_hit'), 'geom')} on {_attr(r.get('first_hit'), 'body')}",
+            f"{_f(1e3 * r.get('hit_point_offset', float('nan')), 2)} mm from the "
+            f"planned point, normal {_f(r.get('hit_normal_angle_deg'), 2)} deg off",
+        ),
+        (
+            "support sole, before the hit",
+            "fixed",
+            f"yaw {_f(r.get('support_sole_yaw_before_impact_deg'), 2)} deg, "
+            f"slip {_f(1e3 * r.get('support_sole_slip_before_impact', float('nan')), 2)} mm",
+            "",
+        ),
+        (
+            "base orientation",
+            "",
+            f"max {_f(r.get('max_base_rotation_error_deg'), 2)} deg from plan",
+            "upright" if r.get("upright") else "FELL",
+        ),
         ("min ZMP margin [mm]", "", f"{1e3 * r.get('min_zmp_margin', float('nan')):.1f}", ""),
         ("peak joint speed [rad/s]", "", f"{_f(r.get('peak_joint_speed'))} ({r.get('peak_joint_speed_joint')})", ""),
         ("peak torque [N m]", "", f"{_f(r.get('peak_torque'))} ({r.get('peak_torque_joint')})", ""),
@@ -1020,8 +1201,10 @@ def format_simulation_report(report: dict) -> str:
     table.insert(1, "  ".join("-" * x for x in w))
     notes = [f"  ! {c}" for c in _limits_comments(r)]
     pf = r.get("paper_figures", PAPER_FIGURES)
-    paper = (f"paper's OpenHRP3 check (GR-001): landing {pf['landing_error_pct']} %, apex {100 * pf['apex_ratio']:.1f} %, "
-             f"toe speed error {pf['toe_velocity_error_pct']} %")
+    paper = (
+        f"paper's OpenHRP3 check (GR-001): landing {pf['landing_error_pct']} %, apex {100 * pf['apex_ratio']:.1f} %, "
+        f"toe speed error {pf['toe_velocity_error_pct']} %"
+    )
     out = head + table + ([""] + notes if notes else []) + ["", paper]
     tr = r.get("trials")
     if tr:
@@ -1029,15 +1212,19 @@ def format_simulation_report(report: dict) -> str:
         g = np.asarray(tr["goal"], float)
         out.append("")
         sp = tr["spread"]
-        out.append(f"robustness trials: {tr['n']} runs (seed {tr['seed']}; sigma e {sp['sigma_e']:g}, mu {sp['sigma_mu']:g}, "
-                   f"mass {sp['sigma_mass']:g}, gains {sp['sigma_gain']:g}, delay 0-{sp['delay_ticks']} ticks): "
-                   f"{tr['passed']} passed, {tr['fallen']} fell, {tr['not_landed']} did not land")
+        out.append(
+            f"robustness trials: {tr['n']} runs (seed {tr['seed']}; sigma e {sp['sigma_e']:g}, mu {sp['sigma_mu']:g}, "
+            f"mass {sp['sigma_mass']:g}, gains {sp['sigma_gain']:g}, delay 0-{sp['delay_ticks']} ticks): "
+            f"{tr['passed']} passed, {tr['fallen']} fell, {tr['not_landed']} did not land"
+        )
         if land:
             off = (np.asarray(land["mean"]) - g[:2]) * 1e3
             a, b = np.asarray(land["semi_axes"]) * 1e3
-            out.append(f"  mean landing {_v(off, digits=1)} mm from the goal; 95 % ellipse {a:.1f} x {b:.1f} mm "
-                       f"(semi-axes, major at {math.degrees(land['angle']):.0f} deg); landing error mean "
-                       f"{_f(tr['landing_error_pct_mean'])} %, max {_f(tr['landing_error_pct_max'])} %")
+            out.append(
+                f"  mean landing {_v(off, digits=1)} mm from the goal; 95 % ellipse {a:.1f} x {b:.1f} mm "
+                f"(semi-axes, major at {math.degrees(land['angle']):.0f} deg); landing error mean "
+                f"{_f(tr['landing_error_pct_mean'])} %, max {_f(tr['landing_error_pct_max'])} %"
+            )
     v = r.get("verdict") or {}
     out.append("")
     if v.get("success"):

@@ -247,8 +247,15 @@ def ball_contact_solref(
         tol: Tolerance on the measured CoR.
     """
     return _ball_contact_cached(
-        float(e), float(mass), float(contact_time), float(timestep), bool(calibrate),
-        float(impedance), float(radius), float(drop_height), float(tol),
+        float(e),
+        float(mass),
+        float(contact_time),
+        float(timestep),
+        bool(calibrate),
+        float(impedance),
+        float(radius),
+        float(drop_height),
+        float(tol),
     )
 
 
@@ -594,7 +601,10 @@ def _resolve_mesh(filename, urdf_dir, package_dirs):
                 break
             d = parent
         for root in roots:
-            for cand in (os.path.join(root, pkg, sub), os.path.join(root, sub) if os.path.basename(root) == pkg else None):
+            for cand in (
+                os.path.join(root, pkg, sub),
+                os.path.join(root, sub) if os.path.basename(root) == pkg else None,
+            ):
                 if cand and os.path.isfile(cand):
                     return cand
         return None
@@ -637,7 +647,8 @@ def _prepare_urdf(urdf_path, package_dirs):
         root.remove(old)
     mj = ET.SubElement(root, "mujoco")
     ET.SubElement(
-        mj, "compiler",
+        mj,
+        "compiler",
         {"discardvisual": "true", "fusestatic": "false", "balanceinertia": "true", "strippath": "false"},
     )
     return ET.tostring(root, encoding="unicode"), limits, dropped
@@ -768,9 +779,14 @@ def build_kick_model(
     # Coulomb friction only: no torsional or rolling friction unless floor_torsion is given
     floor_mu = [float(floor_friction), 0.0 if floor_torsion is None else float(floor_torsion), 0.0]
     floor = world.add_geom(
-        name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[5, 5, 0.1],
-        friction=floor_mu, priority=1,  # the floor's friction wins over the robot geoms' default 1.0
-        contype=0, conaffinity=1 | 4, solref=list(floor_solref),
+        name="floor",
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        size=[5, 5, 0.1],
+        friction=floor_mu,
+        priority=1,  # the floor's friction wins over the robot geoms' default 1.0
+        contype=0,
+        conaffinity=1 | 4,
+        solref=list(floor_solref),
         condim=3 if floor_torsion is None else 4,
     )
     if floor_solimp is not None:
@@ -782,11 +798,18 @@ def build_kick_model(
             raise UrdfLoadError(f"sole body '{s.body}' is not a link of '{urdf_path}'")
         b = spec.body(s.body)
         b.add_geom(
-            name=f"sole_{s.body}", type=mujoco.mjtGeom.mjGEOM_BOX,
+            name=f"sole_{s.body}",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
             size=[s.length / 2, s.width / 2, s.thickness / 2],
             pos=[s.offset[0], s.offset[1], s.thickness / 2],
-            contype=(4 | 2) if sole_ball_contact else 4, conaffinity=0, mass=0, density=0, group=3,
-            solref=list(floor_solref), friction=floor_mu, condim=3 if floor_torsion is None else 4,
+            contype=(4 | 2) if sole_ball_contact else 4,
+            conaffinity=0,
+            mass=0,
+            density=0,
+            group=3,
+            solref=list(floor_solref),
+            friction=floor_mu,
+            condim=3 if floor_torsion is None else 4,
         )
         if floor_solimp is not None:
             spec.geom(f"sole_{s.body}").solimp = list(floor_solimp)
@@ -797,8 +820,11 @@ def build_kick_model(
         spec.body(toe_body).add_site(name="toe", pos=list(np.asarray(toe_offset, float)), size=[0.002, 0, 0])
 
     r = ball.radius
-    pos = [float(ball_position[0]), float(ball_position[1]),
-           r - contact.rest_penetration() if ball_position[2] is None else float(ball_position[2])]
+    pos = [
+        float(ball_position[0]),
+        float(ball_position[1]),
+        r - contact.rest_penetration() if ball_position[2] is None else float(ball_position[2]),
+    ]
     bb = world.add_body(name="ball", pos=pos)
     bb.add_freejoint(name="ball")
     bb.mass = ball.mass
@@ -807,9 +833,16 @@ def build_kick_model(
     bb.inertia = [ball.inertia] * 3
     bb.explicitinertial = True
     bb.add_geom(
-        name="ball", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[r, 0, 0], priority=2, condim=3,
-        friction=[ball.friction, 0, 0], solref=list(contact.solref), solimp=list(contact.solimp),
-        contype=1 if ball_floor_contact else 0, conaffinity=2,
+        name="ball",
+        type=mujoco.mjtGeom.mjGEOM_SPHERE,
+        size=[r, 0, 0],
+        priority=2,
+        condim=3,
+        friction=[ball.friction, 0, 0],
+        solref=list(contact.solref),
+        solimp=list(contact.solimp),
+        contype=1 if ball_floor_contact else 0,
+        conaffinity=2,
     )
     n_pairs = 0
     if ball_robot_solreffriction is not None:
@@ -827,8 +860,17 @@ def build_kick_model(
             pr.name = f"ball_pair_{gname}"
             pr.condim = condim
             # torsional / rolling coefficients of the ball (x radius): a small patch
-            pr.friction = [ball.friction, ball.friction, 0.0, 0.0, 0.0] if condim == 3 else [
-                ball.friction, ball.friction, ball.friction * 0.1 * r, ball.friction * 0.01 * r, ball.friction * 0.01 * r]
+            pr.friction = (
+                [ball.friction, ball.friction, 0.0, 0.0, 0.0]
+                if condim == 3
+                else [
+                    ball.friction,
+                    ball.friction,
+                    ball.friction * 0.1 * r,
+                    ball.friction * 0.01 * r,
+                    ball.friction * 0.01 * r,
+                ]
+            )
             pr.solref = list(contact.solref)
             pr.solimp = list(contact.solimp)
             pr.solreffriction = list(np.asarray(ball_robot_solreffriction, float))
@@ -912,7 +954,14 @@ def build_kick_model(
         base_body=mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, base.name),
         ball_qpos_adr=int(m.jnt_qposadr[ball_jnt]),
         ball_qvel_adr=int(m.jnt_dofadr[ball_jnt]),
-        info={"robot_weight": float(sum(m.body_mass[1:]) - ball.mass) * GRAVITY, "dropped_meshes": dropped, "base_name": base.name, "kp": kp_all, "kd": kd_all, "digital_servo": bool(digital_servo)},
+        info={
+            "robot_weight": float(sum(m.body_mass[1:]) - ball.mass) * GRAVITY,
+            "dropped_meshes": dropped,
+            "base_name": base.name,
+            "kp": kp_all,
+            "kd": kd_all,
+            "digital_servo": bool(digital_servo),
+        },
     )
 
 
@@ -946,9 +995,16 @@ def _heavy_robot(km):
     """Save and scale the robot's inertia by 1e4: the foot becomes (nearly) a fixed body for the ball."""
     m = km.model
     bodies = np.array([b for b in range(1, m.nbody) if b != km.ball_body])
-    saved = (m.body_mass.copy(), m.body_inertia.copy(), m.dof_armature.copy(), m.opt.gravity.copy(),
-             int(m.geom_contype[km.ball_geom]), m.actuator_gainprm[:, 0].copy(), m.actuator_biasprm[:, :3].copy(),
-             int(m.geom_conaffinity[km.floor_geom]))
+    saved = (
+        m.body_mass.copy(),
+        m.body_inertia.copy(),
+        m.dof_armature.copy(),
+        m.opt.gravity.copy(),
+        int(m.geom_contype[km.ball_geom]),
+        m.actuator_gainprm[:, 0].copy(),
+        m.actuator_biasprm[:, :3].copy(),
+        int(m.geom_conaffinity[km.floor_geom]),
+    )
     m.body_mass[bodies] *= 1e4
     m.body_inertia[bodies] *= 1e4
     m.dof_armature[:] *= 1e4
@@ -962,8 +1018,16 @@ def _heavy_robot(km):
 
 def _restore_robot(km, saved):
     m = km.model
-    (m.body_mass[:], m.body_inertia[:], m.dof_armature[:], m.opt.gravity[:], ct,
-     m.actuator_gainprm[:, 0], m.actuator_biasprm[:, :3], ca) = saved
+    (
+        m.body_mass[:],
+        m.body_inertia[:],
+        m.dof_armature[:],
+        m.opt.gravity[:],
+        ct,
+        m.actuator_gainprm[:, 0],
+        m.actuator_biasprm[:, :3],
+        ca,
+    ) = saved
     m.geom_contype[km.ball_geom] = ct
     m.geom_conaffinity[km.floor_geom] = ca
 
@@ -1002,9 +1066,14 @@ def _one_foot_drop(km, d, speed, phase, max_steps):
     in_contact, n_steps = False, 0
     for _ in range(max_steps):
         mujoco.mj_step(m, d)
-        touching = any(
-            (int(c.geom1) == km.ball_geom or int(c.geom2) == km.ball_geom) and c.dist < 0 for c in d.contact[: d.ncon]
-        ) if d.ncon else False
+        touching = (
+            any(
+                (int(c.geom1) == km.ball_geom or int(c.geom2) == km.ball_geom) and c.dist < 0
+                for c in d.contact[: d.ncon]
+            )
+            if d.ncon
+            else False
+        )
         if touching:
             in_contact = True
             n_steps += 1
@@ -1046,14 +1115,19 @@ def foot_drop_test(km: KickModel, speed: float = 1.98, phases: int = 4) -> FootD
         _restore_robot(km, saved)
     e = [x[0] for x in runs]
     return FootDropResult(
-        e=float(np.mean(e)), e_phases=tuple(e), speed=float(speed), normal=tuple(runs[0][1]),
+        e=float(np.mean(e)),
+        e_phases=tuple(e),
+        speed=float(speed),
+        normal=tuple(runs[0][1]),
         geom=mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, runs[0][2]) or str(runs[0][2]),
-        contact_duration=runs[0][3], damping=-float(k_b[1]),
+        contact_duration=runs[0][3],
+        damping=-float(k_b[1]),
     )
 
 
-def calibrate_foot_contact(km: KickModel, e: float, tol: float = 2e-4, max_iter: int = 10,
-                           speed: float = 1.98, phases: int = 4) -> FootDropResult:
+def calibrate_foot_contact(
+    km: KickModel, e: float, tol: float = 2e-4, max_iter: int = 10, speed: float = 1.98, phases: int = 4
+) -> FootDropResult:
     """Set the damping of the toe-ball pairs so that :func:`foot_drop_test` measures ``e``.
 
     Secant iteration on the damping b of the pairs' solref (-k, -b), the stiffness k (the
@@ -1350,12 +1424,28 @@ def simulate_kick(
         raise PlanShapeError(f"ball_start must have 2 or 3 entries (got {bs.size})")
     ball_xyz = (float(bs[0]), float(bs[1]), None if bs.size == 2 or bs[2] is None else float(bs[2]))
     km = build_kick_model(
-        urdf_path, joint_names, ball=ball, ball_position=ball_xyz, contact=contact, soles=soles,
-        toe_body=toe_body, toe_offset=toe_offset, kp=kp, kd=kd, effort_limits=effort_limits,
-        timestep=timestep, package_dirs=package_dirs, ball_floor_contact=ball_floor_contact,
-        armature=armature, sole_ball_contact=sole_ball_contact, floor_solref=floor_solref,
-        floor_solimp=floor_solimp, floor_torsion=floor_torsion, floor_friction=floor_friction,
-        ball_robot_solreffriction=ball_robot_solreffriction, ball_robot_condim=ball_robot_condim,
+        urdf_path,
+        joint_names,
+        ball=ball,
+        ball_position=ball_xyz,
+        contact=contact,
+        soles=soles,
+        toe_body=toe_body,
+        toe_offset=toe_offset,
+        kp=kp,
+        kd=kd,
+        effort_limits=effort_limits,
+        timestep=timestep,
+        package_dirs=package_dirs,
+        ball_floor_contact=ball_floor_contact,
+        armature=armature,
+        sole_ball_contact=sole_ball_contact,
+        floor_solref=floor_solref,
+        floor_solimp=floor_solimp,
+        floor_torsion=floor_torsion,
+        floor_friction=floor_friction,
+        ball_robot_solreffriction=ball_robot_solreffriction,
+        ball_robot_condim=ball_robot_condim,
         digital_servo=digital_servo,
     )
     m, d = km.model, km.data
@@ -1418,7 +1508,23 @@ def simulate_kick(
     # ---- records
     rec_ball = {"t": [], "p": [], "v": [], "omega": []}
     rec_toe = {"t": [], "p": [], "v": []}
-    rec_rob = {k: [] for k in ("t", "base_pos", "base_quat", "tilt", "q", "dq", "tau", "cop", "zmp_margin", "ground_wrench", "q_ref", "support_sole")}
+    rec_rob = {
+        k: []
+        for k in (
+            "t",
+            "base_pos",
+            "base_quat",
+            "tilt",
+            "q",
+            "dq",
+            "tau",
+            "cop",
+            "zmp_margin",
+            "ground_wrench",
+            "q_ref",
+            "support_sole",
+        )
+    }
     toe_vel6 = np.zeros(6)
     episodes = []  # [t_start, t_end]
     in_contact = False
@@ -1501,16 +1607,22 @@ def simulate_kick(
             near_impact = impact_time is not None and abs(tc - (impact_time - t[0])) <= fine_window
             near_toe = False
             if km.toe_site >= 0:
-                near_toe = np.linalg.norm(d.site_xpos[km.toe_site] - d.qpos[bq : bq + 3]) - ball.radius < switch_distance
+                near_toe = (
+                    np.linalg.norm(d.site_xpos[km.toe_site] - d.qpos[bq : bq + 3]) - ball.radius < switch_distance
+                )
             fine = near_impact or near_toe or (impact_time is None and km.toe_site < 0)
             if landed is not None:
                 fine = False
         stiff = fine  # the ball's own (stiff) contact parameters are on
         if fine:
             m.opt.timestep = timestep
-            if not in_contact and km.toe_site >= 0 and (
-                (fine_distance is not None and landed is None)
-                or (flight_timestep is not None and launch is not None and landed is None)
+            if (
+                not in_contact
+                and km.toe_site >= 0
+                and (
+                    (fine_distance is not None and landed is None)
+                    or (flight_timestep is not None and launch is not None and landed is None)
+                )
             ):
                 gap = np.linalg.norm(d.site_xpos[km.toe_site] - d.qpos[bq : bq + 3]) - ball.radius
                 if fine_distance is not None and gap > fine_distance:
@@ -1558,10 +1670,10 @@ def simulate_kick(
                             nrm = frame[0] if g1[i] != ball_geom else -frame[0]
                             row_last = (d.contact.pos[i].copy(), nrm.copy(), other)
                             if row_in is None:
-                                row_in = (float(d.efc_vel[d.contact.efc_address[i]]),
-                                          -float(d.contact.dist[i]), dt)
+                                row_in = (float(d.efc_vel[d.contact.efc_address[i]]), -float(d.contact.dist[i]), dt)
                                 first_hit = {  # where and with what the foot first meets the ball
-                                    "point": d.contact.pos[i].copy(), "normal": nrm.copy(),
+                                    "point": d.contact.pos[i].copy(),
+                                    "normal": nrm.copy(),
                                     "geom": mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, other) or str(other),
                                     "body": mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, int(m.geom_bodyid[other])),
                                 }
@@ -1585,9 +1697,12 @@ def simulate_kick(
                     v_out = float(row_last[1] @ ((jb - jr) @ d.qvel))
                     kick_row = {
                         "cor": -v_out / row_in[0] if row_in[0] < 0 else float("nan"),
-                        "v_in": row_in[0], "v_out": v_out,
+                        "v_in": row_in[0],
+                        "v_out": v_out,
                         # penetration at the first active step, in steps of approach
-                        "first_step_penetration": row_in[1] / (abs(row_in[0]) * row_in[2]) if row_in[0] else float("nan"),
+                        "first_step_penetration": row_in[1] / (abs(row_in[0]) * row_in[2])
+                        if row_in[0]
+                        else float("nan"),
                     }
         in_contact = touching_robot
         p_b, v_b, w_b = ball_state()
@@ -1610,16 +1725,44 @@ def simulate_kick(
     toe_arr = {k: np.array(val) for k, val in rec_toe.items()}
     rob_arr = {k: np.array(val) for k, val in rec_rob.items()}
     report = _kick_report(
-        km, ball, contact, t, q, ball_p_init, goal, planned_v0, planned_omega0, impact_time,
-        planned_toe, planned_toe_velocity, episodes, impulse, floor_impulse_kick, launch, landed,
-        first_toe, ball_arr, toe_arr, rob_arr, max_tilt_deg, z_goal, gravity, sole_height,
+        km,
+        ball,
+        contact,
+        t,
+        q,
+        ball_p_init,
+        goal,
+        planned_v0,
+        planned_omega0,
+        impact_time,
+        planned_toe,
+        planned_toe_velocity,
+        episodes,
+        impulse,
+        floor_impulse_kick,
+        launch,
+        landed,
+        first_toe,
+        ball_arr,
+        toe_arr,
+        rob_arr,
+        max_tilt_deg,
+        z_goal,
+        gravity,
+        sole_height,
         ball_max_pen_before,
     )
     report.update(
-        timestep=timestep, coarse_timestep=coarse_timestep, control_dt=control_dt,
-        physics_steps_fine=n_fine, physics_steps_coarse=n_coarse, reference_shift=shift,
+        timestep=timestep,
+        coarse_timestep=coarse_timestep,
+        control_dt=control_dt,
+        physics_steps_fine=n_fine,
+        physics_steps_coarse=n_coarse,
+        reference_shift=shift,
         wall_time=_time.perf_counter() - wall0,
-        ball=ball_arr, toe=toe_arr, robot=rob_arr,
+        ball=ball_arr,
+        toe=toe_arr,
+        robot=rob_arr,
         plan={"t": t - t[0], "q": q, "v": v, "toe": None if planned_toe is None else np.asarray(planned_toe, float)},
         joint_names=joint_names,
         foot_drop_test=foot_drop,
@@ -1686,9 +1829,32 @@ def _pct(err, ref):
 
 
 def _kick_report(
-    km, ball, contact, t, q, ball_p_init, goal, planned_v0, planned_omega0, impact_time,
-    planned_toe, planned_toe_velocity, episodes, impulse, floor_impulse, launch, landed,
-    first_toe, ball_arr, toe_arr, rob_arr, max_tilt_deg, z_goal, gravity, sole_height, pen_before,
+    km,
+    ball,
+    contact,
+    t,
+    q,
+    ball_p_init,
+    goal,
+    planned_v0,
+    planned_omega0,
+    impact_time,
+    planned_toe,
+    planned_toe_velocity,
+    episodes,
+    impulse,
+    floor_impulse,
+    launch,
+    landed,
+    first_toe,
+    ball_arr,
+    toe_arr,
+    rob_arr,
+    max_tilt_deg,
+    z_goal,
+    gravity,
+    sole_height,
+    pen_before,
 ):
     nan3 = np.full(3, np.nan)
     rep = {}
@@ -1710,8 +1876,12 @@ def _kick_report(
         goal = np.asarray(goal, float)
         dist = float(np.linalg.norm((goal - p_start)[:2]))
         err = float(np.linalg.norm(rep["landing_point"] - goal)) if landed else float("nan")
-        rep.update(goal=goal, planned_distance=dist, landing_error=err,
-                   landing_error_pct=100 * err / dist if dist > 0 else float("nan"))
+        rep.update(
+            goal=goal,
+            planned_distance=dist,
+            landing_error=err,
+            landing_error_pct=100 * err / dist if dist > 0 else float("nan"),
+        )
     else:
         rep.update(goal=nan3, planned_distance=float("nan"), landing_error=float("nan"), landing_error_pct=float("nan"))
     if launch is not None:
@@ -1754,7 +1924,9 @@ def _kick_report(
         rep["toe_position_at_impact"], rep["toe_velocity_at_impact"] = nan3, nan3
     if planned_toe_velocity is not None:
         rep["planned_toe_velocity"] = np.asarray(planned_toe_velocity, float)
-        rep["toe_velocity_error_pct"] = _pct(rep["toe_velocity_at_impact"] - rep["planned_toe_velocity"], rep["planned_toe_velocity"])
+        rep["toe_velocity_error_pct"] = _pct(
+            rep["toe_velocity_at_impact"] - rep["planned_toe_velocity"], rep["planned_toe_velocity"]
+        )
     else:
         rep["planned_toe_velocity"] = nan3
         rep["toe_velocity_error_pct"] = float("nan")
@@ -1801,7 +1973,9 @@ def _kick_report(
         yaw_all = np.unwrap(sole[k0:, 2])
         rep["support_sole_yaw_max_deg"] = float(np.degrees(np.abs(yaw_all - yaw_all[0]).max())) if yaw_all.size else 0.0
     rep["contact_params"] = contact
-    rep["measured_restitution"] = drop_test(ball=ball, contact=contact, timestep=contact.timestep if np.isfinite(contact.timestep) else 1e-5).e
+    rep["measured_restitution"] = drop_test(
+        ball=ball, contact=contact, timestep=contact.timestep if np.isfinite(contact.timestep) else 1e-5
+    ).e
     return rep
 
 
@@ -2068,7 +2242,9 @@ def measure_toe_ball_contact(
         "omega0": w0,
         "predicted_v0": pred,
         "speed_error_pct": 100 * (np.linalg.norm(v0) - np.linalg.norm(pred)) / np.linalg.norm(pred),
-        "direction_error_deg": float(np.degrees(math.acos(min(1.0, v0 @ pred / np.linalg.norm(v0) / np.linalg.norm(pred))))),
+        "direction_error_deg": float(
+            np.degrees(math.acos(min(1.0, v0 @ pred / np.linalg.norm(v0) / np.linalg.norm(pred))))
+        ),
         "toe_impulse": imp_toe,
         "floor_impulse": imp_floor,
         "max_penetration": pen,
