@@ -197,7 +197,7 @@ def judge_table(solution):
     print(f"== judge table: {solution} ({sol['problem'].get('name')}, plan success {sol['status'].get('success')})")
     print(
         "| run | landing error | apex / plan | toe speed error | v0 error | support sole yaw before hit | "
-        "base vs plan | upright | verdict |"
+        "base vs plan | upright | hit offset | wedging | verdict |"
     )
     for label, opts in JUDGE_ROWS:
         opts = dict(opts)
@@ -211,6 +211,7 @@ def judge_table(solution):
             f"{r['toe_velocity_error_pct']:.3g} % | {r['v0_error_pct']:.3g} % | "
             f"{r.get('support_sole_yaw_before_impact_deg', float('nan')):.2f} deg | "
             f"{r['max_base_rotation_error_deg']:.1f} deg | {'yes' if r['upright'] else 'no'} | "
+            f"{1e3 * r.get('hit_point_offset', float('nan')):.1f} mm | {r['wedging_ratio']:.3f} | "
             f"{'pass' if r['success'] else 'FAIL: ' + '; '.join(r['reasons'])} |",
             flush=True,
         )
