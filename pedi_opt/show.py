@@ -53,6 +53,8 @@ PLAN_PATH_COLOR = 0x4E79A7
 GOAL_COLOR = 0x333333
 ROBOT_COLOR = 0x8CA0C8
 GROUND_COLOR = 0xDDEEDD
+#: A simulated landing further off than this [% of the kick distance] is shown as a warning.
+SIM_WARN_PCT = 5.0
 
 
 class ShowInputError(PediOptError):
@@ -87,7 +89,9 @@ class Replay:
         sim_flight: Simulated ball centre from the kick to the landing, shape (L, 3) [m].
         end_time: Length of the replay [s].
         success: ``status.success`` of the solution.
-        notes: Short lines shown with the replay (status, landing errors).
+        notes: Short lines shown with the replay (status, landing errors), each with a flag
+            that marks it as a warning (an unsuccessful plan, a simulated landing more than
+            ``SIM_WARN_PCT`` % of the distance off).
     """
 
     title: str
@@ -108,7 +112,7 @@ class Replay:
     sim_flight: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     end_time: float = 0.0
     success: bool = True
-    notes: tuple[str, ...] = ()
+    notes: tuple[tuple[str, bool], ...] = ()
 
     @property
     def has_simulation(self) -> bool:
@@ -316,11 +320,11 @@ def load_replay(outdir: str | Path, robot=None) -> tuple[Replay, object]:
 
     st = sol.get("status") or {}
     success = bool(st.get("success", True))
-    notes = [f"plan: {'success' if success else 'NOT successful'}"
-             + (f" ({st.get('code')})" if st.get("code") else "")]
+    notes = [(f"plan: {'success' if success else 'NOT successful'}"
+              + (f" ({st.get('code')})" if st.get("code") else ""), not success)]
     if st.get("landing_error") is not None:
         err_mm = 1e3 * float(st["landing_error"])
-        notes.append("planned landing error " + (f"{err_mm:.3g} mm" if err_mm >= 1e-3 else "< 0.001 mm"))
+        notes.append(("planned landing error " + (f"{err_mm:.3g} mm" if err_mm >= 1e-3 else "< 0.001 mm"), False))
     sim_t, sim_p, sim_flight = np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3))
     sim_src = outdir / "simulation.json"
     if sim_src.is_file():
@@ -332,7 +336,8 @@ def load_replay(outdir: str | Path, robot=None) -> tuple[Replay, object]:
         inside = (sim_t >= 0.0) & (sim_t <= end)
         sim_t, sim_p = sim_t[inside], sim_p[inside]
         if sim.get("landing_error_pct") is not None:
-            notes.append(f"simulated (MuJoCo) landing error {float(sim['landing_error_pct']):.3g} % of the distance")
+            pct = float(sim["landing_error_pct"])
+            notes.append((f"simulated (MuJoCo) landing error {pct:.3g} % of the distance", pct > SIM_WARN_PCT))
     name = sol.get("problem_name") or (sol.get("problem") or {}).get("name") or outdir.name
     replay = Replay(
         title=f"{name}" + (f" ({robot_name})" if robot_name else ""),
@@ -739,8 +744,8 @@ def replay_html(replay: Replay, tracks: list[GeometryTrack], start_time: float |
                       f'MuJoCo simulation; <span class="sw" style="background:{_hex(SIM_COLOR)}"></span>its path</li>')
     legend.append('<li><span class="dot" style="background:#d62728"></span>goal point, with posts for '
                   'orientation</li>')
-    notes = "<br>".join(('<span class="pedi-warn">' if (k == 0 and not replay.success) else "<span>")
-                        + html.escape(n) + "</span>" for k, n in enumerate(replay.notes))
+    notes = "<br>".join(('<span class="pedi-warn">' if warn else "<span>") + html.escape(n) + "</span>"
+                        for n, warn in replay.notes)
     page = _PAGE
     for key, value in (("__TITLE__", html.escape(replay.title)), ("__LEGEND__", "".join(legend)),
                        ("__NOTES__", notes), ("__IMPACT__", f"{replay.impact_time:.3f}"),

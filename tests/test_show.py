@@ -124,7 +124,7 @@ def test_load_replay_reads_simulation(kick_dir, solution):
     assert robot.name == "gr001" and replay.has_simulation
     assert replay.t.shape == (len(solution["trajectory"]["t"]),)
     assert replay.end_time >= solution["impact"]["time"] + solution["ball"]["flight_time"]
-    assert any("5 %" in n for n in replay.notes)
+    assert any("5 %" in n and not warn for n, warn in replay.notes)  # 5 % is not above the 5 % warning level
 
 
 def test_gif(kick_dir):
@@ -315,3 +315,14 @@ def test_page_in_headless_chromium(browser, kick_dir, solution, tmp_path):
     assert blue.sum() > 300, "no robot torso in the screenshot"
     if os.environ.get("PEDI_SCREENSHOT"):
         shutil.copy(shot, os.environ["PEDI_SCREENSHOT"])
+
+
+def test_far_simulated_landing_is_a_warning(kick_dir, tmp_path):
+    """A simulated landing far from the goal is flagged on the page, a close one is not."""
+    d = tmp_path / "k"
+    shutil.copytree(kick_dir, d)
+    sim = json.loads((d / "simulation.json").read_text())
+    sim["landing_error_pct"] = 54.6
+    (d / "simulation.json").write_text(json.dumps(sim))
+    replay, _ = load_replay(d)
+    assert ("simulated (MuJoCo) landing error 54.6 % of the distance", True) in replay.notes
