@@ -1,11 +1,14 @@
 r"""Validation of kick plans in the MuJoCo physics engine.
 
-Three experiments, each independent of the planner:
+Experiments, each independent of the planner:
 
 * :func:`drop_test` drops the ball on the floor and measures its coefficient of
   restitution (CoR), as Farkas & Ramsier do with a real ball (paper ref [23]);
   :func:`ball_contact_solref` chooses MuJoCo contact parameters so that the measured
   CoR equals the paper's ``e`` (a linear mass-spring-damper, then a secant correction).
+* :func:`foot_drop_test` throws the ball at the kicking foot held fixed (the robot in its
+  URDF zero posture, no plan); :func:`calibrate_foot_contact` sets the ball-foot contact
+  pairs' damping from it, as the floor drop test does for the ball-floor contact.
 * :func:`simulate_ball_flight` launches a free ball (no robot) and reports where it
   crosses the goal height, to check the inverse ballistics (paper Section III).
 * :func:`simulate_kick` builds robot + floor + ball from a URDF, tracks a planned
@@ -710,7 +713,10 @@ def build_kick_model(
         effort_limits: Torque limits overriding the URDF ones [N m] (scalar, array or
             dict by joint name).
         timestep: Physics timestep [s].
-        floor_friction: Friction of the floor with the soles.
+        floor_friction: Coulomb friction coefficient of every robot-floor contact: the
+            floor geom has priority 1, so its coefficient (not the element-wise maximum
+            with the robot geom's MuJoCo default 1.0) is the one used. The ball (priority
+            2) keeps its own.
         floor_solref: solref of the floor contacts with the robot.
         package_dirs: Extra directories for ``package://`` look-ups.
         integrator: MuJoCo integrator.
@@ -725,9 +731,10 @@ def build_kick_model(
             does not meet two coincident boxes).
         floor_solimp: solimp of the floor and the sole boxes (None: MuJoCo's default
             (0.9, 0.95, 0.001, 0.5, 2)).
-        floor_torsion: None: sole-floor contacts are condim 3 (no torsional friction:
-            a foot whose pressure sits on one corner spins freely about it). A length
-            [m]: condim 4 with this torsional friction (torque limit = it x normal force).
+        floor_torsion: None: sole-floor contacts are condim 3, Coulomb friction at the
+            sole box's four corner contacts only (their yaw capacity is the Coulomb
+            bound of a rectangular sole). A length [m]: condim 4 with this torsional
+            friction (torque limit = it x normal force at each contact), a diagnostic.
         ball_robot_solreffriction: None: the ball-robot contacts are ordinary (dynamic)
             contacts, whose friction rows use the ball's ``solref`` damping. A pair
             (MuJoCo ``solreffriction``, e.g. the direct form ``(-0, -b_t)``): every
