@@ -686,6 +686,7 @@ def simulate_solution(
     if row:
         rep["kick_row_cor"] = row["cor"]
         rep["kick_first_step_penetration"] = row["first_step_penetration"]
+        rep["kick_first_step_dt"] = row["first_step_dt"]
     rep["paper_figures"] = dict(PAPER_FIGURES)
     rep["verdict"] = verdict(rep, tolerance)
     rep["success"], rep["reasons"] = rep["verdict"]["success"], rep["verdict"]["reasons"]
@@ -1098,6 +1099,10 @@ def _limits_comments(rep: dict) -> list[str]:
     over = rep.get("joints_over_velocity_limit")
     if over:
         out.append(f"joint speed over the URDF limit at {', '.join(over)}")
+    dt1, dt = rep.get("kick_first_step_dt"), rep.get("timestep")
+    if dt1 is not None and dt is not None and dt1 > 1.5 * dt:
+        out.append(f"the foot-ball contact began on a {dt1 * 1e6:.0f} us step, not the {dt * 1e6:.0f} us contact "
+                   "step: the foot met the ball away from the toe site; the first step of the contact is coarse")
     off = rep.get("hit_point_offset")
     if off is not None and off > 2e-3:
         out.append(

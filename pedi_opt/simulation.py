@@ -1561,6 +1561,7 @@ def simulate_kick(
         mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, km.toe_site, toe_vel6, 0)
         return d.site_xpos[km.toe_site].copy(), toe_vel6[3:].copy()
 
+    near_geoms = [int(g) for g in m.pair_geom1] if m.npair else [int(g) for g in km.robot_geoms]
     use_switch = bool(impact_switch) and impact_time is not None
     t_imp_sim = float(impact_time - t[0]) if impact_time is not None else float("inf")
     k_imp = max(int(np.searchsorted(t, impact_time + 1e-12, side="right")) - 1, 0) if use_switch else 0
@@ -1632,6 +1633,9 @@ def simulate_kick(
                 )
             ):
                 gap = np.linalg.norm(d.site_xpos[km.toe_site] - d.qpos[bq : bq + 3]) - ball.radius
+                if fine_distance is not None and fine_distance < gap < switch_distance:
+                    # another part of the foot may be nearer the ball than the toe site
+                    gap = min(gap, _ball_robot_gap(km, d, near_geoms, fine_distance))
                 if fine_distance is not None and gap > fine_distance:
                     # toe still far from the ball: the robot alone needs no micro-steps
                     m.opt.timestep = mid_step
@@ -1710,6 +1714,7 @@ def simulate_kick(
                         "first_step_penetration": row_in[1] / (abs(row_in[0]) * row_in[2])
                         if row_in[0]
                         else float("nan"),
+                        "first_step_dt": row_in[2],  # the physics step on which the contact began [s]
                     }
         in_contact = touching_robot
         p_b, v_b, w_b = ball_state()
@@ -1777,6 +1782,16 @@ def simulate_kick(
         kick_row_restitution=kick_row,
     )
     return report
+
+
+def _ball_robot_gap(km, d, geoms, distmax):
+    """Smallest distance between the ball and the robot geoms ``geoms`` [m] (``distmax`` if none is nearer)."""
+    mujoco = _mujoco()
+    best = float(distmax)
+    for g in geoms:
+        dist = float(mujoco.mj_geomDistance(km.model, d, g, km.ball_geom, best, None))
+        best = min(best, dist)
+    return best
 
 
 def _record_robot(km, d, rec, tc, q_ref, ra, sole_by_geom, floor_geom, f6):
