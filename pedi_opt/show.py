@@ -6,9 +6,14 @@ when it exists) and writes
 ``replay.html``  one self-contained page: the robot's meshes (or collision shapes), the
                  ball, the goal with posts, the planned ball path and, with a simulation,
                  the simulated ball and its path; play/pause, a time slider and a speed
-                 choice.  The 3D viewer is MeshCat's (three.js), whose JavaScript is
-                 embedded in the page the way MeshCat's own static export embeds it, so
-                 the file opens from disk with no network and no server.
+                 choice.  The 3D viewer is MeshCat's (three.js).  MeshCat's own static
+                 export (``Visualizer.static_html``) inlines the viewer's ``main.min.js``
+                 and the scene's msgpack commands into one page; it asks a running
+                 ``meshcat-server`` (a ZeroMQ process) for the scene.  This module writes
+                 the same page from the same command objects (``meshcat.commands``)
+                 without starting that server, so the file opens from disk with no
+                 network and no server.  The page's controls drive the viewer's animator
+                 (``viewer.animator``: play, pause, seek), of meshcat 0.3.
 ``replay.gif``   the same replay drawn with matplotlib (stick-figure robot), for READMEs.
 
 Time in both is the plan's time [s]: 0 is the start of the kick motion, the impact is at
@@ -812,7 +817,6 @@ def write_replay_gif(replay: Replay, robot, path: str | Path, fps: float = 12.0,
     u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 14), np.linspace(0, np.pi, 8))
     sphere = np.stack([np.cos(u) * np.sin(v), np.sin(u) * np.sin(v), np.cos(v)]) * replay.ball_radius
     segs, _, _ = goal_frame_segments(replay.goal, replay.heading, replay.ball_radius)
-    hx = lambda c: _hex(c)  # noqa: E731
 
     def frame(k):
         t = times[k]
@@ -829,10 +833,10 @@ def write_replay_gif(replay: Replay, robot, path: str | Path, fps: float = 12.0,
         for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
             axis.set_major_locator(matplotlib.ticker.MaxNLocator(4))
         p = replay.planned_path
-        ax.plot(p[:, 0], p[:, 1], p[:, 2], "-", color=hx(PLAN_PATH_COLOR), lw=1.2, label="planned ball path")
+        ax.plot(p[:, 0], p[:, 1], p[:, 2], "-", color=_hex(PLAN_PATH_COLOR), lw=1.2, label="planned ball path")
         if replay.has_simulation and len(replay.sim_flight) > 1:
             s = replay.sim_flight
-            ax.plot(s[:, 0], s[:, 1], s[:, 2], "--", color=hx(SIM_COLOR), lw=1.2, label="simulated ball path")
+            ax.plot(s[:, 0], s[:, 1], s[:, 2], "--", color=_hex(SIM_COLOR), lw=1.2, label="simulated ball path")
         for a, b in segs:
             ax.plot(*np.c_[a, b], "-", color="0.25", lw=2)
         ax.plot(*replay.goal, "*", color="#d62728", ms=9, label="goal")
@@ -846,12 +850,12 @@ def write_replay_gif(replay: Replay, robot, path: str | Path, fps: float = 12.0,
                 ax.plot(s[:, 0], s[:, 1], s[:, 2], "-", color="k", lw=1.2)
         b = ball_positions([t], replay.ball_start, replay.v0, replay.impact_time, replay.flight_time,
                            replay.gravity)[0]
-        ax.plot_surface(sphere[0] + b[0], sphere[1] + b[1], sphere[2] + b[2], color=hx(BALL_COLOR), shade=False,
+        ax.plot_surface(sphere[0] + b[0], sphere[1] + b[1], sphere[2] + b[2], color=_hex(BALL_COLOR), shade=False,
                         linewidth=0)
         if replay.has_simulation:
             ks = int(np.clip(np.searchsorted(replay.sim_t, t), 0, len(replay.sim_t) - 1))
             sb = replay.sim_p[ks]
-            ax.plot_surface(sphere[0] + sb[0], sphere[1] + sb[1], sphere[2] + sb[2], color=hx(SIM_COLOR),
+            ax.plot_surface(sphere[0] + sb[0], sphere[1] + sb[1], sphere[2] + sb[2], color=_hex(SIM_COLOR),
                             alpha=0.45, linewidth=0)
         phase = "kick" if t < replay.impact_time else ("flight" if t <= replay.impact_time + replay.flight_time
                                                        else "after the flight")
