@@ -1,4 +1,7 @@
-"""Every plot of pedi_opt, one look: ball flight, toe path, joint speeds, ZMP, frames, plan vs simulation.
+"""Every plot of a kick, one look: ball flight, toe path, joint speeds, ZMP, frames, plan vs simulation.
+
+(The maps of a sweep, drawn from its table alone, are :mod:`pedi_opt.sweep_plots`, with the
+same resolution and palette.)
 
 Ball side (paper Figs 6-7): :func:`plot_ball_trajectory` (``ball_trajectory.png``, the planned
 flight in 3D and in its plane of motion, with the launch velocity) and
