@@ -1084,8 +1084,8 @@ def _limits_comments(rep: dict) -> list[str]:
     yaw = rep.get("support_sole_yaw_before_impact_deg")
     if yaw is not None and yaw > 0.2:
         out.append(
-            f"support sole spun {yaw:.2f} deg on the floor before the hit: the plan asks more yaw moment "
-            f"than Coulomb friction mu = {_f(rep.get('floor_friction'))} gives at its corners"
+            f"support sole spun {yaw:.2f} deg on the floor before the hit (the plan holds it fixed): the yaw "
+            f"moment on it exceeded what Coulomb friction mu = {_f(rep.get('floor_friction'))} gives at its corners"
         )
     slip = rep.get("support_sole_slip_before_impact")
     if slip is not None and slip > 1e-3:
@@ -1148,7 +1148,7 @@ def format_simulation_report(report: dict) -> str:
             "landing point [mm]",
             _v(r.get("goal"), 1e3, 1),
             _v(r.get("landing_point"), 1e3, 1),
-            f"{_f(land_err * 1e3 if land_err is not None else None)} mm = {_f(r.get('landing_error_pct'))} % "
+            f"{_f(land_err * 1e3 if land_err is not None else None, 4)} mm = {_f(r.get('landing_error_pct'))} % "
             f"of {(dist or float('nan')) * 1e3:.0f} mm",
         ),
         (
