@@ -652,7 +652,7 @@ def simulate_solution(
         servo_delay_ticks=pert.servo_delay_ticks,
         body_mass_scale=pert.body_mass_scale,
     )
-    _say(progress, f"simulated in {rep['wall_time']:.1f} s")
+    _say(progress, "simulated; measuring")
     # ---- extra diagnostics
     normal = np.asarray(imp.get("normal", [np.nan] * 3), float)
     rep["robot_name"] = name
