@@ -326,3 +326,37 @@ def test_far_simulated_landing_is_a_warning(kick_dir, tmp_path):
     (d / "simulation.json").write_text(json.dumps(sim))
     replay, _ = load_replay(d)
     assert ("simulated (MuJoCo) landing error 54.6 % of the distance", True) in replay.notes
+
+
+def test_talos_meshes_in_headless_chromium(browser, tmp_path):
+    """Talos's visual meshes (STL files of example-robot-data) are parsed by the page and placed by Pinocchio."""
+    out = tmp_path / "talos"
+    r = _cli("solve", "problems/talos_free_kick.yaml", "--method", "impact", "-o", str(out), "--no-plots", "-q")
+    assert r.returncode in (0, 1), r.stderr
+    r = _cli("show", str(out), "--no-gif")
+    assert r.returncode == 0, r.stderr
+    browser.get((out / "replay.html").as_uri())
+    for _ in range(400):
+        if browser.execute_script("return window.pediReady === true"):
+            break
+        time.sleep(0.05)
+    robot = load_robot("talos")
+    meshes = [g.name for g in robot.visual_model.geometryObjects if str(g.meshPath).lower().endswith(".stl")]
+    assert len(meshes) > 10
+    vertices = browser.execute_script(
+        "var r = viewer.scene.getObjectByName('robot'); return arguments[0].map(function (n) {"
+        "var o = r.getObjectByName(n), c = 0; o.traverse(function (m) { if (m.geometry && m.geometry.attributes"
+        "&& m.geometry.attributes.position) c += m.geometry.attributes.position.count; }); return c; });", meshes)
+    assert min(vertices) > 0, dict(zip(meshes, vertices, strict=True))
+    sol = json.loads((out / "solution.json").read_text())
+    conf = sol["impact"]["configuration"]
+    q = np.zeros(robot.nq)
+    q[:7] = conf["base"]
+    for jn, x in zip(conf["joint_names"], conf["q"], strict=True):
+        q[robot.q_index(jn)] = x
+    data, gdata = robot.model.createData(), pin.GeometryData(robot.visual_model)
+    pin.forwardKinematics(robot.model, data, q)
+    pin.updateGeometryPlacements(robot.model, data, robot.visual_model, gdata)
+    i = [g.name for g in robot.visual_model.geometryObjects].index(meshes[0])
+    np.testing.assert_allclose(_scene_to_world(_robot_geometry_world(browser, meshes[0])), gdata.oMg[i].homogeneous,
+                               atol=1e-5)
