@@ -164,17 +164,25 @@ def _cpu_model() -> str:
     return platform.processor() or platform.machine()
 
 
+def code_root() -> Path:
+    """The checkout whose ``pedi_opt`` this Python imports (``PYTHONPATH`` may point at another one)."""
+    import pedi_opt  # noqa: PLC0415
+
+    return Path(pedi_opt.__file__).resolve().parents[1]
+
+
 def code_state() -> str:
-    """The checkout measured: commit, and the files of ``pedi_opt/`` changed since it."""
+    """The checkout measured: its path, commit, and the files of ``pedi_opt/`` changed since it."""
+    root = code_root()
     try:
-        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True,
+        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True,
                               check=True).stdout.strip()
-        changed = subprocess.run(["git", "status", "--porcelain", "--", "pedi_opt"], cwd=ROOT, capture_output=True,
+        changed = subprocess.run(["git", "status", "--porcelain", "--", "pedi_opt"], cwd=root, capture_output=True,
                                  text=True, check=True).stdout.split("\n")
     except (OSError, subprocess.CalledProcessError):
         return "not a git checkout"
     files = [ln[3:] for ln in changed if ln.strip()]
-    return f"commit {head}" + (f", uncommitted changes in {', '.join(files)}" if files else "")
+    return f"{root} at commit {head}" + (f", uncommitted changes in {', '.join(files)}" if files else "")
 
 
 def _load() -> str:
@@ -365,10 +373,11 @@ def main() -> int:
     ap.add_argument("--runs", type=int, default=5, help="counted runs of each side (medians reported)")
     ap.add_argument("--warmup", type=int, default=0,
                     help="uncounted runs of each side first (file caches; each run is a fresh process anyway)")
-    ap.add_argument("--problem", default=str(ROOT / "problems" / "talos_free_kick.yaml"),
-                    help="pedi_opt problem for --compare peer")
-    ap.add_argument("--gr001-problem", default=str(ROOT / "problems" / "gr001_paper.yaml"),
-                    help="problem for --compare sequential")
+    ap.add_argument("--problem", default=None,
+                    help="pedi_opt problem for --compare peer (default: problems/talos_free_kick.yaml of the "
+                         "checkout whose pedi_opt is imported)")
+    ap.add_argument("--gr001-problem", default=None,
+                    help="problem for --compare sequential (default: problems/gr001_paper.yaml, as --problem)")
     ap.add_argument("--peer-dir", default=os.environ.get("CROCODDYL_KICK_DIR", str(DEFAULT_PEER_DIR)),
                     help="folder of the Crocoddyl kick peer (kick_talos.py; env CROCODDYL_KICK_DIR)")
     ap.add_argument("--peer-python", default=os.environ.get("CROC_PYTHON"),
@@ -393,6 +402,9 @@ def main() -> int:
             ap.error(f"--peer-dir {args.peer_dir}: no kick_talos.py there")
     import casadi  # noqa: PLC0415
     import pinocchio  # noqa: PLC0415
+
+    args.problem = args.problem or str(code_root() / "problems" / "talos_free_kick.yaml")
+    args.gr001_problem = args.gr001_problem or str(code_root() / "problems" / "gr001_paper.yaml")
 
     import pedi_opt  # noqa: PLC0415
 

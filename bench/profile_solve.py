@@ -156,18 +156,20 @@ def report(res: dict) -> str:
         ip = s.get("ipopt")
         if ip:
             tm, n = ip["timing"], max(1, ip["iterations"])
-            tot, fe = _t(tm, "OverallAlgorithm"), _t(tm, "FunctionEvaluations")
-            fac, sym = _t(tm, "LinearSystemFactorization"), _t(tm, "LinearSystemSymbolicFactorization")
+            tot, fe = _t(tm, "OverallAlgorithm"), _t(tm, "Function Evaluations")
+            lin, mu = _t(tm, "PDSystemSolverTotal"), _t(tm, "UpdateBarrierParameter")
+            hess, jac = _t(tm, "Lagrangian Hessian"), _t(tm, "Inequality constraint Jacobian")
             bs = _t(tm, "LinearSystemBackSolve")
-            nfac = ip["counts"].get("Lagrangian Hessian evaluations")
-            lines.append(f"   IPOPT timing (wall / CPU s): overall {tot['wall_s']:.2f} / {tot['cpu_s']:.2f}, "
-                         f"function evaluations {fe['wall_s']:.2f} / {fe['cpu_s']:.2f}, factorisation "
-                         f"{fac['wall_s']:.2f} / {fac['cpu_s']:.2f}, symbolic {sym['wall_s']:.2f}, back-solve "
-                         f"{bs['wall_s']:.2f}")
-            lines.append(f"   per iteration (wall ms): overall {1e3 * tot['wall_s'] / n:.0f}, function evaluations "
-                         f"{1e3 * fe['wall_s'] / n:.0f}, factorisation {1e3 * fac['wall_s'] / n:.0f}; "
-                         f"{ip['regularised']} iterations with an inertia correction, "
-                         f"{ip['line_search_trials']} line-search trials; Hessian evaluations {nfac}")
+            lines.append(f"   IPOPT timing (wall / CPU s): overall {tot['wall_s']:.2f} / {tot['cpu_s']:.2f}; function "
+                         f"evaluations {fe['wall_s']:.2f} / {fe['cpu_s']:.2f} (Hessian {hess['wall_s']:.2f} / "
+                         f"{hess['cpu_s']:.2f}, Jacobian {jac['wall_s']:.2f} / {jac['cpu_s']:.2f}); linear systems "
+                         f"(MUMPS factorisations and solves) {lin['wall_s']:.2f} / {lin['cpu_s']:.2f}, of which "
+                         f"back-solves {bs['wall_s']:.2f} / {bs['cpu_s']:.2f}; barrier update (adaptive mu "
+                         f"probing, includes its linear solves) {mu['wall_s']:.2f} / {mu['cpu_s']:.2f}")
+            lines.append(f"   per iteration (CPU ms): overall {1e3 * tot['cpu_s'] / n:.0f}, linear systems "
+                         f"{1e3 * lin['cpu_s'] / n:.0f}, Hessian {1e3 * hess['cpu_s'] / n:.0f}, Jacobian "
+                         f"{1e3 * jac['cpu_s'] / n:.0f}; {ip['regularised']} iterations with an inertia correction, "
+                         f"{ip['line_search_trials']} line-search trials")
     return "\n".join(lines)
 
 
