@@ -338,7 +338,8 @@ class KickNLP:
         # it must push, stay in the friction cone and keep its centre of pressure inside the sole, the
         # contact wrench cone of the support sole (the same rows as the support wrench at every sample).
         support_impulse = var["Lam"] @ f  # [N s; N m s] on the robot at the support sole origin, world axes
-        w_imp, X_imp, Y_imp = sole_wrench(support_impulse, self.R_ws, d.sole, mo.zmp_margin)
+        # (on the whole sole: the ZMP margin is a margin for the balance over the motion, not for an impulse)
+        w_imp, X_imp, Y_imp = sole_wrench(support_impulse, self.R_ws, d.sole, 0.0)
         imp_scale = 1.0 / max(b.mass * float(np.linalg.norm(launch.v0)), 1e-9)
         add("support_impulse_cone", imp_scale * contact_wrench_cone(
             w_imp, X_imp, Y_imp, inscribed_pyramid_friction(mo.ground_friction)))
@@ -416,7 +417,17 @@ class KickNLP:
             cost_terms.append(ca.sum2(ca.sum1(ddQ**2) * ca.DM(ds).T) * T)
         self._motion_cost = cost_terms[0] + cost_terms[1]
 
+        # first-order landing spread under the default model errors (pedi_opt.sensitivity)
+        from .sensitivity import landing_function, nominal_parameters, sigma_vector  # noqa: PLC0415
+
+        ddqj_imp = (_sp(basis.D2[-1:, :]) @ Ck).T / T1**2
+        a_toe = self._toe_acceleration_function(d)(qj_imp, dqj_imp, ddqj_imp)
+        _, dland = landing_function(b.position, b.rho, g)(toe_vel, a_toe, n_hat, N_R, nominal_parameters(problem),
+                                                          self.par["goal"][2])
+        spread = dland @ ca.diag(ca.DM(sigma_vector(problem)))
+        self._travel2 = max(float(np.sum((np.asarray(problem.goal.position[:2]) - b.position[:2]) ** 2)), 1e-6)
         self.expr = {
+            "landing_spread2": ca.sumsqr(spread),
             "toe_impact": toe, "toe_velocity_impact": toe_vel, "v_RP": v_RP, "N_R": N_R, "N_B": N_B,
             "impulse": f, "normal": n_hat, "landing_error": land, "approach_error": ang_err,
             "spin_residuals": res, "flight_time": flight_T, "dv_impact": dv, "qj_impact": qj_imp,
@@ -428,6 +439,8 @@ class KickNLP:
         scale = self._warm_cost_scale or self._cost_scale()
         self.cost_scale = scale
         self.cost = self._motion_cost / scale + GAMMA_COST * gamma
+        if mo.landing_robustness > 0:  # plan for the model's errors: the expected squared landing spread
+            self.cost = self.cost + mo.landing_robustness * self.expr["landing_spread2"] / self._travel2
         opti.minimize(self.cost)
         self.build_time_s = time.perf_counter() - t_build
 
@@ -467,6 +480,15 @@ class KickNLP:
             ["zmp", "fz", "f_tangential2", "tau", "kicking_sole_z", "toe", "foot_front_points", "waist_attitude",
              "base_balance", "wrench_cone"],
         )
+
+    def _toe_acceleration_function(self, d) -> ca.Function:
+        """Toe acceleration in the world [m/s^2] from the joints' (q, dq, ddq), support foot fixed."""
+        qj, dqj, ddqj = ca.SX.sym("qj", self.nj), ca.SX.sym("dqj", self.nj), ca.SX.sym("ddqj", self.nj)
+        q, _, _ = self.base.function(qj, dqj, ddqj)
+        p = self.crobot.frame_position(d.toe_frame)(q)
+        v = ca.jtimes(p, qj, dqj)
+        a = ca.jtimes(v, ca.vertcat(qj, dqj), ca.vertcat(dqj, ddqj))
+        return ca.Function("toe_acceleration", [qj, dqj, ddqj], [a])
 
     def _kicking_foot_pose_function(self, d) -> ca.Function:
         """Kicking sole pose signature (position, tilt, yaw) [m, -]: zero change = same flat pose."""

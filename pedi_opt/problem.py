@@ -187,6 +187,9 @@ class MotionSpec(_Strict):
         0.2, description="largest tilt of the waist from the vertical over the motion [rad]")
     max_waist_yaw: Annotated[Num, Field(gt=0, lt=1.5)] = Field(
         0.35, description="largest waist yaw relative to the support foot over the motion [rad]")
+    landing_robustness: Annotated[Num, Field(ge=0, le=1e6)] = Field(
+        0.0, description="weight [-] in the cost of the expected squared landing spread (first-order, default "
+        "model errors of pedi_opt.sensitivity) over the squared kick distance; 0 plans for the nominal model only")
 
 
 class SolverSpec(_Strict):

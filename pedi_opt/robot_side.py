@@ -116,6 +116,21 @@ def _set_impact_fields(sol: KickSolution, robot: RobotModel, q: np.ndarray, prob
     return st
 
 
+def _landing_sensitivity(robot, traj: dict, problem, sol: KickSolution) -> dict:
+    """First-order landing sensitivities of the plan to the model's errors (:mod:`pedi_opt.sensitivity`)."""
+    from .sensitivity import landing_sensitivity  # noqa: PLC0415
+
+    i = traj["impact_index"]
+    q, v, a = (np.asarray(traj[k][i], float) for k in ("q", "v", "a"))
+    data = robot.model.createData()
+    pin.forwardKinematics(robot.model, data, q, v, a)
+    fid = robot.frame_id(robot.description.toe_frame)
+    acc = pin.getFrameClassicalAcceleration(robot.model, data, fid, pin.LOCAL_WORLD_ALIGNED).linear
+    vel = pin.getFrameVelocity(robot.model, data, fid, pin.LOCAL_WORLD_ALIGNED).linear
+    return landing_sensitivity(vel, acc, sol.impact.normal, np.asarray(sol.robot["N_R"], float), problem,
+                               impulse=sol.impact.impulse)
+
+
 def _toe_velocity_error(sol: KickSolution, traj: dict) -> float:
     """Relative error of the trajectory's pre-impact toe velocity against the impact law's v_RP [-]."""
     need = np.asarray(sol.impact_robot["toe_velocity"], float)
@@ -139,6 +154,7 @@ def _finish(sol: KickSolution, robot, problem, traj: dict, method: str, iteratio
     _set_impact_fields(sol, robot, q_imp, problem)
     sol.impact_robot["time"] = traj["impact_time"]
     sol.impact_robot["toe_velocity_planned"] = report["toe_velocity_at_impact"]
+    sol.impact_robot["landing_sensitivity"] = _landing_sensitivity(robot, traj, problem, sol)
     # the support foot's impulse during the impact, as resolved forward by the re-check [N s; N m s]
     sol.impact_robot["support_impulse"] = {
         "force": report["support_impulse"][:3], "moment": report["support_impulse"][3:],

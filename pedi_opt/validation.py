@@ -82,7 +82,7 @@ DEFAULT_TOLERANCES: dict[str, float] = {
     "landing": 1e-4,  # fraction of the ball's horizontal travel, landing point vs goal
     "launch_velocity": 1e-5,  # relative error of the forward-resolved launch velocity vs the plan's
     "ball_friction": None,  # foot-ball friction (the problem's ball.friction)
-    "post_impact_velocity": 1e-6,  # rad/s, plan's post-impact joint velocity vs the forward-resolved one
+    "post_impact_velocity": 1e-5,  # plan's post-impact joint velocity vs the forward-resolved one, over the jump
     "support_velocity": 1e-6,  # m/s and rad/s
     "cone_ratio": 1.0 + 1e-5,  # yaw moment / the contact wrench cone's bound (the NLP's tolerance above 1)
     "support_acceleration": 1e-5,  # m/s^2 and rad/s^2
@@ -659,7 +659,8 @@ def evaluate_trajectory(
         planned_post = traj.get("v_post_impact")
         if planned_post is not None:
             err = np.asarray(planned_post, float)[6:][keep] - vpost[6:][keep]
-            rep["post_impact_velocity_error"] = float(np.abs(err).max())
+            jump = np.abs(vpost[6:][keep] - v[imp_idx][6:][keep]).max()  # the velocity jump's size
+            rep["post_impact_velocity_error"] = float(np.abs(err).max() / max(jump, 1e-9))
 
     if fwd is not None:
         imp = impact_data(problem, impact)
@@ -695,7 +696,7 @@ def evaluate_trajectory(
             rep["support_impulse_cop_margin"] = rectangle_signed_distance(cop[0], cop[1], d.sole)
         else:
             rep["support_impulse_cop_margin"] = -math.inf
-        rep["support_impulse_yaw_ratio"] = _yaw_ratio(si, R_s, d.sole, tol["ground_friction"], tol["zmp_margin"])
+        rep["support_impulse_yaw_ratio"] = _yaw_ratio(si, R_s, d.sole, tol["ground_friction"], 0.0)
         flight = fly_ball(ball_c, fwd["v_ball"], float(problem.goal.position[2]), float(problem.gravity))
         rep["goal"] = list(problem.goal.position)
         rep["ball_start"] = list(problem.ball.position)
@@ -783,13 +784,14 @@ def _constraints(rep, vlim, tlim, names, tol, tau_j) -> list[dict]:
                      "|omega - omega_f| r / |v0|, forward-resolved spin vs the goal's"))
     rows.append(_row("toe-ball friction ratio", rep["impact_friction_ratio"], "-", tol["ball_friction"], "<=",
                      "sticking impulse inside the ball's friction cone"))
-    rows.append(_row("post-impact velocity", rep["post_impact_velocity_error"], "rad/s", tol["post_impact_velocity"],
-                     "<=", "plan's v+ vs the forward-resolved one"))
+    rows.append(_row("post-impact velocity", rep["post_impact_velocity_error"], "rel", tol["post_impact_velocity"],
+                     "<=", "plan's v+ vs the forward-resolved one, relative to the velocity jump"))
     rows.append(_row("support impulse normal", rep["support_impulse_normal"], "N s", 0.0, ">=",
                      "the support sole pushes during the impact"))
     rows.append(_row("support impulse friction ratio", rep["support_impulse_friction_ratio"], "-",
                      tol["ground_friction"], "<="))
-    rows.append(_row("support impulse CoP margin", rep["support_impulse_cop_margin"], "m", tol["zmp_margin"], ">="))
+    rows.append(_row("support impulse CoP margin", rep["support_impulse_cop_margin"], "m", 0.0, ">=",
+                     "centre of pressure of the impulse inside the sole"))
     rows.append(_row("support impulse yaw", rep["support_impulse_yaw_ratio"], "-", tol["cone_ratio"], "<=",
                      "of the contact wrench cone's bound"))
     travel = float(np.hypot(*(np.asarray(rep.get("goal", [0, 0, 0]), float)[:2]

@@ -116,11 +116,11 @@ def test_goal_too_far_is_not_success():
     sol = solve_kick(far)
     st = sol.to_dict()["status"]
     assert st["success"] is False
-    # 1.2 m: IPOPT attains the goal at every mesh (12, 20, 32 samples), but the dense re-check finds
-    # the ZMP outside the sole between samples each time: not a plan, and said so
+    # 1.2 m: IPOPT may attain the goal at the samples, but the dense re-check finds the balance
+    # constraints violated between them however the NLP is tightened or refined: not a plan, and said so
     assert st["code"] in ("infeasible", "max_iter", "recheck_failed")
     if st["code"] == "recheck_failed":
-        assert "ZMP margin" in st["violated_constraints"] and len(st["refinements"]) == 2
+        assert st["violated_constraints"] and st["violated_constraints"][0] in st["message"]
     assert "trajectory" in sol.to_dict()  # the best compromise is returned for inspection
 
 
