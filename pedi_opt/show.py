@@ -782,7 +782,7 @@ def gif_times(replay: Replay, frames: int = 48, flight_frames: int = 16) -> np.n
     return np.unique(np.round(np.r_[even, flight], 9))
 
 
-def write_replay_gif(replay: Replay, robot, path: str | Path, fps: float = 12.0, dpi: int = 80) -> Path:
+def write_replay_gif(replay: Replay, robot, path: str | Path, fps: float = 12.0, dpi: int = 100) -> Path:
     """The replay as an animated GIF (matplotlib 3D, stick-figure robot, Pillow writer).
 
     The robot is drawn as its kinematic chains (joint placements to the toe and sole

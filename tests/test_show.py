@@ -134,7 +134,7 @@ def test_gif(kick_dir):
     replay, _ = load_replay(kick_dir)
     with Image.open(kick_dir / "replay.gif") as im:
         assert im.n_frames == len(gif_times(replay))
-        assert im.size == (512, 384)
+        assert im.size == (640, 480)  # 6.4 x 4.8 in at 100 dpi
         first = np.asarray(im.convert("RGB"))
         im.seek(im.n_frames - 1)
         last = np.asarray(im.convert("RGB"))
