@@ -473,6 +473,7 @@ def _cmd_simulate(args) -> int:
     src = Path(args.solution)
     if not src.exists():
         raise PediOptError(f"{src}: no such solution file")
+    _check_solution_robot(src / "solution.json" if src.is_dir() else src)
     outdir = Path(args.output) if args.output else (src if src.is_dir() else src.parent)
     check_output_dir(outdir, SIMULATE_OUTPUTS)
     from .simulate_solution import format_simulation_report, simulate_solution  # noqa: PLC0415
@@ -492,6 +493,24 @@ def _cmd_simulate(args) -> int:
         print("pedi-opt simulate: " + "; ".join(rep.get("reasons", [])), file=sys.stderr)
         return EXIT_UNSUCCESSFUL
     return EXIT_OK
+
+
+def _check_solution_robot(path: Path) -> None:
+    """A solution's robot names must be robots of ``models/robots/`` (a name is never read as a path)."""
+    import re  # noqa: PLC0415
+
+    from .robot import known_robots  # noqa: PLC0415
+    from .solution import read_solution_json  # noqa: PLC0415
+
+    sol = read_solution_json(path)
+    problem = sol.get("problem") if isinstance(sol.get("problem"), dict) else {}
+    for where, block in (("robot.name", sol.get("robot")), ("problem.robot.name", problem.get("robot"))):
+        name = block.get("name") if isinstance(block, dict) else None
+        if name is None:
+            continue
+        if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_-]{0,63}", name) \
+                or name not in known_robots():
+            raise PediOptError(f"{path}: {where}: not a robot of models/robots/ (got {str(name)[:80]!r})")
 
 
 def _cmd_show(args) -> int:

@@ -253,6 +253,8 @@ CASES = [
     ("simulate_output_is_a_file", lambda t, c: ["simulate", c["ball_solution"], "-o", str(_file(t))],
      "exists and is not a directory"),
     ("simulate_missing_solution", lambda t, c: ["simulate", str(t / "none.json")], "no such solution file"),
+    ("simulate_robot_name_a_path", lambda t, c: ["simulate", _solution_naming(t, c, "../../../../etc/passwd")],
+     "robot.name: not a robot of models/robots/"),
     ("simulate_ball_only_solution", lambda t, c: ["simulate", c["ball_solution"], "-o", str(t / "sim")],
      "no trajectory"),
     # -- sweep folders for plot-sweep
@@ -312,6 +314,15 @@ SUBPROCESS = ["yaml_nested_1000_validate", "alias_bomb_in_ipopt_solve", "name_lo
               "plot_sweep_manifest_a_list", "sweep_folder_locked_by_another_run", "cli_unknown_method"]
 
 
+def _solution_naming(tmp: Path, ctx: dict, robot_name: str) -> str:
+    """The ball-only solution with a robot name added (a hand-edited solution.json)."""
+    d = json.loads(Path(ctx["ball_solution"]).read_text())
+    d["robot"] = {"name": robot_name}
+    p = tmp / "edited_solution.json"
+    p.write_text(json.dumps(d))
+    return str(p)
+
+
 def _file(tmp: Path, text: str = "x") -> Path:
     p = tmp / "a_file"
     if not p.exists():
@@ -347,6 +358,7 @@ def ball_solution(tmp_path_factory):
 
 @pytest.fixture
 def ctx(ball_solution):
+    """What the cases share: the ball-only solution, and the lock holders to stop afterwards."""
     c = {"ball_solution": str(ball_solution), "cleanup": []}
     yield c
     for proc in c["cleanup"]:
@@ -386,6 +398,7 @@ def _run_case(case_id, tmp_path, ctx, in_process: bool, capsys=None):
 
 @pytest.mark.parametrize("case_id", [c[0] for c in CASES])
 def test_bad_input_in_process(case_id, tmp_path, ctx, capsys):
+    """Every case in-process: exit 2, one stderr line, no traceback, nothing written."""
     err = _run_case(case_id, tmp_path, ctx, in_process=True, capsys=capsys)
     if case_id == "robot_name_is_a_path":
         assert "root:" not in err  # /etc/passwd is not opened, so not echoed
@@ -395,10 +408,12 @@ def test_bad_input_in_process(case_id, tmp_path, ctx, capsys):
 
 @pytest.mark.parametrize("case_id", SUBPROCESS)
 def test_bad_input_as_a_command(case_id, tmp_path, ctx):
+    """A representative subset as a real command (a fresh interpreter)."""
     _run_case(case_id, tmp_path, ctx, in_process=False)
 
 
 def test_more_than_40_cases_and_unique_ids():
+    """The module keeps more than 40 distinct cases."""
     ids = [c[0] for c in CASES]
     assert len(ids) > 40 and len(set(ids)) == len(ids)
     assert set(SUBPROCESS) <= set(ids)
@@ -406,6 +421,7 @@ def test_more_than_40_cases_and_unique_ids():
 
 # -- well-formed inputs: the other exit codes -----------------------------------------------------------------
 def test_problem_name_that_is_a_path_only_names_a_folder_under_out(tmp_path, capsys):
+    """``name: ../../x/y`` without -o writes out/x_y/solution.json and nothing else."""
     p = _ball_problem(tmp_path, _set("name", "../../x/y"))
     work = tmp_path / "work"
     work.mkdir()
@@ -421,6 +437,7 @@ def test_problem_name_that_is_a_path_only_names_a_folder_under_out(tmp_path, cap
 
 
 def test_output_files_take_their_mode_from_the_umask(tmp_path):
+    """solution.json and the plots are 0644 under umask 022 and 0600 under 077."""
     old = os.umask(0o022)
     try:
         assert main(["solve", str(PAPER_PATH), "--ball-only", "-q", "-o", str(tmp_path / "o")]) == 0
@@ -435,6 +452,7 @@ def test_output_files_take_their_mode_from_the_umask(tmp_path):
 
 
 def test_yaml_exponents_without_a_dot_are_numbers(tmp_path):
+    """``tol: 1e-7`` is a number (YAML 1.1 would read text)."""
     from pedi_opt.problem import load_problem
 
     p = _problem(tmp_path, text=PAPER_PATH.read_text().replace("ipopt: {max_iter: 500}",
@@ -501,6 +519,7 @@ def test_ipopt_accepts_what_the_table_accepts():
 
 
 def test_lock_is_dropped_when_its_holder_dies(tmp_path):
+    """A holder killed with SIGKILL leaves the lock free for the next run."""
     from pedi_opt.sweep_store import SweepStore
 
     code = ("import sys, time; from pedi_opt.sweep_store import SweepStore; s = SweepStore(sys.argv[1]); "
