@@ -1093,7 +1093,7 @@ def _limits_comments(rep: dict) -> list[str]:
     sat = rep.get("torque_saturation_fraction")
     if sat:
         out.append(
-            f"a servo torque at its limit in {100 * sat:.1f} % of the ticks "
+            f"a servo torque at its limit in {_f(100 * sat, 2)} % of the ticks "
             f"(peak {_f(rep.get('peak_torque'))} N m at {rep.get('peak_torque_joint')})"
         )
     over = rep.get("joints_over_velocity_limit")
