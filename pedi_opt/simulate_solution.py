@@ -1107,8 +1107,8 @@ def _limits_comments(rep: dict) -> list[str]:
     if off is not None and off > 2e-3:
         out.append(
             f"the foot met the ball {off * 1e3:.1f} mm from the planned point (normal "
-            f"{_f(rep.get('hit_normal_angle_deg'), 2)} deg off): the foot's collision geometry is not where "
-            "the plan's toe is"
+            f"{_f(rep.get('hit_normal_angle_deg'), 2)} deg off): the foot was not where the plan puts it, or its "
+            "collision geometry is not where the plan's toe is"
         )
     wedge = rep.get("wedging_ratio")
     if wedge is not None and math.isfinite(wedge) and wedge > 0.05:
@@ -1194,7 +1194,7 @@ def format_simulation_report(report: dict) -> str:
         (
             "base orientation",
             "",
-            f"max {_f(r.get('max_base_rotation_error_deg'), 2)} deg from plan",
+            f"max {r.get('max_base_rotation_error_deg', float('nan')):.1f} deg from plan",
             "upright" if r.get("upright") else "FELL",
         ),
         ("min ZMP margin [mm]", "", f"{1e3 * r.get('min_zmp_margin', float('nan')):.1f}", ""),
