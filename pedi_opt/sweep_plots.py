@@ -25,13 +25,21 @@ def _by_angle(records):
     return dict(sorted(out.items()))
 
 
-def _panels(n):
+def _panels(n, records=()):
+    """One panel per approach angle, sized to the goals' extent (equal axes) so a narrow map is no strip."""
     import matplotlib  # noqa: PLC0415
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt  # noqa: PLC0415
 
-    fig, axes = plt.subplots(1, n, figsize=(4.6 * n + 0.8, 5.0), squeeze=False, sharex=True, sharey=True)
+    height = 5.0
+    pts = np.array([r[k][:2] for r in records for k in ("goal", "ball")], float) if records else np.zeros((0, 2))
+    if len(pts):
+        span = np.ptp(pts, axis=0) + 1e-9
+        height = float(np.clip(4.6 * span[1] / span[0] + 1.9, 3.2, 6.0))
+    fig, axes = plt.subplots(1, n, figsize=(4.6 * n + 0.8, height), squeeze=False, sharex=True, sharey=True)
+    for ax in axes[0]:
+        ax.margins(0.08)
     return plt, fig, axes[0]
 
 
@@ -101,7 +109,7 @@ def _limit_colours(records):
 
 def _feasibility_map(records, path, title):
     groups = _by_angle(records)
-    plt, fig, axes = _panels(len(groups))
+    plt, fig, axes = _panels(len(groups), records)
     colours = _limit_colours(records)
     fails = sorted({r.get("limiting_constraint") or r.get("code") or "error" for r in records
                     if r["status"] == "failed"})
@@ -143,7 +151,7 @@ def _contours(records, key, label, path, title):
     usable = {a: [r for r in rs if r["status"] == "success" and r.get(key) is not None] for a, rs in groups.items()}
     if not any(len(v) >= 3 for v in usable.values()):
         return None
-    plt, fig, axes = _panels(len(groups))
+    plt, fig, axes = _panels(len(groups), records)
     scale = 1000.0 if key == "min_zmp_margin" else 1.0
     vals = [r[key] * scale for v in usable.values() for r in v]
     levels = np.linspace(min(vals), max(vals) + 1e-12, 12)
@@ -166,7 +174,7 @@ def _contours(records, key, label, path, title):
         ax.set_aspect("equal", adjustable="box")
     axes[0].set_ylabel("goal y [m]")
     if cs is not None:
-        fig.colorbar(cs, ax=list(axes), label=label, shrink=0.85)
+        fig.colorbar(cs, ax=list(axes), label=label, shrink=0.85, format="%.3g")
     fig.suptitle(f"{title} {label} over the solved goals (x: not solved)".strip())
     fig.savefig(path, dpi=110)
     plt.close(fig)
