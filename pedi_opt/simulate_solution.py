@@ -287,13 +287,14 @@ def _sole_spec(robot, frame, rect, links, thickness):
     from .simulation import SoleSpec  # noqa: PLC0415
 
     body, pl = _body_and_offset(robot, frame, links)
-    if not np.allclose(pl.rotation, np.eye(3), atol=1e-9) or abs(pl.translation[2]) > 1e-9:
+    if not np.allclose(pl.rotation, np.eye(3), atol=1e-9):
         raise ProblemFileError(
-            f"robot '{robot.name}': sole frame '{frame}' must be a URDF link or a pure x-y offset of one"
+            f"robot '{robot.name}': sole frame '{frame}' must be a URDF link or a translation of one"
         )
     cx = 0.5 * (rect.x_min + rect.x_max) + pl.translation[0]
     cy = 0.5 * (rect.y_min + rect.y_max) + pl.translation[1]
-    return SoleSpec(body=body, length=rect.length, width=rect.width, offset=(cx, cy), thickness=thickness)
+    return SoleSpec(body=body, length=rect.length, width=rect.width, offset=(cx, cy), thickness=thickness,
+                    height=float(pl.translation[2]))
 
 
 # --------------------------------------------------------------------------- perturbations

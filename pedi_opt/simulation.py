@@ -537,6 +537,7 @@ class SoleSpec:
         width: Size along the link's y axis [m].
         offset: (x, y) of the rectangle centre in the link frame [m].
         thickness: Box height above the sole [m].
+        height: z of the sole plane in the link frame [m] (0: the link frame is on the sole).
     """
 
     body: str
@@ -544,6 +545,7 @@ class SoleSpec:
     width: float
     offset: tuple = (0.0, 0.0)
     thickness: float = 0.01
+    height: float = 0.0
 
 
 @dataclass
@@ -808,7 +810,7 @@ def build_kick_model(
             name=f"sole_{s.body}",
             type=mujoco.mjtGeom.mjGEOM_BOX,
             size=[s.length / 2, s.width / 2, s.thickness / 2],
-            pos=[s.offset[0], s.offset[1], s.thickness / 2],
+            pos=[s.offset[0], s.offset[1], s.height + s.thickness / 2],
             contype=(4 | 2) if sole_ball_contact else 4,
             conaffinity=0,
             mass=0,

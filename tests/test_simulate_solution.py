@@ -269,3 +269,41 @@ def test_toe_and_sole_frames_in_their_links(name):
         assert body in links
         world = data.oMf[robot.model.getFrameId(body)] * placement
         np.testing.assert_allclose(world.homogeneous, data.oMf[robot.model.getFrameId(frame)].homogeneous, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["gr001", "talos", "g1"])
+def test_sole_boxes_lie_on_the_sole_rectangles(name):
+    """The MuJoCo sole box's bottom face is the description's sole rectangle: its centre is the
+    Pinocchio sole frame times the rectangle centre, its normal the frame's z (any posture)."""
+    import mujoco
+    import pinocchio as pin
+
+    from pedi_opt.robot import load_robot
+    from pedi_opt.simulate_solution import _sole_spec, _urdf_links_and_collisions
+    from pedi_opt.simulation import SimBall, build_kick_model
+
+    robot = load_robot(name)
+    links, _ = _urdf_links_and_collisions(robot.urdf_path)
+    desc = robot.description
+    soles = [_sole_spec(robot, desc.support_foot_frame, desc.sole, links, 0.004),
+             _sole_spec(robot, desc.kicking_foot_frame, desc.kicking_sole, links, 0.004)]
+    names = list(robot.joint_names)
+    km = build_kick_model(str(robot.urdf_path), names, ball=SimBall(), ball_position=(2.0, 2.0, None), soles=soles)
+    q = robot.standing_configuration((0.0, 0.0, 0.0))
+    q[7:] += 0.05
+    m, d = km.model, km.data
+    d.qpos[:3] = q[:3]
+    d.qpos[3:7] = [q[6], q[3], q[4], q[5]]
+    d.qpos[km.qpos_adr[: len(names)]] = q[7:]
+    mujoco.mj_kinematics(m, d)
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, q)
+    for spec, frame, rect in zip(soles, (desc.support_foot_frame, desc.kicking_foot_frame), (desc.sole, desc.kicking_sole),
+                                 strict=True):
+        g = km.sole_geoms[spec.body]
+        rot = d.geom_xmat[g].reshape(3, 3)
+        bottom = d.geom_xpos[g] - rot[:, 2] * m.geom_size[g][2]
+        o = data.oMf[robot.model.getFrameId(frame)]
+        centre = o.act(np.array([0.5 * (rect.x_min + rect.x_max), 0.5 * (rect.y_min + rect.y_max), 0.0]))
+        np.testing.assert_allclose(bottom, centre, atol=1e-9)
+        np.testing.assert_allclose(rot[:, 2], o.rotation[:, 2], atol=1e-9)
