@@ -1,6 +1,7 @@
 """Sweeps: file, case grid, warm-start tree, table, kill -9 and resume, pool vs Dask, plots, atlas.
 
-Real runs use tests/data/sweep_tiny.yaml: three GR-001 goals and one unknown robot.
+Real runs use tests/data/sweep_tiny.yaml: three GR-001 goals, one solve stopped at IPOPT's iteration
+limit (failed) and one impact point the toe cannot reach (infeasible).
 """
 
 from __future__ import annotations
@@ -9,6 +10,7 @@ import json
 import math
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -18,7 +20,7 @@ import numpy as np
 import pytest
 
 from pedi_opt.exceptions import ProblemFileError
-from pedi_opt.problem import load_problem
+from pedi_opt.problem import load_problem, problem_from_dict
 from pedi_opt.sweep import (apply_inputs, atlas_lookup, atlas_solve, expand_cases, field_value, format_summary,
                             load_sweep, make_executor, run_sweep)
 from pedi_opt.sweep_plots import plot_sweep, reachable_frontier
@@ -154,6 +156,65 @@ def test_store_refuses_another_sweep_and_results_without_resume(tmp_path):
         store.create({"spec": {"a": 2}, "base_problem": {}, "cases": []}, resume=True)
 
 
+def _store_with_two_solved_cases(tmp_path):
+    man = {"spec": {"name": "t", "axes": [{"field": "goal.ahead", "values": [0.20, 0.22]}]}, "base_problem": {},
+           "cases": [{"index": 0, "inputs": {"goal.ahead": 0.20}}, {"index": 1, "inputs": {"goal.ahead": 0.22}}]}
+    store = SweepStore(tmp_path)
+    store.create(man, resume=False)
+    store.open_for_append()
+    for i, ahead in ((0, 0.20), (1, 0.22)):
+        store.append({"index": i, "status": "success", "inputs": {"goal.ahead": ahead}},
+                     {"x": [float(i)], "lam_g": [0.0], "cost_scale": 1.0, "layout": {"case": i}})
+    store.close()
+    store.release()
+    return store, man
+
+
+def test_resume_solves_again_a_case_whose_state_is_missing_or_corrupt(tmp_path):
+    store, man = _store_with_two_solved_cases(tmp_path)
+    assert [r["index"] for r in SweepStore(tmp_path).create(man, resume=True)] == [0, 1]
+    SweepStore(tmp_path).release()
+    store.state_path(1).unlink()
+    again = SweepStore(tmp_path)
+    assert [r["index"] for r in again.create(man, resume=True)] == [0]  # case 1 goes back to the queue
+    assert again.resolved_again == [1]
+    again.release()
+    store.state_path(0).write_bytes(b"not a zip")
+    third = SweepStore(tmp_path)
+    assert third.create(man, resume=True) == [] and third.resolved_again == [0, 1]
+    third.release()
+
+
+def test_atlas_skips_a_case_whose_state_is_gone(tmp_path):
+    store, _ = _store_with_two_solved_cases(tmp_path)
+    prob = problem_from_dict(apply_inputs(load_problem(ROOT / "problems" / "gr001_paper.yaml").model_dump(),
+                                          {"goal.ahead": 0.221}))
+    state, case = atlas_lookup(tmp_path, prob)
+    assert case["index"] == 1 and state["layout"] == {"case": 1}
+    store.state_path(1).unlink()
+    state, case = atlas_lookup(tmp_path, prob)  # the nearest with a state: case 0, not "no solved case"
+    assert case["index"] == 0 and state["layout"] == {"case": 0}
+
+
+def test_one_writer_per_sweep_folder(tmp_path):
+    """A second run on a folder is refused while the first holds it, naming the holder; free after it ends."""
+    code = ("import sys, time; from pedi_opt.sweep_store import SweepStore; s = SweepStore(sys.argv[1]); "
+            "s.create({'spec': {}, 'base_problem': {}, 'cases': []}, False); print('held', flush=True); "
+            "time.sleep(120)")
+    holder = subprocess.Popen([sys.executable, "-c", code, str(tmp_path)], env=ENV, stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        with pytest.raises(ProblemFileError, match=rf"another sweep is writing this folder \(pid {holder.pid} on "
+                                                   rf"host {socket.gethostname()}"):
+            SweepStore(tmp_path).create({"spec": {}, "base_problem": {}, "cases": []}, resume=True)
+    finally:
+        holder.terminate()
+        holder.wait()
+    s = SweepStore(tmp_path)
+    s.create({"spec": {}, "base_problem": {}, "cases": []}, resume=True)  # the holder is gone: free
+    s.release()
+
+
 # -- real runs ----------------------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory):
@@ -180,18 +241,21 @@ def test_reference_run_records_every_case(reference):
         assert r["toe_speed"] == pytest.approx(np.linalg.norm(r["toe_velocity"]))
         assert SweepStore(out).read_state(r["index"]) is not None
     # cases that raise inside the solver are recorded as failed with the error, and the sweep went on
-    ipopt_err, robot_err = recs[3], recs[4]
-    assert ipopt_err["status"] == "failed" and ipopt_err["code"] == "error"
-    assert "RuntimeError" in ipopt_err["reason"] and "\n" not in ipopt_err["reason"]
-    assert robot_err["status"] == "failed" and "no_such_robot" in robot_err["reason"]
-    assert "\n" not in robot_err["reason"]
+    # a solve stopped by IPOPT's iteration limit is a solver failure; an unreachable impact point is infeasible
+    stopped, unreachable = recs[3], recs[4]
+    assert stopped["status"] == "failed" and stopped["code"] == "max_iter", stopped["reason"]
+    assert "Maximum" in stopped["reason"] and "\n" not in stopped["reason"]
+    assert unreachable["status"] == "infeasible" and unreachable["code"] == "impact_unreachable"
+    assert unreachable["limiting_constraint"] == "impact reach (IK)"
+    assert "cannot reach impact point" in unreachable["reason"] and "\n" not in unreachable["reason"]
     assert SweepStore(out).read_state(3) is None and SweepStore(out).read_state(4) is None
-    # warm starts: from the root, which succeeded
-    assert recs[0]["warm_start_from"] is None and not recs[0]["warm_started"]
-    assert recs[1]["warm_start_from"] == 0 and recs[1]["warm_started"]
-    assert recs[2]["warm_start_from"] == 0 and recs[2]["warm_started"]
+    # warm starts: each case from its parent in the tree fixed by the grid, which succeeded
+    parents = {c.index: c.parent for c in load_sweep(TINY).cases}
+    for r in recs[:4]:
+        assert r["warm_start_from"] == parents[r["index"]]
+        assert r["warm_started"] == (parents[r["index"]] is not None)
     text = format_summary(recs, 5)
-    assert "failed 2" in text and "success 3" in text and "no_such_robot" in text
+    assert "failed 1" in text and "infeasible 1" in text and "success 3" in text and "impact reach (IK) 1" in text
 
 
 def test_kill_9_then_resume_equals_an_uninterrupted_run(reference, tmp_path):
@@ -218,7 +282,7 @@ def test_kill_9_then_resume_equals_an_uninterrupted_run(reference, tmp_path):
     with open(results, "ab") as fh:  # as if the kill had cut a record in half
         fh.write(b'{"index": 1, "status": "succ')
     r = subprocess.run(cmd + ["--resume"], env=ENV, cwd=tmp_path, capture_output=True, text=True)
-    assert r.returncode == 1, r.stderr  # 1: the sweep holds a failed case (the unknown robot)
+    assert r.returncode == 1, r.stderr  # 1: the sweep holds a failed case (the iteration limit)
     resumed = read_results(results)
     assert result_table(resumed) == result_table(ref.records)
     # nothing was solved twice: the records written before the kill are the ones kept
@@ -226,7 +290,8 @@ def test_kill_9_then_resume_equals_an_uninterrupted_run(reference, tmp_path):
     assert sorted(x["index"] for x in lines) == [0, 1, 2, 3, 4]
     assert sorted(lines[:len(killed)], key=lambda x: x["index"]) == killed  # kept as written, not redone
     # the resumed cases were warm-started from the state stored before the kill
-    assert all(x["warm_started"] for x in lines if x["index"] in (1, 2))
+    root = next(c.index for c in load_sweep(TINY).cases if c.parent is None)
+    assert all(x["warm_started"] for x in lines if x["index"] in (0, 1, 2) and x["index"] != root)
 
 
 def test_dask_local_cluster_gives_the_same_table(reference, tmp_path):
@@ -269,7 +334,8 @@ def test_atlas_warm_start_picks_the_nearest_case_and_solves(reference):
     base = load_problem(ROOT / "problems" / "gr001_paper.yaml")
     prob = problem_from_dict(apply(base.model_dump(), {"goal.ahead": 0.208}))
     state, case = atlas_lookup(out, prob)
-    assert case["index"] == 1 and case["atlas_distance"] == pytest.approx(0.002 / 0.02)
+    # the nearest solved case: goal.ahead 0.21, over the axis span 0.19 ... 0.23
+    assert case["index"] == 1 and case["atlas_distance"] == pytest.approx(0.002 / 0.04)
     cold = solve_kick(prob)
     warm, used = atlas_solve(prob, out)
     assert used["index"] == 1
@@ -318,9 +384,9 @@ def test_cli_dask_executor_on_a_running_scheduler(tmp_path):
                 break
             time.sleep(2)
         assert f"Dask cluster at {addr}" in r.stderr, r.stderr
-        assert r.returncode == 1  # the case failed (and was recorded), the sweep itself ran
+        assert r.returncode == 0, r.stderr  # infeasible is an answer: the sweep ran and recorded it
         (rec,) = read_results(out / "results.jsonl")
-        assert rec["status"] == "failed" and "no_such_robot" in rec["reason"]
+        assert rec["status"] == "infeasible" and rec["code"] == "impact_unreachable"
     finally:
         for p in (worker, sched):
             os.killpg(p.pid, signal.SIGKILL)
@@ -381,5 +447,6 @@ def test_cli_limit_stops_after_n_new_cases(tmp_path):
             "--no-plots", "--workers", "1"]
     r = subprocess.run(base + ["--limit", "1"], capture_output=True, text=True, env=ENV)
     assert r.returncode == 1, r.stderr  # 1: the sweep is not complete
-    assert [x["index"] for x in read_results(out / "results.jsonl")] == [0]  # the root of the warm-start tree
+    root = next(c.index for c in load_sweep(DATA / "sweep_tiny.yaml").cases if c.parent is None)
+    assert [x["index"] for x in read_results(out / "results.jsonl")] == [root]  # the root of the warm-start tree
     assert "cases: 1 of 5 finished" in r.stdout
