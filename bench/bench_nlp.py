@@ -11,11 +11,13 @@ Every measurement calls ``pedi_opt.solve.solve_kick`` (what ``pedi-opt solve`` a
   from the stored primal-dual point);
 * sequential: ``solve_kick`` with ``solver.method: sequential`` (``--method sequential``).
 
-Prints, per problem, the median over ``--runs`` runs (all in this process, after one uncounted
-warm-up solve that loads the robot), the IPOPT iterations of every NLP solve (``a+b`` when a
-tightening or refinement re-solved), the time spent building the NLP and deriving its
-derivatives (``KickNLP.build_time_s``, ``KickNLP.derivative_time_s``), and the ratios against the
-cold solve. ``bench/bench_peer.py`` measures each solve in a fresh process instead.
+Prints, per problem, wall-clock and CPU (every thread of the process) medians over
+``--runs`` runs (all in this process, after one uncounted warm-up solve that loads the
+robot), the IPOPT iterations of every NLP solve (``a+b`` when a tightening or refinement
+re-solved), the wall time spent building the NLP and deriving its derivatives
+(``KickNLP.build_time_s``, ``KickNLP.derivative_time_s``), the plan's motion cost, and the
+ratios against the cold solve. On a shared machine the CPU row is the steadier one.
+``bench/bench_peer.py`` measures each solve in a fresh process instead.
 
 Run: ``python bench/bench_nlp.py [--runs 5] [--problems gr001_paper talos_free_kick] [--no-sequential]``.
 """
@@ -42,11 +44,11 @@ ROOT = Path(__file__).resolve().parents[1]
 def _timed(record: list, problem, **kwargs) -> dict:
     """One ``solve_kick`` with its wall time [s] and the NLP solves it made."""
     start = len(record)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     sol = solve_kick(problem, **kwargs)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     nlp = record[start:]
-    return {"sol": sol, "wall": wall, "iters": "+".join(str(s["iterations"]) for s in nlp) or "-",
+    return {"sol": sol, "wall": wall, "cpu": cpu, "iters": "+".join(str(s["iterations"]) for s in nlp) or "-",
             "build": sum(s["build_s"] or 0.0 for s in nlp), "derive": sum(s["derive_s"] or 0.0 for s in nlp),
             "motion_cost": nlp[-1]["motion_cost"] if nlp else None, "ok": bool(sol.status.success)}
 
@@ -86,25 +88,27 @@ def main() -> None:
             if not args.no_sequential:
                 seq.append(_timed(record, seq_problem))
         rows.append((name, cold, warm, seq))
-    print(f"{'problem':<18} {'cold [s]':>9} {'build [s]':>9} {'deriv [s]':>9} {'iters':>7} {'motion cost':>11} "
-          f"{'warm 1cm [s]':>12} {'iters':>6} {'warm/cold':>9} {'sequential [s]':>14} {'seq/cold':>8} {'all ok':>6}")
+    print(f"{'problem':<18} {'clock':<5} {'cold [s]':>9} {'build [s]':>9} {'deriv [s]':>9} {'iters':>7} "
+          f"{'motion cost':>11} {'warm 1cm [s]':>12} {'iters':>6} {'warm/cold':>9} {'sequential [s]':>14} "
+          f"{'seq/cold':>8} {'all ok':>6}")
     for name, cold, warm, seq in rows:
-        c = statistics.median(r["wall"] for r in cold)
-        line = (f"{name:<18} {c:9.2f} {statistics.median(r['build'] for r in cold):9.2f} "
-                f"{statistics.median(r['derive'] for r in cold):9.2f} {_median_iters(cold):>7} "
-                f"{statistics.median(r['motion_cost'] for r in cold):11.5g} ")
-        if warm:
-            w = statistics.median(r["wall"] for r in warm)
-            line += f"{w:12.2f} {_median_iters(warm):>6} {w / c:9.3f} "
-        else:
-            line += f"{'-':>12} {'-':>6} {'-':>9} "
-        if seq:
-            s = statistics.median(r["wall"] for r in seq)
-            line += f"{s:14.2f} {s / c:8.2f} "
-        else:
-            line += f"{'-':>14} {'-':>8} "
-        line += f"{str(all(r['ok'] for r in cold + warm + seq)):>6}"
-        print(line)
+        for clock in ("wall", "cpu"):
+            c = statistics.median(r[clock] for r in cold)
+            line = (f"{name:<18} {clock:<5} {c:9.2f} {statistics.median(r['build'] for r in cold):9.2f} "
+                    f"{statistics.median(r['derive'] for r in cold):9.2f} {_median_iters(cold):>7} "
+                    f"{statistics.median(r['motion_cost'] for r in cold):11.5g} ")
+            if warm:
+                w = statistics.median(r[clock] for r in warm)
+                line += f"{w:12.2f} {_median_iters(warm):>6} {w / c:9.3f} "
+            else:
+                line += f"{'-':>12} {'-':>6} {'-':>9} "
+            if seq:
+                s = statistics.median(r[clock] for r in seq)
+                line += f"{s:14.2f} {s / c:8.2f} "
+            else:
+                line += f"{'-':>14} {'-':>8} "
+            line += f"{str(all(r['ok'] for r in cold + warm + seq)):>6}"
+            print(line)
     print(f"(medians of {args.runs} runs in one process; 'all ok' = every plan passed the re-check; targets from "
           "issue 13: GR-001 sequential/cold >= 20 with <= 25 IPOPT iterations, warm/cold <= 0.02)")
 
