@@ -1,5 +1,8 @@
-"""The robot side from the command line: bad input is a one-line error, exit code 2, nothing written;
-an impact point the toe cannot reach is a problem without a solution, exit code 1, the result written."""
+"""The robot side from the command line: exit code 2 for bad input, 1 for an unreachable impact point.
+
+Bad input is a one-line error, nothing written; an impact point the toe cannot reach is a
+problem without a solution, the result written.
+"""
 
 import copy
 import json
@@ -25,13 +28,14 @@ def _robot_yaml_missing_toe(tmp_path):
 
 CASES = [
     ("unknown_robot", lambda d, tmp: d["robot"].update(name="nao"), "unknown robot 'nao'"),
-    ("missing_toe_frame", lambda d, tmp: d["robot"].update(name=None, description_file=_robot_yaml_missing_toe(tmp)),
-     "r_big_toe"),
+    ("missing_toe_frame",
+     lambda d, tmp: d["robot"].update(name=None, description_file=_robot_yaml_missing_toe(tmp)), "r_big_toe"),
 ]
 
 
 @pytest.mark.parametrize("case, change, expected", CASES, ids=[c[0] for c in CASES])
 def test_robot_bad_input(tmp_path, capsys, case, change, expected):
+    """Unknown robot, a description without the toe frame: exit 2, one line, no solution.json."""
     d = copy.deepcopy(BASE)
     change(d, tmp_path)
     d["solver"]["method"] = "impact"
