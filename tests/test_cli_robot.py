@@ -52,7 +52,8 @@ def test_robot_bad_input(tmp_path, capsys, case, change, expected):
 
 UNSOLVABLE = [
     ("unreachable_impact_point", lambda d: (d["ball"].update(position=[0.6, -0.02, 0.0243]),
-                                            d["goal"].update(position=[0.8, 0.0, 0.0243])), "cannot reach impact point"),
+                                            d["goal"].update(position=[0.8, 0.0, 0.0243])),
+     "cannot reach impact point"),
     ("waist_too_high", lambda d: d["robot"].update(waist_at_impact=[-0.0282, 0.0258, 0.30]), "remaining distance"),
 ]
 
