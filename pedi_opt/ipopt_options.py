@@ -5,7 +5,8 @@
 prints about itself (``print_options_documentation``, doxygen mode; :func:`ipopt_documentation`
 and :func:`parse_documentation`). ``tests/test_bad_inputs.py`` regenerates it from the installed
 IPOPT and compares, so a new IPOPT version that adds or changes an option fails that test
-until the table is regenerated with ``python -m pedi_opt.ipopt_options > table.txt``.
+until the table is regenerated: ``python -m pedi_opt.ipopt_options`` prints it, to paste in
+place of the generated block below.
 
 Each entry is ``name: (kind, lower, lower_strict, upper, upper_strict, values)``:
 ``kind`` is ``"integer"``, ``"real"`` or ``"string"``; the bounds are floats (``-inf``/``inf``
@@ -445,3 +446,7 @@ REFUSED_OPTIONS = {
 
 AVAILABLE_LINEAR_SOLVERS = ("mumps",)
 """The linear solvers of the IPOPT bundled with CasADi (the HSL and Pardiso ones load a library at runtime)."""
+
+
+if __name__ == "__main__":  # pragma: no cover - regenerates the table above
+    print(_format_table(parse_documentation(ipopt_documentation())))
