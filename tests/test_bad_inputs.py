@@ -489,6 +489,8 @@ def test_ipopt_option_table_is_the_installed_ipopt_s():
     assert live == IPOPT_OPTIONS
     assert live["max_iter"][:3] == ("integer", 0.0, False) and live["print_level"][3] == 12.0
     assert "adaptive" in live["mu_strategy"][5]
+    assert all(v[5] for v in live.values() if v[0] == "string")  # every text option lists what it takes
+    assert live["accept_every_trial_step"][5] == ("yes", "no")  # the inline "Possible values: yes, no" form
 
 
 def test_ipopt_accepts_what_the_table_accepts():
