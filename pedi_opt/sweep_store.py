@@ -113,6 +113,12 @@ def check_records_for_plot(records: list[dict], source: str | Path) -> None:
         a = r.get("approach_angle")
         if isinstance(a, bool) or not isinstance(a, (int, float)) or not math.isfinite(a):
             raise ProblemFileError(f"{where}: approach_angle: must be a finite number (got {a!r})")
+        if not isinstance(r.get("inputs", {}), dict):
+            raise ProblemFileError(f"{where}: inputs: must be a mapping of axis values")
+        for key in ("solve_time_s", "peak_speed_ratio", "min_zmp_margin"):
+            v = r.get(key)
+            if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float))):
+                raise ProblemFileError(f"{where}: {key}: must be a number or null (got {v!r})")
 
 
 def result_table(records: list[dict], drop_timing: bool = True) -> list[dict]:

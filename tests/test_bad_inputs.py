@@ -269,6 +269,8 @@ CASES = [
         {k: v for k, v in GOOD_RECORD.items() if k != "goal"}])], "goal: must be 3 finite numbers"),
     ("plot_sweep_unknown_status", lambda t, c: ["plot-sweep", _sweep_dir(t, GOOD_MANIFEST, [
         dict(GOOD_RECORD, status="great")])], "status: must be success, infeasible or failed"),
+    ("plot_sweep_solve_time_text", lambda t, c: ["plot-sweep", _sweep_dir(t, GOOD_MANIFEST, [
+        dict(GOOD_RECORD, solve_time_s="slow")])], "solve_time_s: must be a number or null"),
     ("plot_sweep_on_a_file", lambda t, c: ["plot-sweep", str(_file(t))], "not a sweep folder"),
     ("plot_sweep_no_manifest", lambda t, c: ["plot-sweep", str(t)], "no sweep.json"),
     # -- sweep files and folders
