@@ -14,8 +14,8 @@ NLP solve it makes (a tightening or a mesh refinement re-solves):
   instruction counts and the nonzeros of the Jacobian and the Hessian.
 
 Extra IPOPT options go through the same ``solver.ipopt`` mapping a problem file has
-(``--ipopt mu_strategy=monotone --ipopt linear_solver=spral``); nothing in the code's defaults
-changes. ``--json`` writes every figure.
+(``--ipopt mu_strategy=monotone``); ``--solver-option`` hands an option to ``KickNLP.solve``
+directly, for those a problem file may not set. Nothing in the code's defaults changes. ``--json`` writes every figure.
 
 Run: ``python bench/profile_solve.py problems/talos_free_kick.yaml [--ipopt KEY=VALUE ...] [--json F]``.
 For a sampling profile of the Python side: ``py-spy record -o profile.svg -- python bench/profile_solve.py ...``.
@@ -95,7 +95,19 @@ def parse_ipopt_output(text: str) -> list[dict]:
     return runs
 
 
-def profile(problem_path: str, ipopt: dict, method: str | None = None) -> dict:
+def _add_solver_options(extra: dict) -> None:
+    """Pass ``extra`` IPOPT options to every ``KickNLP.solve`` on top of the problem's ``solver.ipopt``."""
+    from pedi_opt.nlp import KickNLP  # noqa: PLC0415
+
+    original = KickNLP.solve
+
+    def solve(self, ipopt_options=None, *args, **kwargs):
+        return original(self, {**(ipopt_options or {}), **extra}, *args, **kwargs)
+
+    KickNLP.solve = solve
+
+
+def profile(problem_path: str, ipopt: dict, method: str | None = None, raw: dict | None = None) -> dict:
     """One cold ``solve_kick`` of the problem with IPOPT's timing statistics; returns the figures."""
     from pedi_opt.problem import load_problem  # noqa: PLC0415
     from pedi_opt.solve import solve_kick  # noqa: PLC0415
@@ -103,6 +115,8 @@ def profile(problem_path: str, ipopt: dict, method: str | None = None) -> dict:
     import pedi_opt.robot_side  # noqa: F401, PLC0415
 
     record: list = []
+    if raw:
+        _add_solver_options(raw)
     _instrument_nlp_solves(record)
     problem = load_problem(problem_path)
     opts = {**problem.solver.ipopt, **ipopt, "print_level": 5, "print_timing_statistics": "yes"}
@@ -117,7 +131,7 @@ def profile(problem_path: str, ipopt: dict, method: str | None = None) -> dict:
     ipopt_runs = parse_ipopt_output(out[0])
     for rec, ip in zip(record, ipopt_runs, strict=False):
         rec["ipopt"] = ip
-    return {"problem": problem_path, "ipopt_options": ipopt, "solve_s": wall, "solve_cpu_s": cpu,
+    return {"problem": problem_path, "ipopt_options": {**ipopt, **(raw or {})}, "solve_s": wall, "solve_cpu_s": cpu,
             "success": bool(sol.status.success), "code": sol.status.code.value, "nlp_solves": record,
             "optimal": sol.status.extra.get("optimal"), "samples_per_phase": sol.status.extra.get("samples_per_phase"),
             "ipopt_output": out[0]}
@@ -191,10 +205,13 @@ def main() -> int:
     ap.add_argument("problem", help="problem YAML")
     ap.add_argument("--ipopt", type=_option, action="append", default=[], metavar="KEY=VALUE",
                     help="an IPOPT option added to the problem's solver.ipopt (repeatable)")
+    ap.add_argument("--solver-option", type=_option, action="append", default=[], metavar="KEY=VALUE",
+                    help="an IPOPT option passed to KickNLP.solve on top of solver.ipopt, past the problem file's "
+                         "option check (for options a problem file may not set, e.g. linear_solver=spral)")
     ap.add_argument("--method", choices=("nlp", "sequential"), default=None, help="override solver.method")
     ap.add_argument("--json", default=None, help="write every figure to this file")
     args = ap.parse_args()
-    res = profile(args.problem, dict(args.ipopt), args.method)
+    res = profile(args.problem, dict(args.ipopt), args.method, dict(args.solver_option))
     a1, a5, _ = os.getloadavg()
     print(report(res))
     print(f"load average (1 / 5 min) after: {a1:.2f} / {a5:.2f}")
