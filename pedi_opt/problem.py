@@ -67,6 +67,10 @@ class BallSpec(_Strict):
     friction: Annotated[Num, Field(ge=0)] = Field(description="static friction foot-ball mu_s [-]")
     restitution: Annotated[Num, Field(ge=0, le=1)] = Field(description="coefficient of restitution e [-]")
     position: Position = Field(description="ball centre at rest P_B0 [m], world frame")
+    contact_time: Annotated[Num, Field(ge=0, le=0.1)] = Field(
+        0.0, description="duration of the foot-ball contact [s]: over it the support foot also carries the "
+        "pre-impact support wrench, whose impulse counts with the impact's in the support sole's wrench cone; "
+        "0 = the paper's instantaneous impact")
 
 
 class GoalSpec(_Strict):

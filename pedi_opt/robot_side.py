@@ -159,6 +159,7 @@ def _finish(sol: KickSolution, robot, problem, traj: dict, method: str, iteratio
     sol.impact_robot["support_impulse"] = {
         "force": report["support_impulse"][:3], "moment": report["support_impulse"][3:],
         "frame": "support sole origin, world axes", "normal": report["support_impulse_normal"],
+        "contact_time": problem.ball.contact_time,  # the pre-impact support wrench over it is included
         "friction_ratio": report["support_impulse_friction_ratio"],
         "cop": report.get("support_impulse_cop"), "cop_margin": report["support_impulse_cop_margin"],
         "yaw_ratio": report["support_impulse_yaw_ratio"]}

@@ -532,6 +532,8 @@ def evaluate_trajectory(
             ground = float(oMs0.translation[2])
         J_c = pin.computeFrameJacobian(model, data, qk, fid_s, pin.LOCAL_WORLD_ALIGNED)
         lam = np.linalg.solve(J_c[:, :6].T, tau[:6])  # [force; moment about the sole origin], world axes
+        if k == imp_idx:
+            lam_impact = lam.copy()
         tau_j[k] = tau[6:] - J_c[:, 6:].T @ lam
         f_local = oMs.rotation.T @ lam[:3]
         fn[k] = f_local[2]
@@ -683,7 +685,8 @@ def evaluate_trajectory(
         speed = max(float(np.linalg.norm(fwd["v_ball"])), 1e-9)
         rep["ball_omega0_error"] = float(np.linalg.norm(fwd["omega_ball"] - omega_f) * radius / speed)
         rep["impact_friction_ratio"] = fwd["friction_ratio"]
-        si = fwd["support_impulse"]
+        # over a contact of ball.contact_time the sole also carries its pre-impact wrench
+        si = fwd["support_impulse"] + float(getattr(b, "contact_time", 0.0)) * lam_impact
         R_s = data.oMf[fid_s].rotation
         f_loc, m_loc = R_s.T @ si[:3], R_s.T @ si[3:]
         rep["support_impulse"] = si.tolist()

@@ -10,6 +10,11 @@ ball:
   friction: 0.5
   restitution: 0.75
   position: [0.35, -0.11, 0.11]
+  # A size-5 football stays on the foot for milliseconds, not an instant: over 1 ms the support sole
+  # also carries Talos' weight (about 0.9 N s), whose friction holds the sole against the impact's yaw
+  # moment. With 0 (an instantaneous impact) IPOPT finds no plan within 300 iterations (cold, or warm
+  # from the plan without the support impulse cone): the impulse's yaw bound is what it cannot meet.
+  contact_time: 0.001
 goal:
   position: [2.85, 0.0, 0.11]
   approach_angle: -0.35

@@ -112,12 +112,12 @@ def test_warm_start_from_solution_converges_fast(paper):
 
 
 def test_goal_too_far_is_not_success():
-    far = PAPER.with_updates({"goal.position": [1.2, 0.0, 0.0243], "solver.ipopt": {"max_iter": 150}})
+    # 3 m needs a ball about 5.4 m/s fast, a toe about 3.6 m/s: beyond GR-001's 9.52 rad/s joints
+    far = PAPER.with_updates({"goal.position": [3.0, 0.0, 0.0243], "solver.ipopt": {"max_iter": 150}})
     sol = solve_kick(far)
     st = sol.to_dict()["status"]
     assert st["success"] is False
-    # 1.2 m: IPOPT may attain the goal at the samples, but the dense re-check finds the balance
-    # constraints violated between them however the NLP is tightened or refined: not a plan, and said so
+    # not a plan, and said so
     assert st["code"] in ("infeasible", "max_iter", "recheck_failed")
     if st["code"] == "recheck_failed":
         assert st["violated_constraints"] and st["violated_constraints"][0] in st["message"]
