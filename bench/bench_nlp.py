@@ -90,7 +90,7 @@ def main() -> None:
         rows.append((name, cold, warm, seq))
     print(f"{'problem':<18} {'clock':<5} {'cold [s]':>9} {'build [s]':>9} {'deriv [s]':>9} {'iters':>7} "
           f"{'motion cost':>11} {'warm 1cm [s]':>12} {'iters':>6} {'warm/cold':>9} {'sequential [s]':>14} "
-          f"{'seq/cold':>8} {'all ok':>6}")
+          f"{'seq/cold':>8}  re-check ok (cold warm seq)")
     for name, cold, warm, seq in rows:
         for clock in ("wall", "cpu"):
             c = statistics.median(r[clock] for r in cold)
@@ -107,10 +107,10 @@ def main() -> None:
                 line += f"{s:14.2f} {s / c:8.2f} "
             else:
                 line += f"{'-':>14} {'-':>8} "
-            line += f"{str(all(r['ok'] for r in cold + warm + seq)):>6}"
+            line += "  " + " ".join(f"{sum(r['ok'] for r in rs)}/{len(rs)}" if rs else "-" for rs in (cold, warm, seq))
             print(line)
-    print(f"(medians of {args.runs} runs in one process; 'all ok' = every plan passed the re-check; targets from "
-          "issue 13: GR-001 sequential/cold >= 20 with <= 25 IPOPT iterations, warm/cold <= 0.02)")
+    print(f"(medians of {args.runs} runs in one process; re-check ok = plans that passed the dense re-check; "
+          "targets from issue 13: GR-001 sequential/cold >= 20 with <= 25 IPOPT iterations, warm/cold <= 0.02)")
 
 
 if __name__ == "__main__":
