@@ -773,6 +773,61 @@ def plot_kick_frames(solution: Mapping, path: str | Path, robot: RobotModel | No
 # --------------------------------------------------------------------------------------
 
 
+def plot_landing_ellipse(solution: Mapping, path: str | Path) -> Path:
+    """Where the ball may land when the model is a little wrong: the 95 % ellipse around the goal.
+
+    Top view of the floor around the goal [mm]: the first-order landing spread of
+    ``impact.landing_sensitivity`` (:mod:`pedi_opt.sensitivity`), its 95 % ellipse, and each
+    model error's 1-sigma shift of the landing point as an arrow.
+
+    Args:
+        solution: Solution dict with ``impact.landing_sensitivity`` and ``problem.goal``.
+        path: PNG file to write.
+    """
+    sens = _get(solution, "impact", "landing_sensitivity")
+    if not sens:
+        raise ValueError("the solution has no impact.landing_sensitivity")
+    goal = np.asarray(_get(solution, "problem", "goal", "position"), float)
+    start = np.asarray(_get(solution, "problem", "ball", "position"), float)
+    ell = sens["ellipse_95"]
+    a, b = (1e3 * x for x in ell["semi_axes"])
+    th = ell["angle"]
+    u = np.linspace(0, 2 * np.pi, 200)
+    R = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
+    curve = R @ np.vstack([a * np.cos(u), b * np.sin(u)])
+    fig, ax = plt.subplots(figsize=(10.0, 5.0))
+    ax.fill(curve[0], curve[1], color=PLAN_COLOR, alpha=0.15, label="95 % landing ellipse (first order)")
+    ax.plot(curve[0], curve[1], color=PLAN_COLOR, lw=1.2)
+    names = {"restitution": "restitution e", "ball_mass": "ball mass", "effective_mass": "robot effective mass",
+             "toe_speed": "toe speed", "impact_time": "impact time"}
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for k, (name, shift, sig) in enumerate(zip(sens["parameters"], sens["landing_sigma"],
+                                              sens["sigma"].values(), strict=True)):
+        d = 1e3 * np.asarray(shift)
+        unit = {"ball_mass": f"{1e3 * sig:.3g} g", "impact_time": f"{1e3 * sig:.3g} ms"}.get(name, f"{sig:.3g}")
+        ax.annotate("", xy=d, xytext=(0, 0), zorder=5,
+                    arrowprops={"arrowstyle": "-|>", "color": colors[(k + 1) % len(colors)], "lw": 2.0,
+                                "mutation_scale": 14})
+        ax.plot([], [], color=colors[(k + 1) % len(colors)], lw=1.6,
+                label=f"+1 sigma {names.get(name, name)} ({unit}): {np.hypot(*d):.3g} mm")
+    ax.plot(0, 0, "*", color=GOAL_COLOR, ms=11, label="goal", zorder=2)
+    travel = goal[:2] - start[:2]
+    if np.linalg.norm(travel) > 0:
+        t = -travel / np.linalg.norm(travel) * 0.9 * max(a, 1.0)
+        ax.annotate("kick direction", xy=0.7 * t, xytext=t, color="0.4", fontsize=8, va="center", ha="center",
+                    arrowprops={"arrowstyle": "-|>", "color": "0.4"})
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x - x_goal [mm]")
+    ax.set_ylabel("y - y_goal [mm]")
+    ax.grid(True, alpha=0.3)
+    ax.set_title(f"Landing spread around the goal of a {np.linalg.norm(travel):.3g} m kick\n"
+                 f"95 % ellipse {2 * a:.3g} mm x {2 * b:.3g} mm; arrows: each model error's 1-sigma shift",
+                 fontsize=10)
+    ax.legend(fontsize=7.5, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    fig.tight_layout()
+    return _save(fig, path)
+
+
 def plot_kick(solution: Mapping, outdir: str | Path, robot: RobotModel | None = None) -> list[Path]:
     """Write the four plots of a whole-kick solution into ``outdir``.
 
@@ -784,7 +839,7 @@ def plot_kick(solution: Mapping, outdir: str | Path, robot: RobotModel | None = 
 
     Returns:
         Paths of ``toe_trajectory.png``, ``joint_velocities.png``, ``zmp.png``,
-        ``kick_frames.png``.
+        ``kick_frames.png`` and, with landing sensitivities, ``landing_ellipse.png``.
 
     Raises:
         ValueError: If the solution has no (valid) trajectory.
@@ -794,12 +849,15 @@ def plot_kick(solution: Mapping, outdir: str | Path, robot: RobotModel | None = 
     kick_trajectory(solution, robot)
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
-    return [
+    paths = [
         plot_toe_trajectory(solution, outdir / "toe_trajectory.png", robot),
         plot_joint_velocities(solution, outdir / "joint_velocities.png", robot),
         plot_zmp(solution, outdir / "zmp.png", robot),
         plot_kick_frames(solution, outdir / "kick_frames.png", robot),
     ]
+    if _get(solution, "impact", "landing_sensitivity"):
+        paths.append(plot_landing_ellipse(solution, outdir / "landing_ellipse.png"))
+    return paths
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -268,3 +268,23 @@ def test_ball_comparison_landing_in_title(tmp_path, figures):
     (fig,) = figures()
     title = " ".join(ax.get_title() for ax in fig.axes)
     assert "5.00 mm from the goal" in title
+
+
+def test_landing_ellipse_plot(tmp_path):
+    """The landing ellipse figure: drawn from impact.landing_sensitivity, refused without it."""
+    import matplotlib.image as mpimg
+    import pytest
+
+    from pedi_opt.kick_plots import plot_landing_ellipse
+
+    sens = {"parameters": ["restitution", "toe_speed"], "sigma": {"restitution": 0.03, "toe_speed": 0.02},
+            "landing_sigma": [[0.006, 0.0006], [0.008, 0.0008]],
+            "ellipse_95": {"semi_axes": [0.03, 0.001], "angle": 0.1}}
+    sol = {"impact": {"landing_sensitivity": sens},
+           "problem": {"goal": {"position": [0.29, 0.0, 0.02]}, "ball": {"position": [0.09, -0.02, 0.02]}}}
+    out = plot_landing_ellipse(sol, tmp_path / "landing_ellipse.png")
+    img = mpimg.imread(out)
+    assert img.shape[0] > 300 and img.shape[1] > 600
+    assert img[..., :3].std() > 0.05  # not a blank canvas
+    with pytest.raises(ValueError, match="landing_sensitivity"):
+        plot_landing_ellipse({"impact": {}}, tmp_path / "none.png")
