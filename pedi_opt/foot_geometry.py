@@ -19,7 +19,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-__all__ = ["ball_foot_distance", "foot_collision_objects", "foot_hull_points", "split_edges", "tangent_plane_points"]
+__all__ = ["ball_foot_distance", "foot_collision_objects", "foot_hull_points", "foot_spheres", "split_edges",
+           "tangent_plane_points"]
 
 
 def foot_collision_objects(robot, frame: str) -> list:
@@ -73,18 +74,29 @@ def _points_of(geometry, obj) -> np.ndarray:
     raise ValueError(f"collision geometry {kind} is not supported for the kicking foot")
 
 
-def foot_hull_points(robot, frame: str) -> np.ndarray:
+def foot_spheres(robot, frame: str) -> np.ndarray:
+    """The foot's spherical collision objects: ``[centre (3) in frame, radius]`` [m]. Shape (S, 4)."""
+    out = [[*M.translation, g.radius] for g, M, _ in foot_collision_objects(robot, frame)
+           if type(g).__name__ == "Sphere"]
+    return np.array(out, float).reshape(-1, 4)
+
+
+def foot_hull_points(robot, frame: str, spheres: bool = True) -> np.ndarray:
     """Points of the foot's collision geometry (convex hull vertices) in ``frame`` [m]. Shape (M, 3).
 
-    Falls back to the description's kicking sole rectangle (its 4 corners) when the robot has
-    no collision geometry on that link.
+    Spheres are sampled (42 points on each; leave them out with ``spheres=False`` and use
+    :func:`foot_spheres`, exactly). Falls back to the description's kicking sole rectangle (its
+    4 corners) when the robot has no collision geometry on that link.
     """
     pts = []
     for geometry, M, obj in foot_collision_objects(robot, frame):
+        if not spheres and type(geometry).__name__ == "Sphere":
+            continue
         local = _points_of(geometry, obj)
         pts.append((M.rotation @ local.T).T + M.translation)
     if not pts:
-        return robot.description.kicking_sole.corners()
+        return robot.description.kicking_sole.corners() if spheres or not len(foot_spheres(robot, frame)) \
+            else np.zeros((0, 3))
     return np.vstack(pts)
 
 
@@ -96,6 +108,8 @@ def tangent_plane_points(points: np.ndarray, toe: np.ndarray, depth: float = 0.0
     at most ``max_points`` are kept by farthest-point sampling. The toe itself is left out.
     """
     toe = np.asarray(toe, float)
+    if not len(points):
+        return points
     keep = points[(points[:, 0] >= toe[0] - depth) & (np.linalg.norm(points - toe, axis=1) > 1e-9)]
     if len(keep) <= max_points:
         return keep

@@ -47,7 +47,7 @@ import pinocchio as pin
 
 from .ball_contact import ball_impact_functions, impact_normal
 from .contact_wrench import contact_wrench_cone, inscribed_pyramid_friction, sole_wrench
-from .foot_geometry import foot_hull_points, split_edges, tangent_plane_points
+from .foot_geometry import foot_hull_points, foot_spheres, split_edges, tangent_plane_points
 from .impact_point import friction_cone, spin_residuals
 from .problem import KickProblem
 from .rbd import CasadiRobot, quat_to_rot
@@ -249,8 +249,10 @@ class KickNLP:
             * robot.model.frames[robot.frame_id(d.toe_frame)].placement
         self.toe_local = np.asarray(M_kt.translation, float)
         self.foot_points = foot_hull_points(robot, d.kicking_foot_frame)
-        self.tangent_points, self.tangent_edges = split_edges(tangent_plane_points(self.foot_points, self.toe_local),
-                                                              self.toe_local)
+        self.tangent_points, self.tangent_edges = split_edges(
+            tangent_plane_points(foot_hull_points(robot, d.kicking_foot_frame, spheres=False), self.toe_local),
+            self.toe_local)
+        self.foot_spheres = foot_spheres(robot, d.kicking_foot_frame)  # exact rows, not sampled points
         self.clearance_points = tangent_plane_points(self.foot_points, self.toe_local, max_points=8)
         self.sample_fn = self._sample_function(d, mass_total, g)
         impact_fn = self._impact_function(d)
@@ -333,6 +335,18 @@ class KickNLP:
             add("impact_foot_tangency", (n_hat.T @ R_kick @ offsets).T - TANGENT_TOLERANCE)
         if len(self.tangent_edges):  # the toe on an edge of the foot: that edge lies in the tangent plane
             add("impact_foot_alignment", (n_hat.T @ R_kick @ ca.DM(self.tangent_edges.T)).T, "==0")
+        n_local = R_kick.T @ n_hat
+        for c, r in zip(self.foot_spheres[:, :3], self.foot_spheres[:, 3], strict=True):
+            u = self.toe_local - c
+            if abs(np.linalg.norm(u) - r) < 1e-6:
+                # the toe on a sphere: the normal is the sphere's there, n = R_foot u / |u| (two rows)
+                t1 = np.cross(u, [0.0, 0.0, 1.0] if abs(u[2]) < 0.9 * r else [1.0, 0.0, 0.0])
+                t1 /= np.linalg.norm(t1)
+                t2 = np.cross(u / np.linalg.norm(u), t1)
+                add("impact_foot_alignment", ca.vertcat(ca.dot(ca.DM(t1), n_local), ca.dot(ca.DM(t2), n_local)),
+                    "==0")
+            else:  # any other sphere stays behind the tangent plane
+                add("impact_foot_tangency", ca.dot(ca.DM(c - self.toe_local), n_local) + r - TANGENT_TOLERANCE)
         dv = -dv_per_f @ f  # eq (28)
         # The support foot's impulse at the impact (the KKT's multipliers: M dv + J_c^T (-Lam f) = -J^T f):
         # it must push, stay in the friction cone and keep its centre of pressure inside the sole, the

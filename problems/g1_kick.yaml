@@ -16,7 +16,7 @@ robot:
   name: g1
   support_foot: [0.0, 0.1185, 0.0]
   waist_at_impact: null
-  kicking_toe_start: [0.09, -0.1185, 0.005]
+  kicking_toe_start: [0.0897425, -0.087931, 0.0064775]
   impact_model: floating_base
 motion:
   kick_duration: {min: 0.25, max: 0.8, initial: 0.5}

@@ -68,7 +68,12 @@ def test_standing_posture_flat_and_placed(robot, support):
     assert K.rotation[2, 2] > 1 - 1e-9  # flat
     assert K.translation[1] < S.translation[1]  # right foot on the right
     toe = _fk(robot, q, d.toe_frame).translation
-    assert toe[0] > K.translation[0] and abs(toe[2]) < 1e-6  # toe in front, at sole height
+    assert toe[0] > K.translation[0] and -1e-9 < toe[2] < 0.03  # toe in front, near the sole
+    # ... and on the foot's collision geometry (coal: a 1 um probe sphere at the toe just touches it)
+    from pedi_opt.foot_geometry import ball_foot_distance
+
+    probe = ball_foot_distance(robot, d.kicking_foot_frame, K, toe, 1e-6)
+    assert abs(probe["distance"] + 1e-6) < 2e-6, probe
     waist = _fk(robot, q, d.waist_frame)
     assert waist.translation[2] > 0.1 and waist.rotation[2, 2] > 0.99
     # knees bent (4th joint of each leg chain is the knee for all shipped robots)

@@ -7,10 +7,12 @@ sources: >-
   The URDF has no sole frames; they are added at the centre of the four foot contact spheres
   of the collision model (spheres of radius 0.005 m at x = -0.05 / 0.12, y = +-0.025 / +-0.03,
   z = -0.03 in *_ankle_roll_link, so the sole plane is z = -0.035 and the centre is x = 0.035).
-  Sole rectangle: the sphere centres (x +-0.085, y +-0.025).  Toe: on the collision geometry, the
-  middle of the segment joining the front points of the two front spheres, at their centres' height:
-  x = 0.125, z = -0.03 in the ankle roll link = (0.09, 0, 0.005) in the sole frame (the visual mesh
-  reaches x = 0.142, but the collision spheres are what touches the ball).
+  Sole rectangle: the sphere centres (x +-0.085, y +-0.025).  Toe: a point of the inner front
+  collision sphere (centre (0.085, +-0.03, 0.005) in the sole frame, radius 0.005), the one whose
+  outward normal is the bundled kick's impact normal with the foot flat and straight,
+  u = (0.9485, 0.1138, 0.2955): toe = centre + 0.005 u.  The foot then meets the ball with that
+  sphere, and the NLP holds the normal to u in the foot frame (the visual mesh reaches x = 0.142, but
+  the collision spheres are what touches the ball).
   Standing posture: the Unitree default stance (unitree_rl_gym g1 config: hip pitch -0.1,
   knee 0.3, ankle pitch -0.2 rad; sum 0 keeps the soles level).  Armature: none in the URDF
   (example-robot-data leaves 0); not estimated here.
@@ -21,8 +23,8 @@ toe_frame: r_toe
 extra_frames:
   - {name: l_sole, parent_frame: left_ankle_roll_link, translation: [0.035, 0.0, -0.035], rpy: [0, 0, 0]}
   - {name: r_sole, parent_frame: right_ankle_roll_link, translation: [0.035, 0.0, -0.035], rpy: [0, 0, 0]}
-  - {name: l_toe, parent_frame: l_sole, translation: [0.09, 0.0, 0.005], rpy: [0, 0, 0]}
-  - {name: r_toe, parent_frame: r_sole, translation: [0.09, 0.0, 0.005], rpy: [0, 0, 0]}
+  - {name: l_toe, parent_frame: l_sole, translation: [0.0897425, -0.030569, 0.0064775], rpy: [0, 0, 0]}
+  - {name: r_toe, parent_frame: r_sole, translation: [0.0897425, 0.030569, 0.0064775], rpy: [0, 0, 0]}
 sole: {x_min: -0.085, x_max: 0.085, y_min: -0.025, y_max: 0.025}
 kicking_sole: {x_min: -0.085, x_max: 0.085, y_min: -0.025, y_max: 0.025}
 standing_posture:

@@ -11,8 +11,8 @@ support_foot_frame: left_sole_link
 kicking_foot_frame: right_sole_link
 toe_frame: right_toe
 extra_frames:
-  - {name: right_toe, parent_frame: right_sole_link, translation: [0.0965, 0.0, 0.0], rpy: [0, 0, 0]}
-  - {name: left_toe, parent_frame: left_sole_link, translation: [0.0965, 0.0, 0.0], rpy: [0, 0, 0]}
+  - {name: right_toe, parent_frame: right_sole_link, translation: [0.10455, 0.0, 0.018], rpy: [0, 0, 0]}
+  - {name: left_toe, parent_frame: left_sole_link, translation: [0.10455, 0.0, 0.018], rpy: [0, 0, 0]}
 sole: {x_min: -0.108, x_max: 0.0965, y_min: -0.062, y_max: 0.062}
 kicking_sole: {x_min: -0.108, x_max: 0.0965, y_min: -0.062, y_max: 0.062}
 standing_posture:          # half_sitting (SRDF), ankle rolls zeroed
