@@ -107,7 +107,30 @@ def _add_solver_options(extra: dict) -> None:
     KickNLP.solve = solve
 
 
-def profile(problem_path: str, ipopt: dict, method: str | None = None, raw: dict | None = None) -> dict:
+def _drop_sample_hessian() -> None:
+    """Leave the multibody samples' second-order term out of the Lagrangian Hessian.
+
+    ``SampledDerivatives`` adds the samples' weighted Hessians (sum over k of P_k^T Hess(w_k^T s)(z_k)
+    P_k); with this the term is zero (a Gauss-Newton-like Hessian for the sample rows, the rest exact),
+    to measure what the cheap Hessian does to the iterations. An experiment: the plan is still
+    re-checked, the Hessian is no longer exact.
+    """
+    import casadi as ca  # noqa: PLC0415
+
+    from pedi_opt.nlp import SampledDerivatives  # noqa: PLC0415
+
+    original = SampledDerivatives._sample_functions
+
+    def sample_functions(self, fn):
+        original(self, fn)
+        z, w = ca.SX.sym("z", self.nz), ca.SX.sym("w", self.ny)
+        self.sample_hess = ca.Function("sample_hess", [z, w], [ca.SX.zeros(self.hess_sp.nnz())])
+
+    SampledDerivatives._sample_functions = sample_functions
+
+
+def profile(problem_path: str, ipopt: dict, method: str | None = None, raw: dict | None = None,
+            drop_sample_hessian: bool = False) -> dict:
     """One cold ``solve_kick`` of the problem with IPOPT's timing statistics; returns the figures."""
     from pedi_opt.problem import load_problem  # noqa: PLC0415
     from pedi_opt.solve import solve_kick  # noqa: PLC0415
@@ -117,6 +140,8 @@ def profile(problem_path: str, ipopt: dict, method: str | None = None, raw: dict
     record: list = []
     if raw:
         _add_solver_options(raw)
+    if drop_sample_hessian:
+        _drop_sample_hessian()
     _instrument_nlp_solves(record)
     problem = load_problem(problem_path)
     opts = {**problem.solver.ipopt, **ipopt, "print_level": 5, "print_timing_statistics": "yes"}
@@ -131,7 +156,8 @@ def profile(problem_path: str, ipopt: dict, method: str | None = None, raw: dict
     ipopt_runs = parse_ipopt_output(out[0])
     for rec, ip in zip(record, ipopt_runs, strict=False):
         rec["ipopt"] = ip
-    return {"problem": problem_path, "ipopt_options": {**ipopt, **(raw or {})}, "solve_s": wall, "solve_cpu_s": cpu,
+    return {"problem": problem_path, "ipopt_options": {**ipopt, **(raw or {})},
+            "drop_sample_hessian": drop_sample_hessian, "solve_s": wall, "solve_cpu_s": cpu,
             "success": bool(sol.status.success), "code": sol.status.code.value, "nlp_solves": record,
             "optimal": sol.status.extra.get("optimal"), "samples_per_phase": sol.status.extra.get("samples_per_phase"),
             "ipopt_output": out[0]}
@@ -148,7 +174,8 @@ def _t(timing: dict, name: str) -> dict:
 
 def report(res: dict) -> str:
     """The figures of :func:`profile` as text."""
-    lines = [f"{Path(res['problem']).name}  options {res['ipopt_options'] or 'defaults'}: solve_kick "
+    lines = [f"{Path(res['problem']).name}  options {res['ipopt_options'] or 'defaults'}"
+             f"{' (sample Hessian term dropped)' if res.get('drop_sample_hessian') else ''}: solve_kick "
              f"{res['solve_s']:.2f} s wall, {res['solve_cpu_s']:.2f} s CPU; {res['code']} "
              f"(optimal {res['optimal']}, {res['samples_per_phase']} samples per phase)"]
     for i, s in enumerate(res["nlp_solves"], 1):
@@ -208,10 +235,12 @@ def main() -> int:
     ap.add_argument("--solver-option", type=_option, action="append", default=[], metavar="KEY=VALUE",
                     help="an IPOPT option passed to KickNLP.solve on top of solver.ipopt, past the problem file's "
                          "option check (for options a problem file may not set, e.g. linear_solver=spral)")
+    ap.add_argument("--drop-sample-hessian", action="store_true",
+                    help="experiment: leave the multibody samples' second-order term out of the Lagrangian Hessian")
     ap.add_argument("--method", choices=("nlp", "sequential"), default=None, help="override solver.method")
     ap.add_argument("--json", default=None, help="write every figure to this file")
     args = ap.parse_args()
-    res = profile(args.problem, dict(args.ipopt), args.method, dict(args.solver_option))
+    res = profile(args.problem, dict(args.ipopt), args.method, dict(args.solver_option), args.drop_sample_hessian)
     a1, a5, _ = os.getloadavg()
     print(report(res))
     print(f"load average (1 / 5 min) after: {a1:.2f} / {a5:.2f}")
