@@ -240,8 +240,8 @@ def _shortfalls(ex: dict) -> dict:
     if z and not z["ok"]:
         out["zmp"] = z["limit"] - z["value"]
     y = rows.get("support yaw moment")
-    if y and not y["ok"] and np.isfinite(y["value"]):
-        out["friction"] = 1.0 - 1.0 / y["value"]
+    if y and not y["ok"]:
+        out["friction"] = 1.0 - 1.0 / y["value"] if np.isfinite(y["value"]) else 0.2
     return out
 
 

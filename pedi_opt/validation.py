@@ -405,6 +405,12 @@ def _yaw_ratio(wrench_world, R_ws, sole, mu: float, margin: float) -> float:
     out = wrench_cone_lp(wrench_world, R_ws, sole, mu, margin)
     if out["tau_z_min"] is None and margin > 0:
         out = wrench_cone_lp(wrench_world, R_ws, sole, mu, 0.0)
+    if out["tau_z_min"] is None:
+        # the corners' friction pyramids cannot carry the tangential force: the ratio is the factor on
+        # mu that would (a lower bound, from a few LPs), so that it says how far off the wrench is
+        for k in (1.1, 1.25, 1.5, 2.0, 3.0, 5.0, 10.0):
+            if wrench_cone_lp(wrench_world, R_ws, sole, k * mu, 0.0)["tau_z_min"] is not None:
+                return float(k)
     return float(out["yaw_ratio"])
 
 

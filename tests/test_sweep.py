@@ -351,7 +351,8 @@ def test_sweep_simulate_records_the_mujoco_landing_error(tmp_path):
     assert rec["status"] == "success"
     # MuJoCo's landing point differs from the plan's by soft contact and tracking, but lands near the goal
     assert 0.0 < rec["sim_landing_error_ratio"] < 0.05
-    assert rec["sim_landing_error"] == pytest.approx(rec["sim_landing_error_ratio"] * 0.2, rel=0.05)
+    travel = float(np.hypot(*(np.asarray(rec["goal"][:2]) - np.asarray(rec["ball"][:2]))))
+    assert rec["sim_landing_error"] == pytest.approx(rec["sim_landing_error_ratio"] * travel, rel=0.05)
     assert rec["sim_upright"] is True and 0.8 < rec["sim_apex_ratio"] < 1.2
 
 

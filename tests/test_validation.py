@@ -179,7 +179,12 @@ def test_impact_checks_and_landing_on_a_consistent_impact(robot, problem):
     imp = impact_data(problem, None)
     S = (np.eye(3), problem.robot.support_foot)
     C = (np.eye(3), problem.robot.waist_at_impact)
-    q_imp = solve_impact_configuration(robot, S, C, imp["point"], np.eye(3)).q
+    # the kicking foot turned to the impact's azimuth phi0 and pitched 20 deg toe-up, more than the 15 deg
+    # the normal rises: its front face then leans back from the ball's tangent plane and the front
+    # edge touches it at the toe (a flat foot would meet the ball first with the top of its 4 mm sole
+    # plate, see the next test); the paper's waist cannot reach that pose, so the waist is free
+    R_foot = pin.rpy.rpyToMatrix(0.0, np.deg2rad(-20.0), imp["phi0"])
+    q_imp = solve_impact_configuration(robot, S, None, imp["point"], R_foot).q
     req = required_toe_velocity(robot, q_imp, problem, imp)
     # joint velocity with the support sole still and the toe at v_RP (min norm)
     A = np.vstack([req["J_c"], req["J_toe"]])
@@ -199,13 +204,9 @@ def test_impact_checks_and_landing_on_a_consistent_impact(robot, problem):
     np.testing.assert_allclose(rep["ball_v0_forward"], imp["v0"], rtol=1e-8)
     assert rep["ball_v0_error"] < 1e-8
     assert rep["landing_error"] < 1e-8
-    # the flat sole's front edge (along y, through the toe) vs the ball: with phi0 != foot yaw
-    # the edge passes closer to the ball centre than the toe does, by sqrt(r^2 - dy^2)
-    r = problem.ball.radius
-    dy = r * imp["normal"][1]  # lateral offset of P_P from the ball centre (foot yaw 0)
-    expected = np.sqrt(r**2 - dy**2) - r
-    assert rep["ball_clearance_at_impact"] == pytest.approx(expected, abs=1e-9)
-    assert rep["min_ball_clearance_before_impact"] == pytest.approx(expected, abs=1e-9)  # same pose
+    # the foot's geometry (coal) touches the ball at the toe, nowhere inside it
+    assert rep["contact_point_error_at_impact"] < 1e-6
+    assert abs(rep["ball_clearance_at_impact"]) < 1e-6
     # both impact models give the same v_RP
     req2 = required_toe_velocity(robot, q_imp, problem, imp, model="floating_base")
     np.testing.assert_allclose(req2["v_RP"], req["v_RP"], rtol=1e-9)
@@ -216,6 +217,27 @@ def test_impact_checks_and_landing_on_a_consistent_impact(robot, problem):
     row = next(r for r in slow["constraints"] if r["name"] == "launch velocity")
     assert row["ok"] is False
     assert slow["landing_error"] > 0.01
+
+
+def test_a_flat_foot_meets_the_ball_with_its_top_edge_first(robot, problem):
+    """The same impact with the foot flat and straight: the front face's top edge (4 mm up) is inside
+    the ball when the toe touches it, so the forward check finds the contact there and another launch."""
+    imp = impact_data(problem, None)
+    S = (np.eye(3), problem.robot.support_foot)
+    C = (np.eye(3), problem.robot.waist_at_impact)
+    q_imp = solve_impact_configuration(robot, S, C, imp["point"], np.eye(3)).q
+    req = required_toe_velocity(robot, q_imp, problem, imp)
+    A = np.vstack([req["J_c"], req["J_toe"]])
+    v_imp = np.linalg.lstsq(A, np.r_[np.zeros(6), req["v_RP"]], rcond=None)[0]
+    nv = robot.model.nv
+    traj = {"t": np.array([0.0, 0.01, 0.02]), "q": np.tile(q_imp, (3, 1)),
+            "v": np.vstack([np.zeros(nv), v_imp, np.zeros(nv)]), "a": np.zeros((3, nv)), "impact_index": 1,
+            "impact_time": 0.01, "joint_names": list(robot.joint_names)}
+    rep = evaluate_trajectory(robot, traj, problem, imp)
+    rows = {r["name"]: r for r in rep["constraints"]}
+    assert rep["ball_clearance_at_impact"] < -1e-4  # the plate's top edge is inside the ball
+    assert rows["ball clearance at impact"]["ok"] is False
+    assert rows["launch velocity"]["ok"] is False and not rep["all_ok"]
 
 
 def test_landing_error_of_the_ballistic_launch(problem):
