@@ -312,13 +312,14 @@ class SweepStore:
         return self.states_dir / f"{index:05d}.npz"
 
     def write_state(self, index: int, state: dict) -> None:
-        """Save an NLP state (``layout``, ``x``, ``lam_g``, ``cost_scale``) atomically."""
+        """Save an NLP state (``layout``, ``x``, ``lam_g``, ``cost_scale``, ``backoff``) atomically."""
         fd, tmp = tempfile.mkstemp(dir=self.states_dir, prefix=f".{index:05d}.", suffix=".npz")
         os.close(fd)
         try:
             np.savez_compressed(tmp, x=np.asarray(state["x"], float), lam_g=np.asarray(state["lam_g"], float),
                                 cost_scale=np.asarray(float(state.get("cost_scale") or 0.0)),
-                                layout=np.asarray(json.dumps(state["layout"], sort_keys=True)))
+                                layout=np.asarray(json.dumps(state["layout"], sort_keys=True)),
+                                backoff=np.asarray(json.dumps(state.get("backoff") or {}, sort_keys=True)))
             with open(tmp, "rb+") as fh:  # on disk before the record that points at it
                 os.fchmod(fh.fileno(), 0o666 & ~_umask())  # readable like the other outputs
                 os.fsync(fh.fileno())
@@ -342,7 +343,11 @@ class SweepStore:
                 layout = json.loads(str(z["layout"]))
                 if not isinstance(layout, dict):
                     return None
+                backoff = json.loads(str(z["backoff"])) if "backoff" in z.files else {}
+                if not isinstance(backoff, dict) or not all(
+                        isinstance(v, float) and np.isfinite(v) for v in backoff.values()):
+                    backoff = {}
                 return {"x": x.tolist(), "lam_g": lam.tolist(), "cost_scale": cs if cs > 0 else None,
-                        "layout": layout}
+                        "layout": layout, "backoff": backoff}
         except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
             return None
