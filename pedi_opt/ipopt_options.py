@@ -447,7 +447,7 @@ REFUSED_OPTIONS = {
 }
 """Options IPOPT accepts that a problem file may not set: they read or write files or load code."""
 
-AVAILABLE_LINEAR_SOLVERS = ("mumps",)
+AVAILABLE_LINEAR_SOLVERS = ("mumps", "spral")
 """The linear solvers of the IPOPT bundled with CasADi (the HSL and Pardiso ones load a library at runtime)."""
 
 
