@@ -69,7 +69,9 @@ def synthetic_solution(robot, n: int = 41, duration: float = 0.8) -> dict:
 
 
 def _check_pngs(paths, outdir):
-    assert [p.name for p in paths] == NAMES
+    # a solver's solution also has the landing ellipse (its impact.landing_sensitivity); a synthetic one not
+    names = [p.name for p in paths]
+    assert names in (NAMES, NAMES + ["landing_ellipse.png"])
     for p in paths:
         assert p.parent == outdir and p.is_file()
         assert p.read_bytes()[:8] == PNG_MAGIC, p

@@ -139,7 +139,8 @@ def test_store_ignores_and_cuts_a_truncated_last_line(tmp_path):
     store.append({"index": 2, "status": "success"})
     store.close()
     assert [r["index"] for r in read_results(store.results_path)] == [0, 1, 2]
-    assert store.read_state(1) == {"x": [1.0, 2.0], "lam_g": [3.0], "cost_scale": 2.0, "layout": {"nx": 2}}
+    assert store.read_state(1) == {"x": [1.0, 2.0], "lam_g": [3.0], "cost_scale": 2.0, "layout": {"nx": 2},
+                                   "backoff": {}}
     assert store.read_state(0) is None
     assert result_table(recs)[0] == {"index": 0, "status": "failed"}
 
