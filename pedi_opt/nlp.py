@@ -16,11 +16,14 @@ is here one NLP:
   impact, with :math:`N_R(q(t_{impact}))` symbolic; the ball-side spin equations (20)
   and friction cone (22); landing error and approach-angle error relaxed by the
   goal-attain slack; joint position and velocity limits everywhere through the B-spline
-  convex hull; torque limits, multibody ZMP inside the support sole with a margin
-  (RNEA base wrench), positive normal force and support friction at every sample; no
-  ground penetration of the kicking sole; the toe and the front of the kicking sole stay
-  out of the ball before the impact; rest in the standing posture at both ends; the
-  recovery starts from the post-impact velocity (eq 28).
+  convex hull (every velocity control point, the post-impact one included); torque limits,
+  multibody ZMP inside the support sole with a margin (RNEA base wrench), the support
+  sole's contact wrench cone (:mod:`pedi_opt.contact_wrench`), positive normal force and
+  support friction at every sample; the support impulse of the impact in the same cone; no
+  ground penetration of the kicking sole; the kicking foot's collision geometry out of the
+  ball before the impact and behind its tangent plane at the toe
+  (:mod:`pedi_opt.foot_geometry`); rest in the standing posture at both ends; the recovery
+  starts from the post-impact velocity (eq 28).
 
 Why joint-space splines (not foot and waist splines tied to the joints by IK
 constraints): joint position and speed limits, the paper's binding constraints, become
