@@ -64,10 +64,8 @@ def _points_of(geometry, obj) -> np.ndarray:
             return np.vstack([np.column_stack([ring, np.full(24, z)]) for z in (-h, h)])
         caps = r * _unit_sphere()
         return np.vstack([caps + [0, 0, h], caps - [0, 0, h]])
-    if hasattr(geometry, "vertices"):  # meshes (BVH) and convex shapes
+    if hasattr(geometry, "vertices"):  # meshes (BVH, already scaled by meshScale on loading) and convex shapes
         v = np.asarray(geometry.vertices(), float).reshape(-1, 3)
-        scale = np.asarray(getattr(obj, "meshScale", np.ones(3)), float)
-        v = v * scale if not np.allclose(scale, 1.0) and kind.startswith("BVH") else v
         from scipy.spatial import ConvexHull  # noqa: PLC0415
 
         return v[ConvexHull(v).vertices]
@@ -182,15 +180,11 @@ def ball_foot_distance(robot, frame: str, oMf: pin.SE3, centre, radius: float) -
     return best
 
 
-_CONVEX: dict = {}
-
-
 def _convex(geometry, obj):
-    """The geometry itself when convex, else (meshes) its convex hull as a coal Convex."""
+    """The geometry itself when convex, else (meshes) its convex hull as a coal Convex (built once, kept
+    on the mesh)."""
     if not type(geometry).__name__.startswith("BVH"):
         return geometry
-    key = id(geometry)
-    if key not in _CONVEX:
+    if geometry.convex is None:
         geometry.buildConvexHull(True, "Qt")
-        _CONVEX[key] = geometry.convex
-    return _CONVEX[key]
+    return geometry.convex

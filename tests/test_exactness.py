@@ -252,3 +252,16 @@ def test_low_floor_friction_changes_the_plan_or_fails(paper_plan):
         assert np.abs(np.asarray(low.trajectory["q"]) - np.asarray(sol.trajectory["q"])).max() > 1e-3
     else:
         assert low.status.code.value in ("infeasible", "recheck_failed", "max_iter")
+
+
+@pytest.mark.parametrize("name", ["gr001", "talos", "g1"])
+def test_planner_foot_points_lie_on_the_collision_geometry(name):
+    """The points the planner keeps behind the ball's tangent plane are the foot the re-check (coal) sees:
+    a mirrored or rescaled mesh (Talos' right foot has meshScale [1, -1, 1]) would put them off it."""
+    from pedi_opt.foot_geometry import ball_foot_distance, foot_hull_points
+
+    robot = load_robot(name)
+    frame = robot.description.kicking_foot_frame
+    pts = foot_hull_points(robot, frame)
+    d = [ball_foot_distance(robot, frame, pin.SE3.Identity(), p, 1e-6)["distance"] for p in pts[::2]]
+    assert max(abs(x + 1e-6) for x in d) < 1e-6
