@@ -262,6 +262,20 @@ def _save(fig, path: Path) -> Path:
 # --------------------------------------------------------------------------------------
 
 
+def _finish_plane_of_motion(fig, ax, title: str, path: Path) -> Path:
+    """Floor line, labels [m], equal axes, legend and title of a plane-of-motion panel; save the figure."""
+    ax.axhline(0.0, color="0.4", lw=0.8)
+    ax.set_xlabel("distance along the plane of motion [m]")
+    ax.set_ylabel("height z [m]")
+    ax.set_title(title, fontsize=10)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.margins(0.08)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="upper right")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
 def plot_ball_trajectory(launch, path: str | Path, samples: int = 200) -> Path:
     """The ball's planned flight in 3D and in its plane of motion, with the launch velocity.
 
@@ -299,17 +313,9 @@ def plot_ball_trajectory(launch, path: str | Path, samples: int = 200) -> Path:
                 arrowprops=dict(arrowstyle="-|>", color=LAUNCH_COLOR, lw=2), zorder=5)
     ax.plot([], [], "-", color=LAUNCH_COLOR, lw=2,
             label=f"launch velocity v0: {speed:.3f} m/s at {np.degrees(launch.launch_angle):.1f} deg")
-    ax.axhline(0.0, color="0.4", lw=0.8)
-    ax.set_xlabel("distance along the plane of motion [m]")
-    ax.set_ylabel("height z [m]")
-    ax.set_title(f"Plane of motion: heading {np.degrees(launch.heading):.2f} deg, "
-                 f"flight time T = {launch.flight_time:.4f} s", fontsize=10)
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.margins(0.08)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="upper right")
-    fig.tight_layout()
-    return _save(fig, path)
+    title = (f"Plane of motion: heading {np.degrees(launch.heading):.2f} deg, "
+             f"flight time T = {launch.flight_time:.4f} s")
+    return _finish_plane_of_motion(fig, ax, title, path)
 
 
 def plot_ball_comparison(planned_p, simulated_p, path: str | Path, goal=None, landing_point=None) -> Path:
@@ -352,16 +358,7 @@ def plot_ball_comparison(planned_p, simulated_p, path: str | Path, goal=None, la
         miss, dist = float(np.linalg.norm(lp[:2] - goal[:2])), float(np.linalg.norm(goal[:2] - pp[0, :2]))
         title += (f"\nsimulated landing {1e3 * miss:.2f} mm from the goal "
                   f"({100 * miss / max(dist, 1e-12):.2f} % of the distance)")
-    ax.axhline(0.0, color="0.4", lw=0.8)
-    ax.set_xlabel("distance along the plane of motion [m]")
-    ax.set_ylabel("height z [m]")
-    ax.set_title(title, fontsize=10)
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.margins(0.08)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="upper right")
-    fig.tight_layout()
-    return _save(fig, path)
+    return _finish_plane_of_motion(fig, ax, title, path)
 
 
 def plot_toe_comparison(planned_toe, simulated_toe, impact_point, path: str | Path, zoom: float = 0.01,

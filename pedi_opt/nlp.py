@@ -195,7 +195,7 @@ class KickNLP:
 
     def __init__(self, problem: KickProblem, robot: RobotModel, launch, impact, q_impact_guess: np.ndarray | None,
                  warm_start: dict | None = None, q_rest_guess: np.ndarray | None = None, expand: bool = False,
-                 derivatives: str = "sampled", backoff: dict | None = None, impulse_cone: bool = True):
+                 derivatives: str = "sampled", backoff: dict | None = None):
         t_build = time.perf_counter()
         # Back-off of the sampled balance constraints, so that they hold between samples too:
         # ``zmp`` [m] added to the ZMP margin, ``friction`` [-] the fraction taken off the support
@@ -355,11 +355,6 @@ class KickNLP:
         # it must push, stay in the friction cone and keep its centre of pressure inside the sole, the
         # contact wrench cone of the support sole (the same rows as the support wrench at every sample).
         support_impulse = var["Lam"] @ f  # [N s; N m s] on the robot at the support sole origin, world axes
-        # (on the whole sole: the ZMP margin is a margin for the balance over the motion, not for an impulse)
-        w_imp, X_imp, Y_imp = sole_wrench(support_impulse, self.R_ws, d.sole, 0.0)
-        imp_scale = 1.0 / max(b.mass * float(np.linalg.norm(launch.v0)), 1e-9)
-        self.impulse_cone = impulse_cone
-        self._impulse_rows = (w_imp, X_imp, Y_imp, imp_scale)
         add("post_impact_velocity", (_sp(basis.D1[0:1, :]) @ Cr).T / T2 - (dqj_imp + dv[6:]), "==0")
         # ball side: spin (20), friction cone (22), landing and approach angle relaxed by gamma
         wts = ca.DM(problem.impact.weights)
@@ -433,14 +428,14 @@ class KickNLP:
                     add("ball_clearance", r2 - dist2)
             cost_terms.append(ca.sum2(ca.sum1(ddQ**2) * ca.DM(ds).T) * T)
         self._motion_cost = cost_terms[0] + cost_terms[1]
-        if self.impulse_cone:
-            # over a contact of ball.contact_time the support also carries its pre-impact wrench (the last
-            # kick sample's), whose impulse adds to the impact's in the cone
-            w_imp, X_imp, Y_imp, imp_scale = self._impulse_rows
-            lam_pre = var["lam_kick"][:, N - 1]
-            w_pre, _, _ = sole_wrench(lam_pre, self.R_ws, d.sole, 0.0)
-            add("support_impulse_cone", imp_scale * contact_wrench_cone(
-                w_imp + b.contact_time * w_pre, X_imp, Y_imp, inscribed_pyramid_friction(mo.ground_friction)))
+        # Over a contact of ball.contact_time the support also carries its pre-impact wrench (the last kick
+        # sample's), whose impulse adds to the impact's in the cone; on the whole sole (the ZMP margin is
+        # one for the balance over the motion, not for an impulse).
+        total = support_impulse + b.contact_time * var["lam_kick"][:, N - 1]
+        w_imp, X_imp, Y_imp = sole_wrench(total, self.R_ws, d.sole, 0.0)
+        imp_scale = 1.0 / max(b.mass * float(np.linalg.norm(launch.v0)), 1e-9)
+        add("support_impulse_cone", imp_scale * contact_wrench_cone(
+            w_imp, X_imp, Y_imp, inscribed_pyramid_friction(mo.ground_friction)))
 
         # first-order landing spread under the default model errors (pedi_opt.sensitivity)
         from .sensitivity import landing_function, nominal_parameters, sigma_vector  # noqa: PLC0415

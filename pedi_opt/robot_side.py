@@ -16,9 +16,9 @@ import pinocchio as pin
 from .exceptions import PediOptError
 from .impact_law import required_toe_velocity
 from .impact_pose import solve_impact_configuration
-from .nlp import GAMMA_SUCCESS, KickNLP, rpy_matrix
+from .nlp import GAMMA_SUCCESS, KickNLP
 from .problem import KickProblem
-from .robot import RobotModel, load_robot
+from .robot import RobotModel
 from .robot_impact import effective_mass, toe_velocity, velocity_jump
 from .solution import KickSolution, KickStatus, MotionSplines, SolveStatus
 

@@ -634,7 +634,7 @@ def solve_sequential(problem, robot: RobotModel | None = None, launch=None, impa
         "joint_names": list(robot.joint_names),
         "v_post_impact": v_post,
     }
-    rep = evaluate_trajectory(robot, traj, problem, imp, v0=imp["v0"], toe_velocity_form=opts.toe_velocity_form)
+    rep = evaluate_trajectory(robot, traj, problem, imp, v0=imp["v0"])
     names = list(robot.joint_names)
     vlim = np.array(model.velocityLimit[6:])
     peaks = rep["joint_peak_velocities"]

@@ -434,7 +434,6 @@ def evaluate_trajectory(
     *,
     v0=None,
     tolerances: Mapping[str, float] | None = None,
-    toe_velocity_form: str | None = None,
 ) -> dict:
     """Re-check a kick trajectory with Pinocchio numerics, sharing nothing with the planner.
 
@@ -456,7 +455,6 @@ def evaluate_trajectory(
         v0: The plan's launch velocity [m/s] (default the impact's ``v0``).
         tolerances: Overrides of :data:`DEFAULT_TOLERANCES` (``ground_friction`` and
             ``zmp_margin`` default to the problem's).
-        toe_velocity_form: Ignored (kept for callers of the former interface).
 
     Returns:
         A JSON-ready dict: the worst value of every checked quantity (keys listed in

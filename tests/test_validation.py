@@ -178,7 +178,6 @@ def test_impact_checks_and_landing_on_a_consistent_impact(robot, problem):
     with sticking) launches the ball, resolved forward by the re-check, at the planned v0."""
     imp = impact_data(problem, None)
     S = (np.eye(3), problem.robot.support_foot)
-    C = (np.eye(3), problem.robot.waist_at_impact)
     # the kicking foot turned to the impact's azimuth phi0 and pitched 20 deg toe-up, more than the 15 deg
     # the normal rises: its front face then leans back from the ball's tangent plane and the front
     # edge touches it at the toe (a flat foot would meet the ball first with the top of its 4 mm sole
