@@ -6,9 +6,9 @@ Every measurement calls ``pedi_opt.solve.solve_kick`` (what ``pedi-opt solve`` a
 * cold: ``solve_kick(problem)`` from the validated problem to the re-checked plan (ball side,
   impact IK, NLP build and derivatives, IPOPT, the Pinocchio re-check and any tightening or
   mesh-refinement re-solve it triggers);
-* warm 1 cm: ``solve_kick(problem with the goal moved 1 cm along x, warm_start=cold solution)``,
-  the path of ``pedi-opt solve --warm-start solution.json`` (the NLP is built again and started
-  from the stored primal-dual point);
+* re-plan 1 cm: the goal moved 1 cm along x and planned again by the same
+  :class:`pedi_opt.KickPlanner` that made the cold plan: the built NLP re-solved warm from the
+  cold plan (no build, no new derivatives), re-checked like any plan;
 * sequential: ``solve_kick`` with ``solver.method: sequential`` (``--method sequential``).
 
 Prints, per problem, wall-clock and CPU (every thread of the process) medians over
@@ -35,17 +35,18 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_peer import _instrument_nlp_solves  # noqa: E402
 
+from pedi_opt.api import KickPlanner  # noqa: E402
 from pedi_opt.problem import load_problem  # noqa: E402
 from pedi_opt.solve import solve_kick  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _timed(record: list, problem, **kwargs) -> dict:
-    """One ``solve_kick`` with its wall time [s] and the NLP solves it made."""
+def _timed(record: list, problem, planner=None, **kwargs) -> dict:
+    """One ``solve_kick`` (or ``planner.solve(**kwargs)``) with its wall time [s] and the NLP solves it made."""
     start = len(record)
     t0, c0 = time.perf_counter(), time.process_time()
-    sol = solve_kick(problem, **kwargs)
+    sol = planner.solve(**kwargs) if planner is not None else solve_kick(problem, **kwargs)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     nlp = record[start:]
     return {"sol": sol, "wall": wall, "cpu": cpu, "iters": "+".join(str(s["iterations"]) for s in nlp) or "-",
@@ -70,7 +71,7 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=5, help="runs per measurement (median reported)")
     ap.add_argument("--problems", nargs="+", default=["gr001_paper"], help="problem names under problems/")
     ap.add_argument("--no-sequential", action="store_true", help="skip the sequential baseline")
-    ap.add_argument("--no-warm", action="store_true", help="skip the warm re-solve after moving the goal 1 cm")
+    ap.add_argument("--no-warm", action="store_true", help="skip the re-plan after moving the goal 1 cm")
     args = ap.parse_args()
     record: list = []
     _instrument_nlp_solves(record)
@@ -82,14 +83,15 @@ def main() -> None:
         near = moved_goal(problem)
         seq_problem = problem.with_updates({"solver.method": "sequential"})
         for _ in range(args.runs):
-            cold.append(_timed(record, problem))
+            planner = KickPlanner(problem)
+            cold.append(_timed(record, problem, planner))
             if not args.no_warm:
-                warm.append(_timed(record, near, warm_start=cold[-1]["sol"].to_dict()))
+                warm.append(_timed(record, near, planner, goal=near.goal.position))
             if not args.no_sequential:
                 seq.append(_timed(record, seq_problem))
         rows.append((name, cold, warm, seq))
     print(f"{'problem':<18} {'clock':<5} {'cold [s]':>9} {'build [s]':>9} {'deriv [s]':>9} {'iters':>7} "
-          f"{'motion cost':>11} {'warm 1cm [s]':>12} {'iters':>6} {'warm/cold':>9} {'sequential [s]':>14} "
+          f"{'motion cost':>11} {'replan 1cm [s]':>14} {'iters':>6} {'replan/cold':>11} {'sequential [s]':>14} "
           f"{'seq/cold':>8}  re-check ok (cold warm seq)")
     for name, cold, warm, seq in rows:
         for clock in ("wall", "cpu"):
@@ -99,9 +101,9 @@ def main() -> None:
                     f"{statistics.median(r['motion_cost'] for r in cold):11.5g} ")
             if warm:
                 w = statistics.median(r[clock] for r in warm)
-                line += f"{w:12.2f} {_median_iters(warm):>6} {w / c:9.3f} "
+                line += f"{w:14.2f} {_median_iters(warm):>6} {w / c:11.3f} "
             else:
-                line += f"{'-':>12} {'-':>6} {'-':>9} "
+                line += f"{'-':>14} {'-':>6} {'-':>11} "
             if seq:
                 s = statistics.median(r[clock] for r in seq)
                 line += f"{s:14.2f} {s / c:8.2f} "
@@ -110,7 +112,7 @@ def main() -> None:
             line += "  " + " ".join(f"{sum(r['ok'] for r in rs)}/{len(rs)}" if rs else "-" for rs in (cold, warm, seq))
             print(line)
     print(f"(medians of {args.runs} runs in one process; re-check ok = plans that passed the dense re-check; "
-          "targets from issue 13: GR-001 sequential/cold >= 20 with <= 25 IPOPT iterations, warm/cold <= 0.02)")
+          "targets from issue 13: GR-001 sequential/cold >= 20 with <= 25 IPOPT iterations, replan/cold <= 0.02)")
 
 
 if __name__ == "__main__":

@@ -23,9 +23,10 @@ from .exceptions import PediOptError, ProblemFileError, RobotModelError  # noqa:
 from .problem import KickProblem, problem_from_dict  # noqa: E402
 from .solution import KickSolution, KickStatus, MotionSplines, SolveStatus  # noqa: E402
 from .solve import solve_ball_side, solve_kick  # noqa: E402
-from .api import build_kick_nlp, load_problem, solve  # noqa: E402
+from .api import KickPlanner, build_kick_nlp, load_problem, solve  # noqa: E402
 
 __all__ = [
+    "KickPlanner",
     "KickProblem",
     "KickSolution",
     "KickStatus",

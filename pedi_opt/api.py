@@ -8,6 +8,10 @@
     sol.to_json("out/gr001/solution.json")
     again = pedi_opt.KickSolution.from_json("out/gr001/solution.json")
 
+    planner = pedi_opt.KickPlanner("problems/gr001_paper.yaml")  # re-plans reuse the built NLP
+    first = planner.solve()
+    moved = planner.solve(goal=[0.30, 0.0, 0.0243])               # warm, same solver
+
     nlp = pedi_opt.build_kick_nlp("problems/gr001_paper.yaml")
     nlp.opti.subject_to(nlp.var["T_kick"] <= 0.2)          # your own constraint
     result = nlp.solve()
@@ -26,7 +30,7 @@ from .problem import KickProblem, problem_from_dict
 from .problem import load_problem as _load_problem_file
 from .solution import KickSolution, read_solution_json
 
-__all__ = ["ProblemLike", "build_kick_nlp", "load_problem", "solve"]
+__all__ = ["KickPlanner", "ProblemLike", "build_kick_nlp", "load_problem", "solve"]
 
 ProblemLike = Union[str, Path, dict, KickProblem]
 """A problem as a YAML path, a plain dict of its fields, or a validated :class:`KickProblem`."""
@@ -125,3 +129,57 @@ def build_kick_nlp(problem: ProblemLike, *, warm_start: Any = None, **options):
     ik = impact_configuration(p, robot, ball_side.impact.point)
     return KickNLP(p, robot, ball_side.ball, ball_side.impact, ik.q, warm_start=_warm_start_dict(warm_start),
                    q_rest_guess=rest_configuration(robot, p), **options)
+
+
+class KickPlanner:
+    """Kicks of one robot and problem structure, re-planned for new goals with the built NLP.
+
+    The first :meth:`solve` runs the cold path of :func:`solve`. Later ones, for another goal
+    (position, approach angle, spin; everything else of the problem unchanged), re-solve the
+    same built NLP (its goal is a parameter) warm from the previous plan: no NLP build, no new
+    derivatives, a few IPOPT iterations. Every plan is re-checked as a cold one is
+    (``status.success`` means the dense re-check passed). ``status.extra["nlp_reused"]`` says
+    which path a plan took.
+
+    Args:
+        problem: A YAML path, a dict of fields or a :class:`KickProblem` naming a robot.
+
+    Attributes:
+        problem: The validated problem of the last plan.
+        last: The last plan (:class:`KickSolution`), or None.
+    """
+
+    def __init__(self, problem: ProblemLike):
+        from .robot_side import NLPCache
+
+        self.problem = load_problem(problem)
+        if self.problem.robot is None:
+            raise PediOptError(f"problem '{self.problem.name}': field 'robot' missing; a KickPlanner needs a robot")
+        self.last: KickSolution | None = None
+        self._cache = NLPCache(size=1)
+
+    def solve(self, goal=None, approach_angle: float | None = None, angular_velocity=None, *,
+              warm: bool = True, progress: bool = False) -> KickSolution:
+        """Plan the kick for a goal; arguments left out keep the previous problem's values.
+
+        Args:
+            goal: Goal position [m], world frame. Shape (3,).
+            approach_angle: Approach angle at the goal [rad].
+            angular_velocity: Ball spin at the goal [rad/s]. Shape (3,).
+            warm: Re-solve the built NLP from the previous plan (False: build a new NLP and
+                solve it cold, as :func:`solve` does).
+            progress: Show IPOPT's iterations on stderr.
+        """
+        from .solve import solve_kick
+
+        updates = {k: v for k, v in (("goal.position", goal), ("goal.approach_angle", approach_angle),
+                                     ("goal.angular_velocity", angular_velocity)) if v is not None}
+        if updates:
+            self.problem = self.problem.with_updates(
+                {k: (list(map(float, v)) if k != "goal.approach_angle" else float(v)) for k, v in updates.items()})
+        if not warm:
+            self._cache = type(self._cache)(size=1)
+        state = self.last.nlp_state if (warm and self.last is not None) else None
+        self.last = solve_kick(self.problem, warm_start={"nlp_state": state} if state else None,
+                               progress=progress, cache=self._cache)
+        return self.last

@@ -71,7 +71,7 @@ __all__ = [
 MIN_NORMAL_FORCE_RATIO = 0.1
 """Support normal force must stay above this fraction of the robot's weight [-]."""
 GAMMA_COST = 1e4
-"""Weight of the goal-attain slack in the cost; the motion cost is normalised to O(1)."""
+"""Weight of the goal slacks (sum of weighted goal errors) in the cost; the motion cost is normalised to O(1)."""
 GAMMA_SUCCESS = 1e-6
 TANGENT_TOLERANCE = 1e-9
 """How far [m] a point of the kicking foot's geometry may come ahead of the ball's tangent plane at
@@ -257,7 +257,7 @@ class KickNLP:
             self.toe_local)
         self.foot_spheres = foot_spheres(robot, d.kicking_foot_frame)  # exact rows, not sampled points
         self.clearance_points = tangent_plane_points(self.foot_points, self.toe_local, max_points=8)
-        self.sample_fn = self._sample_function(d, mass_total, g)
+        self.sample_fn = self._sample_function(d)
         impact_fn = self._impact_function(d)
 
         # -- decision variables ---------------------------------------------------------------------
@@ -273,11 +273,11 @@ class KickNLP:
         var = {
             "C_kick": opti.variable(n, nj), "C_rec": opti.variable(n, nj),
             "T_kick": opti.variable(), "T_rec": opti.variable(),
-            "v0": opti.variable(3), "phi0": opti.variable(), "theta0": opti.variable(), "gamma": opti.variable(),
+            "v0": opti.variable(3), "phi0": opti.variable(), "theta0": opti.variable(),
             "Y": opti.variable(robot.model.nv, 3), "Lam": opti.variable(6, 3),
         }
         Ck, Cr, T1, T2 = var["C_kick"], var["C_rec"], var["T_kick"], var["T_rec"]
-        v0, phi, theta, gamma = var["v0"], var["phi0"], var["theta0"], var["gamma"]
+        v0, phi, theta = var["v0"], var["phi0"], var["theta0"]
         self.opti, self.var = opti, var
         self.block_sizes: dict[str, int] = {}
 
@@ -359,21 +359,27 @@ class KickNLP:
         # ball side: spin (20), friction cone (22), landing and approach angle relaxed by gamma
         wts = ca.DM(problem.impact.weights)
         # the goal is a parameter: re-solving for a moved goal reuses the built solver (warm start)
-        self.par = {"goal": opti.parameter(3), "approach_angle": opti.parameter(), "omega_f": opti.parameter(3)}
+        self.par = {"goal": opti.parameter(3), "approach_angle": opti.parameter(), "omega_f": opti.parameter(3),
+                    "zmp_backoff": opti.parameter(), "friction_backoff": opti.parameter()}
         self.set_goal(problem.goal.position, problem.goal.approach_angle, problem.goal.angular_velocity)
+        self.set_backoff(**self.backoff)
         res = spin_residuals(phi, theta, f, self.par["omega_f"], b.mass, b.radius, b.rho)
-        add("spin_goal", res - wts * gamma)
-        add("spin_goal", -res - wts * gamma)
         add("friction_cone", friction_cone(phi, theta, f, b.friction))
         land, ang_err, flight_T = ball_goal_errors(v0, b.position, self.par["goal"], self.par["approach_angle"], g)
         w_land, w_ang = mo.goal_weights.landing, mo.goal_weights.approach_angle
-        # each landing coordinate within w gamma (not |land|^2 <= (w gamma)^2, whose gradient vanishes at
-        # the goal and leaves IPOPT at |land| = sqrt(tol))
-        add("landing_goal", land - w_land * gamma)
-        add("landing_goal", -land - w_land * gamma)
-        add("approach_goal", ang_err - w_ang * gamma)
-        add("approach_goal", -ang_err - w_ang * gamma)
-        opti.subject_to(gamma >= 0)
+        # Goal attainment in elastic form: each goal error over its weight (the landing coordinates,
+        # the approach angle, the spin residuals of eq 20) is the difference of two non-negative
+        # slacks whose sum is penalised, e_i = p_i - n_i. An attained goal ends at p = n = 0 with
+        # every row's gradient independent; the min-max form |e_i| <= gamma, gamma >= 0 has, at
+        # gamma = 0, twelve active rows spanning seven directions (a degenerate KKT system), and
+        # |land|^2 <= (w gamma)^2 a gradient that vanishes at the goal (IPOPT stops at sqrt(tol)).
+        goal_errors = ca.vertcat(land / w_land, ang_err / w_ang, res / wts)
+        m = goal_errors.shape[0]
+        var["goal_over"], var["goal_under"] = opti.variable(m), opti.variable(m)
+        add("goal", goal_errors - (var["goal_over"] - var["goal_under"]), "==0")
+        add("goal_slack", -var["goal_over"])
+        add("goal_slack", -var["goal_under"])
+        goal_slack = ca.sum1(var["goal_over"] + var["goal_under"])
         opti.subject_to(opti.bounded(-np.pi / 2 + 0.05, theta, np.pi / 2 - 0.05))
 
         # -- samples of both phases -----------------------------------------------------------------
@@ -396,16 +402,20 @@ class KickNLP:
             var[f"lam_{ph}"] = L
             out = mapped(Q, dQ, ddQ, L)
             self._sample_calls.append(((Q, dQ, ddQ, L), out))
-            zmp, fz, fric, tau, sole_z, toe_s, front, attitude, balance, cone = out
+            tau, sole_z, toe_s, front, attitude, balance = out
             add("base_balance", balance, "==0")
-            add("support_wrench_cone", cone)
+            # the whole contact wrench cone of the support sole (Caron et al. 2015), in units of the weight,
+            # on the sole shrunk by the ZMP margin and its back-off, with the friction backed off
+            for k in range(N):
+                w_c, X, Y = sole_wrench(L[:, k], self.R_ws, d.sole, mo.zmp_margin + self.par["zmp_backoff"])
+                mu = inscribed_pyramid_friction(mo.ground_friction) * (1.0 - self.par["friction_backoff"])
+                add("support_wrench_cone", contact_wrench_cone(w_c, X, Y, mu) / (mass_total * g))
             add("waist_attitude", np.cos(mo.max_waist_tilt) - attitude[0, :])
             add("waist_attitude", attitude[1, :] ** 2 - np.sin(mo.max_waist_yaw) ** 2)
-            for k in range(N):
-                add("zmp", zmp_constraints(zmp[:, k], self.R_ws, self.p_ws, d.sole,
-                                           mo.zmp_margin + self.backoff["zmp"]))
-            add("normal_force", MIN_NORMAL_FORCE_RATIO * mass_total * g - fz)
-            add("support_friction", fric - mo.ground_friction**2 * fz**2)
+            # The wrench cone's centre-of-pressure rows are the ZMP inside the sole shrunk by the margin,
+            # and its friction pyramid lies inside the Coulomb cone: a separate ZMP or friction-cone row
+            # would repeat them, and repeated rows active together leave IPOPT a singular KKT system.
+            add("normal_force", MIN_NORMAL_FORCE_RATIO * mass_total * g - L[2, :])
             add("torque_limits", tau - ca.DM(np.tile(tau_max, (N, 1))).T)
             add("torque_limits", -tau - ca.DM(np.tile(tau_max, (N, 1))).T)
             swing = slice(1, N) if ph == "kick" else slice(0, N - 1)  # rest samples sit on the floor
@@ -458,14 +468,14 @@ class KickNLP:
         self._initial_guess(launch, impact, q_impact_guess, warm_start, q_rest_guess)
         scale = self._warm_cost_scale or self._cost_scale()
         self.cost_scale = scale
-        self.cost = self._motion_cost / scale + GAMMA_COST * gamma
+        self.cost = self._motion_cost / scale + GAMMA_COST * goal_slack
         if mo.landing_robustness > 0:  # plan for the model's errors: the expected squared landing spread
             self.cost = self.cost + mo.landing_robustness * self.expr["landing_spread2"] / self._travel2
         opti.minimize(self.cost)
         self.build_time_s = time.perf_counter() - t_build
 
     # -----------------------------------------------------------------------------------------------
-    def _sample_function(self, d, mass_total: float, g: float) -> ca.Function:
+    def _sample_function(self, d) -> ca.Function:
         cr, nj = self.crobot, self.nj
         qj, dqj, ddqj = ca.SX.sym("qj", nj), ca.SX.sym("dqj", nj), ca.SX.sym("ddqj", nj)
         lam = ca.SX.sym("lam", 6)  # support wrench on the robot [N; N m], world axes, at the sole origin
@@ -475,14 +485,6 @@ class KickNLP:
         # M a + h = S^T tau + Jc^T lam: the base rows fix lam, the joint rows give the torques
         balance = Jc[:, 0:6].T @ lam - tau[0:6]
         tau_j = tau[6:] - Jc[:, 6:].T @ lam
-        # multibody ZMP: where the support wrench has no horizontal moment, on the sole plane
-        zx = self.p_ws[0] - lam[4] / lam[2]
-        zy = self.p_ws[1] + lam[3] / lam[2]
-        wrench = lam
-        # the whole contact wrench cone of the support sole (Caron et al. 2015), in units of the weight
-        mo, bo = self.problem.motion, self.backoff
-        w_c, X, Y = sole_wrench(lam, self.R_ws, d.sole, mo.zmp_margin + bo["zmp"])
-        cone = contact_wrench_cone(w_c, X, Y, inscribed_pyramid_friction(mo.ground_friction * (1.0 - bo["friction"])))
         R_k, p_k = cr.frame_placement(d.kicking_foot_frame)(q)
         corners = [p_k + R_k @ ca.DM([c[0], c[1], 0.0]) for c in d.kicking_sole.corners()]
         sole_z = ca.vertcat(*[c[2] for c in corners])
@@ -492,13 +494,12 @@ class KickNLP:
         # waist attitude: cosine of its tilt from the vertical, and sine of its yaw relative to the support foot
         R_rel = ca.DM(self.R_ws).T @ R_wb
         attitude = ca.vertcat(R_wb[2, 2], R_rel[1, 0])
+        # (the support wrench's own rows, linear in lam, are in the NLP graph: see support_wrench_cone)
         return ca.Function(
             "kick_sample", [qj, dqj, ddqj, lam],
-            [ca.vertcat(zx, zy), wrench[2], wrench[0] ** 2 + wrench[1] ** 2, tau_j, sole_z, toe, ca.vertcat(*front),
-             attitude, balance, cone / (mass_total * g)],
+            [tau_j, sole_z, toe, ca.vertcat(*front), attitude, balance],
             ["qj", "dqj", "ddqj", "lam"],
-            ["zmp", "fz", "f_tangential2", "tau", "kicking_sole_z", "toe", "foot_front_points", "waist_attitude",
-             "base_balance", "wrench_cone"],
+            ["tau", "kicking_sole_z", "toe", "foot_front_points", "waist_attitude", "base_balance"],
         )
 
     def _toe_acceleration_function(self, d) -> ca.Function:
@@ -570,7 +571,7 @@ class KickNLP:
     def _initial_guess(self, launch, impact, q_impact_guess, warm_start, q_rest_guess=None):
         opti, var, mo, basis = self.opti, self.var, self.problem.motion, self.basis
         n = mo.control_points
-        if warm_start is not None and self._apply_warm_start(warm_start):
+        if warm_start is not None and self.apply_warm_start(warm_start):
             return
         T1, T2 = mo.kick_duration.guess, mo.recovery_duration.guess
         qj_imp = self.qj_stand.copy() if q_impact_guess is None else q_impact_guess[self.full_q_index]
@@ -605,9 +606,11 @@ class KickNLP:
         lb, ub = self.model.lowerPositionLimit[7:], self.model.upperPositionLimit[7:]
         Ck, Cr = np.clip(Ck, lb, ub), np.clip(Cr, lb, ub)
         for name, val in (("C_kick", Ck), ("C_rec", Cr), ("T_kick", T1), ("T_rec", T2), ("v0", launch.v0),
-                          ("phi0", impact.phi0), ("theta0", impact.theta0), ("gamma", 1e-3), ("Y", Y),
+                          ("phi0", impact.phi0), ("theta0", impact.theta0), ("Y", Y),
                           ("Lam", Lam), ("q_start", q_rest), ("q_end", q_rest)):
             opti.set_initial(var[name], val)
+        for name in ("goal_over", "goal_under"):  # strictly inside their bounds
+            opti.set_initial(var[name], 1e-4)
         weight = sum(i.mass for i in self.model.inertias) * self.problem.gravity
         for (Q, dQ, ddQ, gb, _C, _T, ph), C, T in zip(self._lifts, (Ck, Cr), (T1, T2)):
             opti.set_initial(Q, (gb.B0 @ C).T)
@@ -617,7 +620,10 @@ class KickNLP:
             lam0[2] = weight
             opti.set_initial(self.var[f"lam_{ph}"], lam0)
 
-    def _apply_warm_start(self, ws: dict) -> bool:
+    def apply_warm_start(self, ws: dict) -> bool:
+        """Start the next :meth:`solve` from a stored state (``{"nlp_state": ...}`` of a solution
+        of this layout): its primal point, and its multipliers when it has them. False (nothing
+        set) when the state does not fit."""
         state = ws.get("nlp_state") if isinstance(ws, dict) else None
         if not state or state.get("layout") != self.layout():
             return False
@@ -663,7 +669,7 @@ class KickNLP:
                 "ipopt.warm_start_mult_bound_push": 1e-6}
         # Warm starts set the primal (and dual) initial point only: the IPOPT options stay the
         # same so the built solver, the expensive part, is reused across re-solves.
-        if getattr(self, "_warm", False) and not hasattr(self, "_solver_key"):
+        if getattr(self, "_warm", False):
             # built for a warm start: start at the end of the central path, barely pushed off the bounds
             opts.update({f"ipopt.{k}": 1e-9 for k in ("mu_init", "warm_start_bound_push", "warm_start_mult_bound_push",
                                                       "warm_start_slack_bound_push", "warm_start_bound_frac",
@@ -751,6 +757,13 @@ class KickNLP:
         self.opti.set_value(self.par["goal"], np.asarray(position, float))
         self.opti.set_value(self.par["approach_angle"], float(approach_angle))
         self.opti.set_value(self.par["omega_f"], np.asarray(omega_f, float))
+
+    def set_backoff(self, zmp: float = 0.0, friction: float = 0.0) -> None:
+        """Back off the sampled balance rows without rebuilding the NLP: ``zmp`` [m] added to the
+        ZMP margin, ``friction`` [-] the fraction taken off the support sole's friction coefficient."""
+        self.backoff = {"zmp": float(zmp), "friction": float(friction)}
+        self.opti.set_value(self.par["zmp_backoff"], self.backoff["zmp"])
+        self.opti.set_value(self.par["friction_backoff"], self.backoff["friction"])
 
     def warm_start_from_last(self) -> None:
         """Start the next :meth:`solve` from the last solution (primal and dual)."""

@@ -8,7 +8,9 @@ numeric re-check of the plan with Pinocchio (:mod:`pedi_opt.validation`).
 
 from __future__ import annotations
 
+import json
 import time
+from collections import OrderedDict
 
 import numpy as np
 import pinocchio as pin
@@ -22,7 +24,50 @@ from .robot import RobotModel
 from .robot_impact import effective_mass, toe_velocity, velocity_jump
 from .solution import KickSolution, KickStatus, MotionSplines, SolveStatus
 
-__all__ = ["impact_state", "rest_configuration", "solve_robot_side"]
+__all__ = ["NLPCache", "impact_state", "rest_configuration", "solve_robot_side"]
+
+
+class NLPCache:
+    """Built whole-kick NLPs kept for re-planning, one per problem structure.
+
+    Two problems share a structure when they differ only in their goal (position, approach
+    angle, spin) and name: the goal is a parameter of :class:`~pedi_opt.nlp.KickNLP`, so a
+    re-plan for a moved goal sets it and re-solves the built NLP warm (no rebuild, no new
+    derivatives). The NLP keeps the cost scales of its first build (the motion cost's
+    normalisation, and the kick distance that normalises ``motion.landing_robustness``).
+
+    Args:
+        size: How many structures to keep (least recently used dropped first).
+    """
+
+    def __init__(self, size: int = 2):
+        self.size = int(size)
+        self._items: OrderedDict[str, KickNLP] = OrderedDict()
+
+    @staticmethod
+    def key(problem: KickProblem) -> str:
+        """The structure of a problem: everything but its goal and its name."""
+        d = problem.model_dump()
+        for k in ("name", "description", "goal"):
+            d.pop(k, None)
+        return json.dumps(d, sort_keys=True, default=str)
+
+    def get(self, problem: KickProblem) -> KickNLP | None:
+        """The NLP built for this problem's structure, or None."""
+        k = self.key(problem)
+        if k in self._items:
+            self._items.move_to_end(k)
+            return self._items[k]
+        return None
+
+    def put(self, problem: KickProblem, nlp: KickNLP) -> None:
+        self._items[self.key(problem)] = nlp
+        self._items.move_to_end(self.key(problem))
+        while len(self._items) > self.size:
+            self._items.popitem(last=False)
+
+    def __len__(self) -> int:
+        return len(self._items)
 
 
 def impact_state(robot: RobotModel, q: np.ndarray, problem: KickProblem, impact, form: str | None = None) -> dict:
@@ -69,8 +114,12 @@ def rest_configuration(robot: RobotModel, problem: KickProblem) -> np.ndarray:
 
 
 def solve_robot_side(problem: KickProblem, sol: KickSolution, warm_start: dict | None = None,
-                     progress: bool = False) -> KickSolution:
+                     progress: bool = False, cache: NLPCache | None = None) -> KickSolution:
     """Add the robot side to a ball-side solution (see module docstring).
+
+    With ``cache``, an NLP built for a problem of the same structure is re-solved for this
+    problem's goal (warm, from ``warm_start`` or from its last solution) instead of building a
+    new one, and the NLP used is kept there.
 
     An impact point the toe cannot reach (the impact IK fails) is a well-formed problem
     without a solution: the solution comes back with ``status.success`` False, code
@@ -100,7 +149,7 @@ def solve_robot_side(problem: KickProblem, sol: KickSolution, warm_start: dict |
         return sol
     if method == "sequential":
         return _sequential(problem, sol, robot, t0)
-    return _nlp(problem, sol, robot, ik.q, warm_start, t0, progress)
+    return _nlp(problem, sol, robot, ik.q, warm_start, t0, progress, cache)
 
 
 def _set_impact_fields(sol: KickSolution, robot: RobotModel, q: np.ndarray, problem: KickProblem) -> dict:
@@ -245,15 +294,18 @@ def _shortfalls(ex: dict) -> dict:
     return out
 
 
-def _nlp(problem, sol, robot, q_ik, warm_start, t0, progress: bool = False) -> KickSolution:
+def _nlp(problem, sol, robot, q_ik, warm_start, t0, progress: bool = False,
+         cache: NLPCache | None = None) -> KickSolution:
     ball, impact = sol.ball, sol.impact
     refinements, tightenings = [], []
     # a warm start from a plan that needed tightening starts with its back-off
     prior = ((warm_start or {}).get("nlp_state") or {}).get("backoff") if isinstance(warm_start, dict) else None
     backoff = {"zmp": 0.0, "friction": 0.0, **(prior or {})}
     warm_fit = None
+    nlp = cache.get(problem) if cache is not None else None
+    reused = nlp is not None
     while True:
-        out = _nlp_once(problem, sol, robot, q_ik, warm_start, t0, progress, ball, impact, backoff)
+        out, nlp = _nlp_once(problem, sol, robot, q_ik, warm_start, t0, progress, ball, impact, backoff, nlp)
         ex = out.status.extra
         if warm_fit is None:
             warm_fit = ex["warm_start_fit"]
@@ -265,7 +317,7 @@ def _nlp(problem, sol, robot, q_ik, warm_start, t0, progress: bool = False) -> K
             for k, val in short.items():
                 backoff[k] = min(backoff[k] + TIGHTEN_FACTOR * val, 0.5 if k == "friction" else backoff[k] + 0.01)
             tightenings.append({"violated": sorted(violated), "backoff": dict(backoff)})
-            warm_start = {"nlp_state": out.nlp_state}
+            warm_start = {"nlp_state": out.nlp_state}  # the same NLP, its back-off parameters moved
             continue
         if not between_samples or len(refinements) >= MAX_REFINEMENTS:
             break
@@ -273,8 +325,11 @@ def _nlp(problem, sol, robot, q_ik, warm_start, t0, progress: bool = False) -> K
         n_new = int(np.ceil(REFINE_FACTOR * n_old))
         refinements.append({"samples_per_phase": n_old, "violated": sorted(violated)})
         problem = problem.with_updates({"motion.samples_per_phase": n_new})
-        warm_start = None  # the lifted samples change size: start the finer NLP afresh
+        warm_start, nlp = None, None  # the lifted samples change size: build and start the finer NLP afresh
     out.status.extra["warm_start_fit"] = warm_fit
+    out.status.extra["nlp_reused"] = reused
+    if cache is not None and not refinements:
+        cache.put(problem, nlp)
     out.status.extra["refinements"] = refinements
     out.status.extra["tightenings"] = tightenings
     out.status.extra["samples_per_phase"] = problem.motion.samples_per_phase
@@ -289,10 +344,20 @@ def _nlp(problem, sol, robot, q_ik, warm_start, t0, progress: bool = False) -> K
     return out
 
 
-def _nlp_once(problem, sol, robot, q_ik, warm_start, t0, progress, ball, impact, backoff=None) -> KickSolution:
+def _nlp_once(problem, sol, robot, q_ik, warm_start, t0, progress, ball, impact, backoff=None,
+              nlp: KickNLP | None = None) -> tuple[KickSolution, KickNLP]:
+    """One NLP solve: a new NLP, or ``nlp`` re-solved warm for this problem's goal and ``backoff``,
+    from ``warm_start`` when it fits, else from its last solution (the built solver and its
+    derivatives reused)."""
     sol.ball, sol.impact = ball, impact
-    nlp = KickNLP(problem, robot, sol.ball, sol.impact, q_ik, warm_start=warm_start,
-                  q_rest_guess=rest_configuration(robot, problem), backoff=backoff)
+    if nlp is None:
+        nlp = KickNLP(problem, robot, sol.ball, sol.impact, q_ik, warm_start=warm_start,
+                      q_rest_guess=rest_configuration(robot, problem), backoff=backoff)
+    else:
+        nlp.set_goal(problem.goal.position, problem.goal.approach_angle, problem.goal.angular_velocity)
+        nlp.set_backoff(**backoff)
+        if not (warm_start and nlp.apply_warm_start(warm_start)):
+            nlp.warm_start_from_last()
     res = nlp.solve(problem.solver.ipopt, progress=progress)
     v = res.values
     traj = nlp.trajectory(v)
@@ -315,7 +380,7 @@ def _nlp_once(problem, sol, robot, q_ik, warm_start, t0, progress, ball, impact,
                              "warm_start_fit": bool(warm_start and nlp.layout() == (warm_start.get("nlp_state") or {})
                                                     .get("layout")),
                              "kick_duration": float(v["T_kick"]), "recovery_duration": float(v["T_rec"])})
-    return out
+    return out, nlp
 
 
 def _launch_from_v0(launch, v0):

@@ -41,7 +41,7 @@ def solve_ball_side(problem: KickProblem) -> KickSolution:
 
 
 def solve_kick(problem: KickProblem, warm_start: dict | None = None, ball_only: bool = False,
-               progress: bool = False) -> KickSolution:
+               progress: bool = False, cache=None) -> KickSolution:
     """Solve a kick problem through every stage the problem asks for.
 
     Args:
@@ -49,6 +49,8 @@ def solve_kick(problem: KickProblem, warm_start: dict | None = None, ball_only: 
         warm_start: A previous solution.json as a dict, to start the NLP from.
         ball_only: Stop after the ball side even if the problem names a robot.
         progress: Show the NLP's iterations on stderr.
+        cache: A :class:`pedi_opt.robot_side.NLPCache`: re-solve an NLP built for a problem that
+            differs only in its goal instead of building one (see :class:`pedi_opt.KickPlanner`).
 
     Returns:
         A KickSolution; ``status.success`` False with a reason when a goal or a
@@ -59,7 +61,7 @@ def solve_kick(problem: KickProblem, warm_start: dict | None = None, ball_only: 
         return sol
     from .robot_side import solve_robot_side  # noqa: PLC0415 (robot stack loads Pinocchio)
 
-    return solve_robot_side(problem, sol, warm_start=warm_start, progress=progress)
+    return solve_robot_side(problem, sol, warm_start=warm_start, progress=progress, cache=cache)
 
 
 

@@ -365,6 +365,21 @@ def wrench_cone_lp(wrench_world, R_ws, sole, mu: float, margin: float = 0.0) -> 
     R = np.asarray(R_ws, float)
     w = np.asarray(wrench_world, float)
     f, tau = R.T @ w[:3], R.T @ w[3:]
+    A_eq, A_ub, yaw = _corner_force_lp(sole, margin, mu)
+    b_eq = np.r_[f, tau[0:2]]
+    bounds = [(None, None), (None, None), (0, None)] * 4
+    lo = linprog(yaw, A_ub=A_ub, b_ub=np.zeros(16), A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs")
+    hi = linprog(-yaw, A_ub=A_ub, b_ub=np.zeros(16), A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs")
+    out = {"tau_z": float(tau[2]), "tau_z_min": None, "tau_z_max": None, "feasible": False, "yaw_ratio": math.inf}
+    if lo.status != 0 or hi.status != 0:
+        return out
+    return _yaw_range_result(out, float(lo.fun), float(-hi.fun))
+
+
+def _corner_force_lp(sole, margin: float, mu: float):
+    """The LP of :func:`wrench_cone_lp` for one wrench: ``A_eq`` (5, 12) mapping the four corner
+    forces to the force and roll/pitch moment, ``A_ub`` (16, 12) their friction pyramids, and the
+    yaw moment's row (12,)."""
     P = _corner_positions(sole, margin)
     mu_p = mu / math.sqrt(2.0)
     # unknowns: 4 corner forces (12); equalities: sum f_i = f, sum (p_i x f_i)_{x,y} = tau_{x,y}
@@ -381,21 +396,52 @@ def wrench_cone_lp(wrench_world, R_ws, sole, mu: float, margin: float = 0.0) -> 
         for k, (a, s) in enumerate(((0, 1), (0, -1), (1, 1), (1, -1))):
             A_ub[4 * i + k, 3 * i + a] = s
             A_ub[4 * i + k, 3 * i + 2] = -mu_p
-    b_eq = np.r_[f, tau[0:2]]
-    bounds = [(None, None), (None, None), (0, None)] * 4
-    lo = linprog(yaw, A_ub=A_ub, b_ub=np.zeros(16), A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs")
-    hi = linprog(-yaw, A_ub=A_ub, b_ub=np.zeros(16), A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs")
-    out = {"tau_z": float(tau[2]), "tau_z_min": None, "tau_z_max": None, "feasible": False, "yaw_ratio": math.inf}
-    if lo.status != 0 or hi.status != 0:
-        return out
-    t_min, t_max = float(lo.fun), float(-hi.fun)
+    return A_eq, A_ub, yaw
+
+
+def _yaw_range_result(out: dict, t_min: float, t_max: float) -> dict:
+    """``out`` completed with the yaw range [t_min, t_max] the corners can produce [N m]."""
+    tz = out["tau_z"]
     scale = max(abs(t_min), abs(t_max), 1e-300)
-    ratio = tau[2] / t_max if tau[2] >= 0 else tau[2] / t_min
+    ratio = tz / t_max if tz >= 0 else tz / t_min
     if t_max <= 0 or t_min >= 0:  # a degenerate range (zero normal force): ratio by the range's size
-        ratio = math.inf if abs(tau[2]) > 1e-12 * scale else 0.0
+        ratio = math.inf if abs(tz) > 1e-12 * scale else 0.0
     out.update(tau_z_min=t_min, tau_z_max=t_max, yaw_ratio=float(ratio),
-               feasible=bool(t_min - 1e-9 * scale <= tau[2] <= t_max + 1e-9 * scale))
+               feasible=bool(t_min - 1e-9 * scale <= tz <= t_max + 1e-9 * scale))
     return out
+
+
+def _yaw_ratios(wrenches_world, rotations, sole, mu: float, margin: float) -> np.ndarray:
+    """:func:`_yaw_ratio` of many wrenches [-], by one pair of LPs over all of them.
+
+    The corner forces of different wrenches share no constraint, so the LP of the summed yaw
+    moments is optimal exactly when every wrench's own LP is: two HiGHS calls instead of two per
+    wrench. When the joint LP is infeasible (some wrench leaves the shrunk sole or its friction
+    pyramids), each wrench gets its own LPs, as :func:`_yaw_ratio` handles those cases.
+    """
+    import scipy.sparse as sp  # noqa: PLC0415
+    from scipy.optimize import linprog  # noqa: PLC0415
+
+    W = np.atleast_2d(np.asarray(wrenches_world, float))
+    Rs = [np.asarray(R, float) for R in rotations]
+    K = W.shape[0]
+    if K == 0:
+        return np.zeros(0)
+    A_eq1, A_ub1, yaw1 = _corner_force_lp(sole, margin, mu)
+    local = np.array([np.r_[R.T @ w[:3], R.T @ w[3:]] for w, R in zip(W, Rs, strict=True)])
+    A_eq = sp.block_diag([A_eq1] * K, format="csr")
+    A_ub = sp.block_diag([A_ub1] * K, format="csr")
+    b_eq = np.hstack([local[:, 0:3], local[:, 3:5]]).ravel()
+    c = np.tile(yaw1, K)
+    bounds = [(None, None), (None, None), (0, None)] * (4 * K)
+    lo = linprog(c, A_ub=A_ub, b_ub=np.zeros(16 * K), A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs")
+    hi = linprog(-c, A_ub=A_ub, b_ub=np.zeros(16 * K), A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs")
+    if lo.status != 0 or hi.status != 0:
+        return np.array([_yaw_ratio(w, R, sole, mu, margin) for w, R in zip(W, Rs, strict=True)])
+    t_min = lo.x.reshape(K, 12) @ yaw1
+    t_max = hi.x.reshape(K, 12) @ yaw1
+    return np.array([_yaw_range_result({"tau_z": float(local[k, 5])}, float(t_min[k]), float(t_max[k]))["yaw_ratio"]
+                     for k in range(K)])
 
 
 def _yaw_ratio(wrench_world, R_ws, sole, mu: float, margin: float) -> float:
@@ -516,7 +562,7 @@ def evaluate_trajectory(
     tau_j = np.zeros((n, model.nv - 6))
     fn = np.zeros(n)
     fric = np.zeros(n)
-    yaw = np.zeros(n)
+    lams, rots = np.zeros((n, 6)), np.zeros((n, 3, 3))  # support wrench and sole rotation of each sample
     sole_h = np.zeros(n)
     drift = np.zeros(n)
     drift_ang = np.zeros(n)
@@ -542,7 +588,7 @@ def evaluate_trajectory(
         f_local = oMs.rotation.T @ lam[:3]
         fn[k] = f_local[2]
         fric[k] = np.hypot(f_local[0], f_local[1]) / f_local[2] if f_local[2] > 0 else np.inf
-        yaw[k] = _yaw_ratio(lam, oMs.rotation, d.sole, tol["ground_friction"], tol["zmp_margin"])
+        lams[k], rots[k] = lam, oMs.rotation
         # ZMP from the RNEA base wrench mapped to the world (moment about the world origin)
         w = data.oMi[1].act(pin.Force(tau[:6]))
         h = float(oMs.translation[2])
@@ -568,6 +614,9 @@ def evaluate_trajectory(
             clearance[k] = near["distance"]
             if k == imp_idx:
                 contact = near["foot_point"]
+
+    # the support wrench's yaw moment against what the sole's corner forces can produce (LPs)
+    yaw = _yaw_ratios(lams, rots, d.sole, tol["ground_friction"], tol["zmp_margin"])
 
     # the impact, resolved forward from the pre-impact state; the flight, integrated
     fwd = None

@@ -240,3 +240,25 @@ def test_solve_warm_start_from_a_file_or_a_solution(sol, tmp_path):
         np.testing.assert_allclose(again.ball.v0, sol.ball.v0, atol=1e-6)
     with pytest.raises(PediOptError, match="warm_start is a solution.json path"):
         pedi_opt.solve(PAPER, warm_start=3.0)
+
+
+def test_planner_replans_a_moved_goal_with_the_built_nlp():
+    """KickPlanner: a goal moved 1 cm is re-planned by the NLP built for the first goal (no new
+    build), in fewer iterations than the cold plan, exactly at the new goal and re-checked."""
+    planner = pedi_opt.KickPlanner(PAPER)
+    first = planner.solve()
+    assert first.status.success and first.status.extra["nlp_reused"] is False
+    goal = np.asarray(first.problem["goal"]["position"], float) + [0.01, 0.0, 0.0]
+    moved = planner.solve(goal=goal)
+    ex = moved.status.extra
+    assert moved.status.success, moved.status.message
+    assert ex["nlp_reused"] is True
+    assert ex["build_time_s"] == first.status.extra["build_time_s"]  # the same NLP object, not a new build
+    assert moved.status.iterations < first.status.iterations
+    assert ex["landing_error"] <= 1e-7
+    np.testing.assert_allclose(moved.problem["goal"]["position"], goal)
+    # the launch the goal fixes (inverse projectile motion), as a cold solve of the moved goal finds it
+    moved_problem = pedi_opt.load_problem(PAPER).with_updates({"goal.position": goal.tolist()})
+    cold = pedi_opt.solve(moved_problem, method="ball_only")
+    np.testing.assert_allclose(moved.ball.v0, cold.ball.v0, rtol=1e-9)
+    assert not np.allclose(moved.ball.v0, first.ball.v0, rtol=1e-4)

@@ -141,6 +141,32 @@ def test_closed_form_wrench_cone_equals_the_corner_force_lp():
     assert seen[True] > 20 and seen[False] > 20  # both sides of the cone were tried
 
 
+def test_batched_yaw_lp_equals_one_lp_per_wrench():
+    """The re-check's yaw ratios of a whole plan come from one pair of block LPs; they equal the
+    per-wrench LPs, also when one wrench leaves the shrunk sole (the batch then falls back)."""
+    from pedi_opt.validation import _yaw_ratio, _yaw_ratios
+
+    sole = SoleRectangle(-0.03, 0.05, -0.02, 0.025)
+    rng = np.random.default_rng(5)
+    R = pin.rpy.rpyToMatrix(0.0, 0.0, 0.3)
+    mu, margin = 0.7, 0.002
+    wrenches = []
+    while len(wrenches) < 40:
+        f = np.r_[rng.normal(0, 1.0, 2), rng.uniform(5.0, 20.0)]
+        tau = np.r_[rng.normal(0, 0.05, 2), rng.normal(0, 0.3)]
+        w = np.r_[R @ f, R @ tau]
+        if wrench_cone_lp(w, R, sole, mu, margin)["tau_z_min"] is not None:
+            wrenches.append(w)
+    one = np.array([_yaw_ratio(w, R, sole, mu, margin) for w in wrenches])
+    assert np.any(one > 1.0) and np.any(one < 1.0)  # both inside and outside the yaw bound
+    np.testing.assert_allclose(_yaw_ratios(wrenches, [R] * len(wrenches), sole, mu, margin), one, rtol=1e-9, atol=1e-12)
+    # a centre of pressure beyond the shrunk sole: the joint LP is infeasible, every wrench its own
+    off = np.r_[R @ np.array([0.0, 0.0, 10.0]), R @ np.array([0.0, -10.0 * 0.049, 0.0])]
+    mixed = wrenches[:5] + [off]
+    np.testing.assert_allclose(_yaw_ratios(mixed, [R] * 6, sole, mu, margin),
+                               [_yaw_ratio(w, R, sole, mu, margin) for w in mixed], rtol=1e-9, atol=1e-12)
+
+
 def test_robot_dynamics_use_the_problems_gravity(gr001):
     problem = load_problem(ROOT / "problems" / "gr001_paper.yaml").with_updates({"gravity": 3.71})
     robot = load_robot("gr001").set_gravity(problem.gravity)
@@ -158,7 +184,7 @@ def test_robot_dynamics_use_the_problems_gravity(gr001):
         fid = model.getFrameId(robot.description.support_foot_frame)
         Jc = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
         lam = np.linalg.solve(Jc[:, :6].T, tau[:6])
-        balance = np.array(nlp.sample_fn(qj, dqj, ddqj, lam)[8]).ravel()
+        balance = np.array(nlp.sample_fn(qj=qj, dqj=dqj, ddqj=ddqj, lam=lam)["base_balance"]).ravel()
         assert (np.abs(balance).max() < 1e-9) == zero
 
 

@@ -124,15 +124,24 @@ def test_goal_too_far_is_not_success():
     assert "trajectory" in sol.to_dict()  # the best compromise is returned for inspection
 
 
-@pytest.mark.parametrize("name", ["talos_free_kick"])
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["talos_free_kick", "g1_kick"])
 def test_full_size_robot_problem_solves(name):
-    """A full-size humanoid problem (Talos, 0.43 kg ball, 2.5 m): about 25-40 s."""
+    """Full-size humanoids (Talos: 0.43 kg ball, 2.5 m; G1: 0.3 kg ball, 1 m): IPOPT converges
+    within 100 iterations (all solves), the goal is attained to 1e-7 m with the collision resolved
+    forward and the flight integrated, and the margins hold on the dense grid. About 30-60 s each."""
     p = load_problem(f"problems/{name}.yaml")
     sol = solve_kick(p)
     d = sol.to_dict()
-    assert d["status"]["success"], d["status"]["message"]
-    assert d["status"]["max_velocity_ratio"] <= 1.0 + 1e-9
-    assert d["status"]["min_zmp_margin"] >= 0.0
+    st = d["status"]
+    assert st["success"], st["message"]
+    assert st["optimal"], st["ipopt_status"]
+    assert st["iterations"] <= 100
+    assert st["landing_error"] <= 1e-7
+    assert st["ball_v0_error"] <= 1e-6
+    assert st["max_velocity_ratio"] <= 1.0 + 1e-9
+    assert st["min_zmp_margin"] >= p.motion.zmp_margin
+    assert st["max_support_yaw_ratio"] <= 1.0 + 1e-5
     assert d["robot"]["effective_mass"] > 0.5
 
 

@@ -15,7 +15,13 @@ sources: >-
   the collision spheres are what touches the ball).
   Standing posture: the Unitree default stance (unitree_rl_gym g1 config: hip pitch -0.1,
   knee 0.3, ankle pitch -0.2 rad; sum 0 keeps the soles level).  Armature: none in the URDF
-  (example-robot-data leaves 0); not estimated here.
+  (example-robot-data leaves 0); set below from Unitree's motor data as published in mjlab's
+  G1 constants (mjlab/asset_zoo/robots/unitree_g1/g1_constants.py): reflected inertia of a
+  two-stage planetary J_r (n1 n2)^2 + J_1 n2^2 + J_2 for motors 7520-14 (hip pitch, hip yaw,
+  waist yaw; the URDF's 88 N m, 32 rad/s), 7520-22 (hip roll, knee; 139 N m, 20 rad/s), 5020
+  (shoulders, elbows, wrist roll; 25 N m, 37 rad/s) and 4010 (wrist pitch, yaw; 5 N m,
+  22 rad/s); the ankles and the waist's pitch and roll are driven by two 5020 through a
+  linkage, taken as 1:1 (twice a 5020).
 waist_frame: pelvis
 support_foot_frame: l_sole
 kicking_foot_frame: r_sole
@@ -34,3 +40,34 @@ standing_posture:
   right_hip_pitch_joint: -0.1
   right_knee_joint: 0.3
   right_ankle_pitch_joint: -0.2
+# reflected rotor inertia [kg m^2] (see sources)
+armature:
+  left_hip_pitch_joint: 0.0101775
+  left_hip_roll_joint: 0.0251019
+  left_hip_yaw_joint: 0.0101775
+  left_knee_joint: 0.0251019
+  left_ankle_pitch_joint: 0.0072194
+  left_ankle_roll_joint: 0.0072194
+  right_hip_pitch_joint: 0.0101775
+  right_hip_roll_joint: 0.0251019
+  right_hip_yaw_joint: 0.0101775
+  right_knee_joint: 0.0251019
+  right_ankle_pitch_joint: 0.0072194
+  right_ankle_roll_joint: 0.0072194
+  waist_yaw_joint: 0.0101775
+  waist_roll_joint: 0.0072194
+  waist_pitch_joint: 0.0072194
+  left_shoulder_pitch_joint: 0.0036097
+  left_shoulder_roll_joint: 0.0036097
+  left_shoulder_yaw_joint: 0.0036097
+  left_elbow_joint: 0.0036097
+  left_wrist_roll_joint: 0.0036097
+  left_wrist_pitch_joint: 0.00425
+  left_wrist_yaw_joint: 0.00425
+  right_shoulder_pitch_joint: 0.0036097
+  right_shoulder_roll_joint: 0.0036097
+  right_shoulder_yaw_joint: 0.0036097
+  right_elbow_joint: 0.0036097
+  right_wrist_roll_joint: 0.0036097
+  right_wrist_pitch_joint: 0.00425
+  right_wrist_yaw_joint: 0.00425
