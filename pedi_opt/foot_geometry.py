@@ -98,18 +98,21 @@ def foot_hull_points(robot, frame: str, spheres: bool = True) -> np.ndarray:
     return np.vstack(pts)
 
 
-def tangent_plane_points(points: np.ndarray, toe: np.ndarray, depth: float = 0.04, max_points: int = 64) -> np.ndarray:
-    """The hull points that can come ahead of the toe under a forward kick [m]. Shape (K, 3).
+def tangent_plane_points(points: np.ndarray, toe: np.ndarray, depth: float = np.inf,
+                         max_points: int | None = None) -> np.ndarray:
+    """The hull points within ``depth`` [m] behind the toe along the foot's x axis, the toe left out.
+    Shape (K, 3).
 
-    Points more than ``depth`` behind the toe along the foot's x axis cannot cross a plane
-    tangent to the ball at the toe for any forward normal within the foot's reach; of the rest,
-    at most ``max_points`` are kept by farthest-point sampling. The toe itself is left out.
+    By default every point: which of them a plane tangent to the ball at the toe leaves ahead
+    depends on the impact normal (a steep approach tilts the plane back over the top of the
+    foot: Talos at -0.5 rad meets the ball 6 cm behind its toe). With ``max_points``, at most
+    that many are kept by farthest-point sampling from the frontmost one.
     """
     toe = np.asarray(toe, float)
     if not len(points):
         return points
     keep = points[(points[:, 0] >= toe[0] - depth) & (np.linalg.norm(points - toe, axis=1) > 1e-9)]
-    if len(keep) <= max_points:
+    if max_points is None or len(keep) <= max_points:
         return keep
     chosen = [int(np.argmax(keep[:, 0]))]
     d = np.linalg.norm(keep - keep[chosen[0]], axis=1)

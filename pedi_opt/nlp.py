@@ -256,7 +256,7 @@ class KickNLP:
             tangent_plane_points(foot_hull_points(robot, d.kicking_foot_frame, spheres=False), self.toe_local),
             self.toe_local)
         self.foot_spheres = foot_spheres(robot, d.kicking_foot_frame)  # exact rows, not sampled points
-        self.clearance_points = tangent_plane_points(self.foot_points, self.toe_local, max_points=8)
+        self.clearance_points = tangent_plane_points(self.foot_points, self.toe_local, depth=0.04, max_points=8)
         self.sample_fn = self._sample_function(d)
         impact_fn = self._impact_function(d)
 
