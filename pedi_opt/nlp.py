@@ -359,8 +359,12 @@ class KickNLP:
         # ball side: spin (20), friction cone (22), landing and approach angle relaxed by gamma
         wts = ca.DM(problem.impact.weights)
         # the goal is a parameter: re-solving for a moved goal reuses the built solver (warm start)
+        # the motion cost's normalisation and the squared kick distance are parameters too, so that
+        # a re-used NLP is the same function of its inputs as a freshly built one
         self.par = {"goal": opti.parameter(3), "approach_angle": opti.parameter(), "omega_f": opti.parameter(3),
-                    "zmp_backoff": opti.parameter(), "friction_backoff": opti.parameter()}
+                    "zmp_backoff": opti.parameter(), "friction_backoff": opti.parameter(),
+                    "cost_scale": opti.parameter(), "travel2": opti.parameter()}
+        self._ball_xy = np.asarray(b.position[:2], float)
         self.set_goal(problem.goal.position, problem.goal.approach_angle, problem.goal.angular_velocity)
         self.set_backoff(**self.backoff)
         res = spin_residuals(phi, theta, f, self.par["omega_f"], b.mass, b.radius, b.rho)
@@ -443,8 +447,10 @@ class KickNLP:
         # one for the balance over the motion, not for an impulse).
         total = support_impulse + b.contact_time * var["lam_kick"][:, N - 1]
         w_imp, X_imp, Y_imp = sole_wrench(total, self.R_ws, d.sole, 0.0)
-        imp_scale = 1.0 / max(b.mass * float(np.linalg.norm(launch.v0)), 1e-9)
-        add("support_impulse_cone", imp_scale * contact_wrench_cone(
+        # in units of the ball's launch momentum (a parameter, set with the launch: see restart)
+        self.par["impulse_scale"] = opti.parameter()
+        self._set_impulse_scale(launch)
+        add("support_impulse_cone", self.par["impulse_scale"] * contact_wrench_cone(
             w_imp, X_imp, Y_imp, inscribed_pyramid_friction(mo.ground_friction)))
 
         # first-order landing spread under the default model errors (pedi_opt.sensitivity)
@@ -455,7 +461,6 @@ class KickNLP:
         _, dland = landing_function(b.position, b.rho, g)(toe_vel, a_toe, n_hat, N_R, nominal_parameters(problem),
                                                           self.par["goal"][2])
         spread = dland @ ca.diag(ca.DM(sigma_vector(problem)))
-        self._travel2 = max(float(np.sum((np.asarray(problem.goal.position[:2]) - b.position[:2]) ** 2)), 1e-6)
         self.expr = {
             "landing_spread2": ca.sumsqr(spread),
             "toe_impact": toe, "toe_velocity_impact": toe_vel, "v_RP": v_RP, "N_R": N_R, "N_B": N_B,
@@ -465,13 +470,12 @@ class KickNLP:
         }
 
         # -- initial guess --------------------------------------------------------------------------
-        self._initial_guess(launch, impact, q_impact_guess, warm_start, q_rest_guess)
-        scale = self._warm_cost_scale or self._cost_scale()
-        self.cost_scale = scale
-        self.cost = self._motion_cost / scale + GAMMA_COST * goal_slack
+        self.cost = self._motion_cost / self.par["cost_scale"] + GAMMA_COST * goal_slack
         if mo.landing_robustness > 0:  # plan for the model's errors: the expected squared landing spread
-            self.cost = self.cost + mo.landing_robustness * self.expr["landing_spread2"] / self._travel2
+            self.cost = self.cost + mo.landing_robustness * self.expr["landing_spread2"] / self.par["travel2"]
         opti.minimize(self.cost)
+        self._initial_guess(launch, impact, q_impact_guess, warm_start, q_rest_guess)
+        self._set_cost_scale()
         self.build_time_s = time.perf_counter() - t_build
 
     # -----------------------------------------------------------------------------------------------
@@ -641,9 +645,33 @@ class KickNLP:
                 "control_points": self.problem.motion.control_points,
                 "samples_per_phase": self.problem.motion.samples_per_phase}
 
-    def _cost_scale(self) -> float:
-        val = float(self.opti.debug.value(self._motion_cost, self.opti.initial()))
-        return max(val, 1e-6)
+    def _set_impulse_scale(self, launch) -> None:
+        b = self.problem.ball
+        self.opti.set_value(self.par["impulse_scale"], 1.0 / max(b.mass * float(np.linalg.norm(launch.v0)), 1e-9))
+
+    def _set_cost_scale(self) -> None:
+        """The motion cost's normalisation: that of the warm start's run (so its multipliers still
+        fit), else the motion cost at the initial guess."""
+        val = self._warm_cost_scale or float(self.opti.debug.value(self._motion_cost, self.opti.initial()))
+        self.cost_scale = max(float(val), 1e-6)
+        self.opti.set_value(self.par["cost_scale"], self.cost_scale)
+
+    def restart(self, problem: KickProblem, launch, impact, q_impact_guess: np.ndarray | None,
+                warm_start: dict | None = None, q_rest_guess: np.ndarray | None = None,
+                backoff: dict | None = None) -> None:
+        """Set the built NLP up for another problem of the same structure (see
+        :class:`pedi_opt.robot_side.NLPCache`): its goal, the back-off, and the initial point of a
+        new NLP for it (``warm_start`` when it fits, else the initial guess from ``launch``,
+        ``impact`` and the impact configuration). The next :meth:`solve` is then the solve a new
+        ``KickNLP(problem, ...)`` would make, without building or deriving anything."""
+        self.problem = problem
+        self.set_goal(problem.goal.position, problem.goal.approach_angle, problem.goal.angular_velocity)
+        self.set_backoff(**{"zmp": 0.0, "friction": 0.0, **(backoff or {})})
+        self._warm, self._warm_cost_scale, self._last = False, None, None
+        self._set_impulse_scale(launch)
+        self.opti.set_initial(self.opti.lam_g, np.zeros(self.opti.ng))
+        self._initial_guess(launch, impact, q_impact_guess, warm_start, q_rest_guess)
+        self._set_cost_scale()
 
     # -----------------------------------------------------------------------------------------------
     def solve(self, ipopt_options: dict[str, Any] | None = None, progress: bool = False) -> NLPResult:
@@ -754,7 +782,9 @@ class KickNLP:
 
     def set_goal(self, position, approach_angle: float, omega_f=(0.0, 0.0, 0.0)) -> None:
         """Move the goal [m], approach angle [rad] and spin [rad/s] without rebuilding the NLP."""
-        self.opti.set_value(self.par["goal"], np.asarray(position, float))
+        position = np.asarray(position, float)
+        self.opti.set_value(self.par["goal"], position)
+        self.opti.set_value(self.par["travel2"], max(float(np.sum((position[:2] - self._ball_xy) ** 2)), 1e-6))
         self.opti.set_value(self.par["approach_angle"], float(approach_angle))
         self.opti.set_value(self.par["omega_f"], np.asarray(omega_f, float))
 

@@ -304,6 +304,9 @@ def _nlp(problem, sol, robot, q_ik, warm_start, t0, progress: bool = False,
     warm_fit = None
     nlp = cache.get(problem) if cache is not None else None
     reused = nlp is not None
+    if reused:  # the NLP built for a problem of this structure, set up as a new one would be
+        nlp.restart(problem, ball, impact, q_ik, warm_start=warm_start, q_rest_guess=rest_configuration(robot, problem),
+                    backoff=backoff)
     while True:
         out, nlp = _nlp_once(problem, sol, robot, q_ik, warm_start, t0, progress, ball, impact, backoff, nlp)
         ex = out.status.extra
@@ -317,7 +320,9 @@ def _nlp(problem, sol, robot, q_ik, warm_start, t0, progress: bool = False,
             for k, val in short.items():
                 backoff[k] = min(backoff[k] + TIGHTEN_FACTOR * val, 0.5 if k == "friction" else backoff[k] + 0.01)
             tightenings.append({"violated": sorted(violated), "backoff": dict(backoff)})
-            warm_start = {"nlp_state": out.nlp_state}  # the same NLP, its back-off parameters moved
+            warm_start = {"nlp_state": out.nlp_state}
+            nlp.set_backoff(**backoff)  # the same NLP, its back-off parameters moved, from its last solution
+            nlp.warm_start_from_last()
             continue
         if not between_samples or len(refinements) >= MAX_REFINEMENTS:
             break
@@ -346,18 +351,12 @@ def _nlp(problem, sol, robot, q_ik, warm_start, t0, progress: bool = False,
 
 def _nlp_once(problem, sol, robot, q_ik, warm_start, t0, progress, ball, impact, backoff=None,
               nlp: KickNLP | None = None) -> tuple[KickSolution, KickNLP]:
-    """One NLP solve: a new NLP, or ``nlp`` re-solved warm for this problem's goal and ``backoff``,
-    from ``warm_start`` when it fits, else from its last solution (the built solver and its
+    """One NLP solve: of a new NLP, or of ``nlp`` as it was set up (the built solver and its
     derivatives reused)."""
     sol.ball, sol.impact = ball, impact
     if nlp is None:
         nlp = KickNLP(problem, robot, sol.ball, sol.impact, q_ik, warm_start=warm_start,
                       q_rest_guess=rest_configuration(robot, problem), backoff=backoff)
-    else:
-        nlp.set_goal(problem.goal.position, problem.goal.approach_angle, problem.goal.angular_velocity)
-        nlp.set_backoff(**backoff)
-        if not (warm_start and nlp.apply_warm_start(warm_start)):
-            nlp.warm_start_from_last()
     res = nlp.solve(problem.solver.ipopt, progress=progress)
     v = res.values
     traj = nlp.trajectory(v)

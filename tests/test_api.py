@@ -262,3 +262,23 @@ def test_planner_replans_a_moved_goal_with_the_built_nlp():
     cold = pedi_opt.solve(moved_problem, method="ball_only")
     np.testing.assert_allclose(moved.ball.v0, cold.ball.v0, rtol=1e-9)
     assert not np.allclose(moved.ball.v0, first.ball.v0, rtol=1e-4)
+
+
+def test_a_reused_nlp_solves_exactly_as_a_new_one(monkeypatch):
+    """NLPCache: a built NLP set up for another goal gives the plan a new NLP gives, to the last bit,
+    warm from a state and cold (what makes a sweep's table independent of its workers)."""
+    from pedi_opt.robot_side import NLPCache
+    from pedi_opt.solve import solve_kick
+
+    monkeypatch.setenv("PEDI_OPT_THREADS", "1")  # one summation order, as sweep workers run
+    a_problem = pedi_opt.load_problem(PAPER)
+    g = a_problem.goal.position
+    b_problem = a_problem.with_updates({"goal.position": [g[0] + 0.02, g[1] - 0.01, g[2]]})
+    cache = NLPCache()
+    a = solve_kick(a_problem, cache=cache)
+    warm = {"nlp_state": a.nlp_state}
+    for kwargs in ({"warm_start": warm}, {}):
+        reused, fresh = solve_kick(b_problem, cache=cache, **kwargs), solve_kick(b_problem, **kwargs)
+        assert reused.status.extra["nlp_reused"] is True and fresh.status.extra["nlp_reused"] is False
+        assert reused.status.iterations == fresh.status.iterations
+        np.testing.assert_array_equal(reused.nlp_state["x"], fresh.nlp_state["x"])
