@@ -22,7 +22,7 @@ __version__ = "0.1.0"
 from .exceptions import PediOptError, ProblemFileError, RobotModelError  # noqa: E402
 from .problem import KickProblem, problem_from_dict  # noqa: E402
 from .solution import KickSolution, KickStatus, MotionSplines, SolveStatus  # noqa: E402
-from .solve import solve_ball_side, solve_kick  # noqa: E402
+from .pipeline.solve import solve_ball_side, solve_kick  # noqa: E402
 from .api import KickPlanner, build_kick_nlp, load_problem, solve  # noqa: E402
 
 __all__ = [

@@ -86,7 +86,7 @@ def solve(problem: ProblemLike, *, method: str | None = None, warm_start: Any = 
         ProblemFileError: bad problem or warm-start file (one line naming the file and field).
         GoalUnreachable: no projectile path reaches the goal at the approach angle.
     """
-    from .solve import solve_kick
+    from .pipeline.solve import solve_kick
 
     p = load_problem(problem)
     if method is not None and method not in METHODS:
@@ -116,9 +116,11 @@ def build_kick_nlp(problem: ProblemLike, *, warm_start: Any = None, **options):
         PediOptError: the problem names no robot or its robot cannot be loaded; ``GoalUnreachable``
             (no parabola to the goal); ``UnreachableTarget`` (the toe cannot reach the impact point).
     """
-    from .nlp import KickNLP
-    from .robot_side import rest_configuration
-    from .solve import impact_configuration, load_problem_robot, solve_ball_side
+    from .kick.nlp import KickNLP
+    from .pipeline.robot_side import rest_configuration
+    from .pipeline.solve import solve_ball_side
+    from .robot.impact_pose import impact_configuration
+    from .robot.model import load_problem_robot
 
     p = load_problem(problem)
     if p.robot is None:

@@ -273,7 +273,7 @@ def _finite_arg(name: str, value, positive: bool = True, upper: float | None = N
 def _read_warm_start(path: str, problem) -> dict:
     import numpy as np  # noqa: PLC0415
 
-    from .solution import read_solution_json  # noqa: PLC0415
+    from .solution import read_solution_json
 
     warm = read_solution_json(path)
     st = warm.get("nlp_state")
@@ -291,10 +291,10 @@ def _read_warm_start(path: str, problem) -> dict:
 
 
 def _cmd_solve(args) -> int:
-    from .plots import plot_ball_trajectory
+    from .plots.kick import plot_ball_trajectory
     from .problem import load_problem
     from .solution import write_json_atomic
-    from .solve import solve_kick
+    from .pipeline.solve import solve_kick
 
     if args.warm_start and args.atlas:
         raise PediOptError("--warm-start and --atlas: give one of them")
@@ -313,7 +313,7 @@ def _cmd_solve(args) -> int:
     check_output_dir(outdir, SOLVE_OUTPUTS + (SIMULATE_OUTPUTS if args.simulate else ()))
     with claimed_output_dir(outdir):
         if args.atlas:
-            from .sweep import atlas_solve  # noqa: PLC0415
+            from .sweep.atlas import atlas_solve
 
             sol, case = atlas_solve(problem, args.atlas, progress=not args.quiet)
             if not args.quiet:
@@ -333,7 +333,7 @@ def _cmd_solve(args) -> int:
             if not args.no_plots:
                 written.append(plot_ball_trajectory(sol.ball, Path(tmp) / "ball_trajectory.png"))
                 if sol.trajectory is not None:
-                    from .kick_plots import plot_kick  # noqa: PLC0415
+                    from .plots.kick import plot_kick
 
                     written += plot_kick(sol.to_dict(), Path(tmp))
             for f in written:
@@ -347,7 +347,8 @@ def _cmd_solve(args) -> int:
         if sol.trajectory is None:
             print(f"not simulated: the solve produced no motion ({sol.status.code.value})", file=sys.stderr)
             return rc
-        from .simulate_solution import format_simulation_report, simulate_solution  # noqa: PLC0415
+        from .sim.judge import simulate_solution
+        from .sim.output import format_simulation_report
 
         rep = simulate_solution(outdir / "solution.json", outdir, progress=not args.quiet)
         if not args.quiet:
@@ -368,7 +369,9 @@ def _inputs(rec) -> str:
 
 
 def _cmd_sweep(args) -> int:
-    from .sweep import format_summary, load_sweep, make_executor, run_sweep  # noqa: PLC0415
+    from .sweep.executors import make_executor
+    from .sweep.run import format_summary, run_sweep
+    from .sweep.spec import load_sweep
 
     if args.workers is not None and not 1 <= args.workers <= MAX_WORKERS:
         raise PediOptError(f"--workers: must be in 1 ... {MAX_WORKERS} (got {args.workers})")
@@ -377,7 +380,7 @@ def _cmd_sweep(args) -> int:
     if args.scheduler and args.executor != "dask":
         raise PediOptError("--scheduler needs --executor dask")
     sweep = load_sweep(args.sweep)
-    from .problem import safe_folder_name  # noqa: PLC0415
+    from .problem import safe_folder_name
 
     outdir = Path(args.output) if args.output else Path("out") / "sweeps" / safe_folder_name(sweep.spec.name, "sweep")
     check_output_dir(outdir, ("sweep.json", "results.jsonl", "sweep.lock"))
@@ -389,8 +392,8 @@ def _cmd_sweep(args) -> int:
         raise KeyboardInterrupt
 
     signal.signal(signal.SIGTERM, _terminate)
-    from .sweep import manifest  # noqa: PLC0415
-    from .sweep_store import SweepStore  # noqa: PLC0415
+    from .sweep.spec import manifest
+    from .sweep.store import SweepStore
 
     store = SweepStore(outdir)
     with claimed_output_dir(outdir):  # an OUTDIR created here is removed again if the start fails
@@ -428,8 +431,8 @@ def _cmd_sweep(args) -> int:
 def _sweep_plots(outdir: Path, records: list[dict], title: str) -> list[Path]:
     import json  # noqa: PLC0415
 
-    from .solution import write_json_atomic  # noqa: PLC0415
-    from .sweep_plots import plot_sweep, reachable_frontier  # noqa: PLC0415
+    from .solution import write_json_atomic
+    from .plots.sweep import plot_sweep, reachable_frontier
 
     with tempfile.TemporaryDirectory(dir=outdir, prefix=".plots-") as tmp:
         written = plot_sweep(records, tmp, title)
@@ -440,8 +443,8 @@ def _sweep_plots(outdir: Path, records: list[dict], title: str) -> list[Path]:
 
 
 def _cmd_plot_sweep(args) -> int:
-    from .sweep import format_summary  # noqa: PLC0415
-    from .sweep_store import SweepStore, check_records_for_plot  # noqa: PLC0415
+    from .sweep.run import format_summary
+    from .sweep.store import SweepStore, check_records_for_plot
 
     outdir = Path(args.outdir)
     if outdir.exists() and not outdir.is_dir():
@@ -476,10 +479,11 @@ def _cmd_simulate(args) -> int:
     _check_solution_robot(src / "solution.json" if src.is_dir() else src)
     outdir = Path(args.output) if args.output else (src if src.is_dir() else src.parent)
     check_output_dir(outdir, SIMULATE_OUTPUTS)
-    from .simulate_solution import format_simulation_report, simulate_solution  # noqa: PLC0415
+    from .sim.judge import simulate_solution
+    from .sim.output import format_simulation_report
 
     # simulate_solution creates OUTDIR only when it writes its results: a refused input leaves no folder
-    from .simulate_solution import TrialSpread  # noqa: PLC0415
+    from .sim.trials import TrialSpread
 
     spread = TrialSpread(sigma_e=args.sigma_e, sigma_mu=args.sigma_mu, sigma_mass=args.sigma_mass,
                          sigma_gain=args.sigma_gain, delay_ticks=args.delay_ticks)
@@ -499,8 +503,8 @@ def _check_solution_robot(path: Path) -> None:
     """A solution's robot names must be robots of ``models/robots/`` (a name is never read as a path)."""
     import re  # noqa: PLC0415
 
-    from .robot import known_robots  # noqa: PLC0415
-    from .solution import read_solution_json  # noqa: PLC0415
+    from .robot.description import known_robots
+    from .solution import read_solution_json
 
     sol = read_solution_json(path)
     problem = sol.get("problem") if isinstance(sol.get("problem"), dict) else {}
@@ -514,14 +518,14 @@ def _check_solution_robot(path: Path) -> None:
 
 
 def _cmd_show(args) -> int:
-    from .show import show_command  # noqa: PLC0415
+    from .plots.show import show_command
 
     return show_command(args)
 
 
 def _cmd_validate(args) -> int:
-    from .problem import load_problem  # noqa: PLC0415
-    from .solve import check_problem  # noqa: PLC0415
+    from .problem import load_problem
+    from .pipeline.solve import check_problem
 
     p = load_problem(args.problem)
     if p.robot is None:

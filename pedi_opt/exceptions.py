@@ -1,4 +1,4 @@
-"""Exception hierarchy of pedi_opt: one root, subclasses that carry context."""
+"""Exception hierarchy of pedi_opt: one root, every subclass here, each carrying its context."""
 
 
 class PediOptError(Exception):
@@ -32,3 +32,34 @@ class UnreachableTarget(PediOptError):
     def __init__(self, message: str, residual: float):
         self.residual = residual
         super().__init__(message)
+
+
+class GoalUnreachable(PediOptError):
+    """No projectile path joins the ball to the goal with the requested approach angle."""
+
+
+class SimulationError(PediOptError):
+    """Root of the errors raised by the MuJoCo validation."""
+
+
+class UrdfLoadError(SimulationError):
+    """The URDF cannot be read, or MuJoCo cannot compile it."""
+
+
+class UnknownJointError(SimulationError):
+    """A joint named in the plan is not a joint of the simulated model."""
+
+
+class PlanShapeError(SimulationError):
+    """An array of the plan has the wrong shape or is not finite."""
+
+
+class PlotInputError(PediOptError, ValueError):
+    """A solution, simulation or sweep cannot be plotted: a field it needs is missing or malformed.
+
+    Also a ``ValueError``, as the plotting functions raised before it existed.
+    """
+
+
+class ShowInputError(PlotInputError):
+    """An output folder cannot be replayed (missing or malformed solution / simulation file)."""

@@ -114,7 +114,7 @@ class RobotSpec(_Strict):
         if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_-]{0,63}", v):
             raise ValueError(f"must be a robot name such as gr001 (got {v!r}); a description file outside "
                              "models/robots/ goes in robot.description_file")
-        from .robot import known_robots  # noqa: PLC0415 (loads Pinocchio)
+        from .robot.description import known_robots  # loads Pinocchio
 
         known = known_robots()
         if v not in known:
@@ -209,9 +209,9 @@ class SolverSpec(_Strict):
     @field_validator("ipopt")
     @classmethod
     def _ipopt_accepts(cls, v):
-        from .ipopt_options import check_ipopt_option  # noqa: PLC0415
+        from .ipopt_options import check_ipopt_option
 
-        from .ipopt_options import normalised_ipopt_value  # noqa: PLC0415
+        from .ipopt_options import normalised_ipopt_value
 
         for key, value in v.items():
             why = check_ipopt_option(key, value)

@@ -15,9 +15,9 @@ from typing import Any, Optional
 
 import numpy as np
 
-from .ballistics import BallLaunch
+from .ball.ballistics import BallLaunch
 from .exceptions import ProblemFileError
-from .impact_point import ImpactSolution
+from .ball.impact_point import ImpactSolution
 
 __all__ = ["KickSolution", "KickStatus", "MotionSplines", "SolveStatus", "read_solution_json", "write_json_atomic"]
 
@@ -217,7 +217,7 @@ class KickSolution:
                 solve) or ``t`` is outside the motion.
         """
         if getattr(self, "_sampler", None) is None:
-            from .sampling import KickSampler  # here: it loads Pinocchio and the robot
+            from .kick.sampling import KickSampler  # here: it loads Pinocchio and the robot
 
             self._sampler = KickSampler.from_solution(self)
         return self._sampler(t)

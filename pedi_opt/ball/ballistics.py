@@ -30,23 +30,18 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+from ..exceptions import GoalUnreachable
 
-from .exceptions import PediOptError
 
 __all__ = [
-    "BallLaunch",
-    "GoalUnreachable",
     "ball_position",
     "ball_velocity",
+    "BallLaunch",
     "flight_apex",
     "launch_velocity",
     "launch_velocity_function",
     "solve_launch",
 ]
-
-
-class GoalUnreachable(PediOptError):
-    """No projectile path joins the ball to the goal with the requested approach angle."""
 
 
 @dataclass(frozen=True)

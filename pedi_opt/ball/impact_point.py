@@ -30,7 +30,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from .ball_contact import impact_normal
+from .contact import impact_normal
 
 __all__ = [
     "ImpactSolution",

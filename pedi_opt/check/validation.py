@@ -45,11 +45,11 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from .ballistics import ball_position
-from .exceptions import PediOptError
-from .foot_geometry import ball_foot_distance
-from .rbd import zmp_from_wrench
-from .robot import RobotModel
+from ..ball.ballistics import ball_position
+from ..exceptions import PediOptError
+from ..robot.foot_geometry import ball_foot_distance
+from ..robot.rbd import zmp_from_wrench
+from ..robot.model import RobotModel
 
 __all__ = [
     "DEFAULT_TOLERANCES",
@@ -507,7 +507,7 @@ def evaluate_trajectory(
         :data:`REPORT_KEYS` order by :func:`_constraints`), ``constraints`` (list of
         {name, value, unit, limit, sense, ok, detail}) and ``all_ok``.
     """
-    from .impact_law import impact_data  # noqa: PLC0415  (normalises the plan's claim, no physics)
+    from ..robot.impact_law import impact_data  # normalises the plan's claim, no physics
 
     tol = dict(DEFAULT_TOLERANCES)
     motion = getattr(problem, "motion", None)

@@ -48,14 +48,15 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from .ball_contact import ball_impact_functions, impact_normal
-from .contact_wrench import contact_wrench_cone, inscribed_pyramid_friction, sole_wrench
-from .foot_geometry import foot_hull_points, foot_spheres, split_edges, tangent_plane_points
-from .impact_point import friction_cone, spin_residuals
-from .problem import KickProblem
-from .rbd import CasadiRobot, quat_to_rot
-from .robot import RobotModel, impact_matrices
-from .robot_impact import kkt_inverse_inertia
+from ..ball.contact import ball_impact_functions, impact_normal
+from ..robot.contact_wrench import contact_wrench_cone, inscribed_pyramid_friction, sole_wrench
+from ..robot.foot_geometry import foot_hull_points, foot_spheres, split_edges, tangent_plane_points
+from ..ball.impact_point import friction_cone, spin_residuals
+from ..problem import KickProblem
+from ..robot.rbd import CasadiRobot, quat_to_rot
+from ..robot.rotations import rpy_matrix
+from ..robot.model import RobotModel, impact_matrices
+from ..robot.impact import kkt_inverse_inertia
 from .splines import BSplineBasis, constraint_grid
 
 __all__ = [
@@ -64,7 +65,6 @@ __all__ = [
     "NLPResult",
     "SampledDerivatives",
     "ball_goal_errors",
-    "rpy_matrix",
     "zmp_constraints",
 ]
 
@@ -77,11 +77,6 @@ TANGENT_TOLERANCE = 1e-9
 """How far [m] a point of the kicking foot's geometry may come ahead of the ball's tangent plane at
 the toe (mesh vertices near a flat front face sit within this of the plane through the toe)."""
 """gamma at or below this counts as every ball goal attained [-]."""
-
-
-def rpy_matrix(rpy) -> np.ndarray:
-    """Rotation from roll, pitch, yaw [rad] (R = Rz(yaw) Ry(pitch) Rx(roll))."""
-    return pin.rpy.rpyToMatrix(np.asarray(rpy, float))
 
 
 def _quat_from_rotation(R):
@@ -325,7 +320,7 @@ class KickNLP:
         q_B = ca.vertcat(P_B, phi, theta, 0)
         N_B = ball_impact_functions()["N_B"](q_B, b.mass, b.radius, b.rho)
         toe, toe_vel, kkt, N_R, dv_per_f, R_kick = impact_fn(qj_imp, dqj_imp, var["Y"], var["Lam"])
-        from .robot_impact import toe_velocity  # noqa: PLC0415
+        from ..robot.impact import toe_velocity
 
         v_RP = toe_velocity(f, n_hat, N_R, N_B, b.restitution)
         add("impact_toe_position", toe - (P_B - b.radius * n_hat), "==0")  # eq (26)
@@ -454,7 +449,7 @@ class KickNLP:
             w_imp, X_imp, Y_imp, inscribed_pyramid_friction(mo.ground_friction)))
 
         # first-order landing spread under the default model errors (pedi_opt.sensitivity)
-        from .sensitivity import landing_function, nominal_parameters, sigma_vector  # noqa: PLC0415
+        from ..robot.sensitivity import landing_function, nominal_parameters, sigma_vector
 
         ddqj_imp = (_sp(basis.D2[-1:, :]) @ Ck).T / T1**2
         a_toe = self._toe_acceleration_function(d)(qj_imp, dqj_imp, ddqj_imp)
@@ -582,7 +577,7 @@ class KickNLP:
         q_imp, _, _ = self.numeric_state(qj_imp, np.zeros(self.nj), np.zeros(self.nj))
         Y, Lam, N_R, dv_per_f, J_toe, Jc = self._kkt_numeric(q_imp)
         # joint velocity giving the paper's toe velocity with the support foot fixed
-        from .robot_impact import slaved_base_map, toe_velocity  # noqa: PLC0415
+        from ..robot.impact import slaved_base_map, toe_velocity
 
         b = self.problem.ball
         N_B = np.array(ball_impact_functions()["N_B"](np.r_[b.position, impact.phi0, impact.theta0, 0],

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from .exceptions import PediOptError
+from ..exceptions import PediOptError
 from .splines import BSplineBasis
 
 __all__ = ["KickSample", "KickSampler"]
@@ -71,8 +71,9 @@ class KickSampler:
     """
 
     def __init__(self, robot, splines, support_foot, support_foot_yaw: float, ball):
-        from .nlp import BaseFromSupport, rpy_matrix
-        from .rbd import CasadiRobot, zmp_from_wrench
+        from ..robot.rotations import rpy_matrix
+        from .nlp import BaseFromSupport
+        from ..robot.rbd import CasadiRobot, zmp_from_wrench
 
         self.robot, self.splines, self.ball = robot, splines, ball
         d = robot.description
@@ -103,7 +104,7 @@ class KickSampler:
         rs = (sol.problem or {}).get("robot")
         if not rs:
             raise PediOptError(f"solution '{sol.problem_name}': no 'problem.robot' to sample the motion with")
-        from .robot import load_robot
+        from ..robot.model import load_robot
 
         gravity = float((sol.problem or {}).get("gravity", sol.ball.gravity))
         robot = load_robot(rs.get("description_file") or rs["name"]).set_gravity(gravity)

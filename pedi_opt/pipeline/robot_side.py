@@ -15,14 +15,14 @@ from collections import OrderedDict
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import PediOptError
-from .impact_law import required_toe_velocity
-from .impact_pose import solve_impact_configuration
-from .nlp import GAMMA_SUCCESS, KickNLP
-from .problem import KickProblem
-from .robot import RobotModel
-from .robot_impact import effective_mass, toe_velocity, velocity_jump
-from .solution import KickSolution, KickStatus, MotionSplines, SolveStatus
+from ..exceptions import PediOptError
+from ..robot.impact_law import required_toe_velocity
+from ..robot.impact_pose import solve_impact_configuration
+from ..kick.nlp import GAMMA_SUCCESS, KickNLP
+from ..problem import KickProblem
+from ..robot.model import RobotModel
+from ..robot.impact import effective_mass, toe_velocity, velocity_jump
+from ..solution import KickSolution, KickStatus, MotionSplines, SolveStatus
 
 __all__ = ["NLPCache", "impact_state", "rest_configuration", "solve_robot_side"]
 
@@ -125,8 +125,9 @@ def solve_robot_side(problem: KickProblem, sol: KickSolution, warm_start: dict |
     without a solution: the solution comes back with ``status.success`` False, code
     ``impact_unreachable`` and the IK's reason, as a sweep records it (never an exception).
     """
-    from .exceptions import UnreachableTarget  # noqa: PLC0415
-    from .solve import impact_configuration, load_problem_robot  # noqa: PLC0415
+    from ..exceptions import UnreachableTarget
+    from ..robot.impact_pose import impact_configuration
+    from ..robot.model import load_problem_robot
 
     t0 = time.perf_counter()
     rs = problem.robot
@@ -167,7 +168,7 @@ def _set_impact_fields(sol: KickSolution, robot: RobotModel, q: np.ndarray, prob
 
 def _landing_sensitivity(robot, traj: dict, problem, sol: KickSolution) -> dict:
     """First-order landing sensitivities of the plan to the model's errors (:mod:`pedi_opt.sensitivity`)."""
-    from .sensitivity import landing_sensitivity  # noqa: PLC0415
+    from ..robot.sensitivity import landing_sensitivity
 
     i = traj["impact_index"]
     q, v, a = (np.asarray(traj[k][i], float) for k in ("q", "v", "a"))
@@ -195,7 +196,7 @@ violation (in each block's unit) is below this and the Pinocchio re-check passes
 def _finish(sol: KickSolution, robot, problem, traj: dict, method: str, iterations: int, t0: float,
             solver_ok: bool, solver_message: str, v0: np.ndarray, gamma: float,
             nlp_violation: float | None = None) -> KickSolution:
-    from .validation import evaluate_trajectory  # noqa: PLC0415
+    from ..check.validation import evaluate_trajectory
 
     report = evaluate_trajectory(robot, traj, problem, sol.impact, v0=v0)
     sol.trajectory = traj
@@ -362,7 +363,7 @@ def _nlp_once(problem, sol, robot, q_ik, warm_start, t0, progress, ball, impact,
     traj = nlp.trajectory(v)
     # the NLP may move the impact point and v0 within the goal-attain slack: report what it chose
     b = problem.ball
-    from .impact_point import solve_impact_point  # noqa: PLC0415
+    from ..ball.impact_point import solve_impact_point
 
     sol.impact = solve_impact_point(v["v0"], problem.goal.angular_velocity, b.position, b.mass, b.radius, b.rho,
                                     b.friction, problem.impact.weights, initial_guess=(float(v["phi0"]),
@@ -396,7 +397,7 @@ def _launch_from_v0(launch, v0):
 
 
 def _sequential(problem, sol, robot, t0) -> KickSolution:
-    from .sequential import solve_sequential  # noqa: PLC0415
+    from .sequential import solve_sequential
 
     out = solve_sequential(problem, robot, sol.ball, sol.impact)
     traj = {k: out[k] for k in ("t", "q", "v", "a", "impact_index", "impact_time", "joint_names") if k in out}

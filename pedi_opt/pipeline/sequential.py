@@ -68,14 +68,15 @@ import pinocchio as pin
 from scipy.interpolate import CubicSpline
 from scipy.linalg import solve_discrete_are
 
-from .ballistics import solve_launch
-from .exceptions import PediOptError
-from .impact_point import solve_impact_point
-from .impact_pose import FrameTarget, solve_ik, solve_impact_configuration
-from .robot import RobotModel, load_robot
-from .robot_impact import inverse_inertia_floating_base, toe_velocity, velocity_jump
-from .impact_law import _ball_inverse_inertia, _impact_matrices, impact_data, required_toe_velocity
-from .validation import evaluate_trajectory, finite_differences, zmp_trajectory
+from ..ball.ballistics import solve_launch
+from ..exceptions import PediOptError
+from ..ball.impact_point import solve_impact_point
+from ..robot.impact_pose import FrameTarget, solve_ik, solve_impact_configuration
+from ..robot.rotations import rpy_matrix
+from ..robot.model import RobotModel, load_robot
+from ..robot.impact import inverse_inertia_floating_base, toe_velocity, velocity_jump
+from ..robot.impact_law import _ball_inverse_inertia, _impact_matrices, impact_data, required_toe_velocity
+from ..check.validation import evaluate_trajectory, finite_differences, zmp_trajectory
 
 __all__ = [
     "SequentialOptions",
@@ -238,10 +239,6 @@ class ZMPPreviewController:
             u = -self.Gi * err_sum - self.Gx @ x - self.Gd @ ext[k + 1 : k + 1 + nl]
             x = self.A @ x + self.B[:, 0] * u
         return xs, ps
-
-
-def _rpy(rpy) -> np.ndarray:
-    return pin.rpy.rpyToMatrix(np.asarray(rpy, float))
 
 
 def _rz(yaw: float) -> np.ndarray:
@@ -551,7 +548,7 @@ def solve_sequential(problem, robot: RobotModel | None = None, launch=None, impa
     legs = sorted(set(robot.support_leg_joints) | set(robot.kicking_leg_joints)
                   | set(robot.chain_joint_names(d.kicking_foot_frame)), key=robot.joint_id)
     st = _Setup(robot=robot, R_S=_rz(rs.support_foot_yaw), p_S=np.asarray(rs.support_foot, float),
-                R_C=_rpy(rs.waist_rpy), R_K=_rpy(rs.kicking_foot_rpy),
+                R_C=rpy_matrix(rs.waist_rpy), R_K=rpy_matrix(rs.kicking_foot_rpy),
                 P0=np.asarray(rs.kicking_toe_start, float), P_P=imp["point"], legs=legs, opts=opts,
                 waist_offset=wf.placement.copy())
     q_stand = robot.standing_configuration(st.p_S)

@@ -1,20 +1,19 @@
 """The data flow of a kick, stage by stage: problem -> launch -> impact -> robot -> motion.
 
 ``solve_kick`` is the one entry point the CLI and other programs call; each stage is
-also callable on its own (``pedi_opt.ballistics``, ``pedi_opt.impact_point`` ...).
+also callable on its own (:mod:`pedi_opt.ball.ballistics`, :mod:`pedi_opt.ball.impact_point` ...).
 """
 
 from __future__ import annotations
 
 import time
 
-from .ballistics import GoalUnreachable, solve_launch
-from .impact_point import solve_impact_point
-from .problem import KickProblem
-from .solution import KickSolution, KickStatus, SolveStatus
+from ..ball.ballistics import solve_launch
+from ..ball.impact_point import solve_impact_point
+from ..problem import KickProblem
+from ..solution import KickSolution, KickStatus, SolveStatus
 
-__all__ = ["GoalUnreachable", "check_problem", "impact_configuration", "load_problem_robot", "solve_ball_side",
-           "solve_kick"]
+__all__ = ["check_problem", "solve_ball_side", "solve_kick"]
 
 
 def solve_ball_side(problem: KickProblem) -> KickSolution:
@@ -59,46 +58,10 @@ def solve_kick(problem: KickProblem, warm_start: dict | None = None, ball_only: 
     sol = solve_ball_side(problem)
     if ball_only or problem.robot is None:
         return sol
-    from .robot_side import solve_robot_side  # noqa: PLC0415 (robot stack loads Pinocchio)
+    from .robot_side import solve_robot_side  # robot stack loads Pinocchio
 
     return solve_robot_side(problem, sol, warm_start=warm_start, progress=progress, cache=cache)
 
-
-
-def load_problem_robot(problem: KickProblem):
-    """The problem's robot: ``models/robots/NAME.yaml`` or its ``robot.description_file``.
-
-    Raises:
-        RobotModelError: the description or its model cannot be loaded (one line naming the file and field).
-    """
-    from .robot import load_robot  # noqa: PLC0415
-
-    rs = problem.robot
-    return load_robot(rs.description_file or rs.name)
-
-
-def impact_configuration(problem: KickProblem, robot, impact_point):
-    """The robot's configuration at the impact (eq 26): support foot, waist and kicking toe targets.
-
-    Args:
-        problem: The problem (its ``robot`` stance: support foot and yaw, waist pose, kicking foot rpy).
-        robot: From :func:`load_problem_robot`.
-        impact_point: P_P, the toe's point of contact with the ball [m], world frame.
-
-    Raises:
-        UnreachableTarget: the toe cannot reach the impact point within the joint limits (a
-            well-formed problem without a solution, not bad input).
-    """
-    import numpy as np  # noqa: PLC0415
-
-    from .impact_pose import solve_impact_configuration  # noqa: PLC0415
-    from .nlp import rpy_matrix  # noqa: PLC0415
-
-    rs = problem.robot
-    R_s = rpy_matrix([0.0, 0.0, rs.support_foot_yaw])
-    waist = None if rs.waist_at_impact is None else (rpy_matrix(rs.waist_rpy), np.asarray(rs.waist_at_impact))
-    return solve_impact_configuration(robot, (R_s, np.asarray(rs.support_foot)), waist, impact_point,
-                                      rpy_matrix(rs.kicking_foot_rpy))
 
 
 def check_problem(problem: KickProblem) -> list[str]:
@@ -114,7 +77,9 @@ def check_problem(problem: KickProblem) -> list[str]:
     Raises:
         PediOptError: bad input found on the way (a robot that cannot be loaded ...).
     """
-    from .exceptions import UnreachableTarget  # noqa: PLC0415
+    from ..exceptions import UnreachableTarget
+    from ..robot.impact_pose import impact_configuration  # loads Pinocchio
+    from ..robot.model import load_problem_robot
 
     findings = []
     sol = solve_ball_side(problem)

@@ -48,8 +48,8 @@ import pinocchio as pin  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.patches import Circle, Polygon  # noqa: E402
 
-from .robot import RobotModel, load_robot  # noqa: E402
-from .validation import rectangle_signed_distance, zmp_trajectory  # noqa: E402
+from ..robot.model import RobotModel, load_robot  # noqa: E402
+from ..check.validation import rectangle_signed_distance, zmp_trajectory  # noqa: E402
 
 __all__ = [
     "KickTrajectory",

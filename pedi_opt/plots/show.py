@@ -35,14 +35,14 @@ from pathlib import Path
 
 import numpy as np
 
-from .exceptions import PediOptError
+from ..exceptions import PediOptError
+from ..exceptions import ShowInputError
 
 __all__ = [
-    "Replay",
-    "ShowInputError",
     "ball_positions",
     "goal_frame_segments",
     "load_replay",
+    "Replay",
     "replay_html",
     "show",
     "show_command",
@@ -60,10 +60,6 @@ ROBOT_COLOR = 0x8CA0C8
 GROUND_COLOR = 0xDDEEDD
 #: A simulated landing further off than this [% of the kick distance] is shown as a warning.
 SIM_WARN_PCT = 5.0
-
-
-class ShowInputError(PediOptError):
-    """An output folder cannot be replayed (missing or malformed solution / simulation file)."""
 
 
 # --------------------------------------------------------------------------------------
@@ -242,7 +238,7 @@ def _robot_motion(sol: Mapping, source: str, robot) -> tuple[np.ndarray, np.ndar
     """Sample times and configurations in the model's order (a one-sample motion for method 'impact')."""
     traj = sol.get("trajectory")
     if isinstance(traj, Mapping) and traj.get("q") is not None:
-        from .kick_plots import kick_trajectory  # noqa: PLC0415
+        from .kick import kick_trajectory
 
         try:
             tr = kick_trajectory(sol, robot)
@@ -305,7 +301,7 @@ def load_replay(outdir: str | Path, robot=None) -> tuple[Replay, object]:
     t, q = np.zeros(0), np.zeros((0, 0))
     if robot_name:
         if robot is None:
-            from .robot import load_robot  # noqa: PLC0415
+            from ..robot.model import load_robot
 
             try:
                 robot = load_robot(str(robot_name))
@@ -807,7 +803,7 @@ def write_replay_gif(replay: Replay, robot, path: str | Path, fps: float = 12.0,
     import matplotlib.pyplot as plt  # noqa: PLC0415
     from matplotlib.animation import FuncAnimation, PillowWriter  # noqa: PLC0415
 
-    from .kick_plots import skeleton  # noqa: PLC0415
+    from .kick import skeleton
 
     times = gif_times(replay)
     lo, hi = scene_bounds(replay)

@@ -13,12 +13,12 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from .ball_contact import ball_impact_functions
-from .ballistics import solve_launch
-from .exceptions import PediOptError
-from .impact_point import solve_impact_point
-from .robot import RobotModel
-from .robot_impact import inverse_inertia_fixed_support, inverse_inertia_floating_base, toe_velocity
+from ..ball.contact import ball_impact_functions
+from ..ball.ballistics import solve_launch
+from ..exceptions import PediOptError
+from ..ball.impact_point import solve_impact_point
+from .model import RobotModel
+from .impact import inverse_inertia_fixed_support, inverse_inertia_floating_base, toe_velocity
 
 __all__ = ["ball_launch_from_toe_velocity", "impact_data", "required_toe_velocity"]
 

@@ -28,12 +28,14 @@ import numpy as np
 import pinocchio as pin
 from scipy.optimize import least_squares
 
-from .exceptions import PediOptError, UnreachableTarget
-from .robot import RobotModel
+from ..exceptions import PediOptError, UnreachableTarget
+from .model import RobotModel
+from .rotations import rpy_matrix
 
 __all__ = [
     "FrameTarget",
     "IKResult",
+    "impact_configuration",
     "impact_targets",
     "solve_ik",
     "solve_impact_configuration",
@@ -550,3 +552,22 @@ def solve_impact_configuration(
         tol=tol,
         max_iterations=max_iterations,
     )
+
+
+def impact_configuration(problem, robot, impact_point):
+    """The robot's configuration at the impact (eq 26): support foot, waist and kicking toe targets.
+
+    Args:
+        problem: A :class:`~pedi_opt.problem.KickProblem` (its ``robot`` stance: support foot and yaw, waist pose, kicking foot rpy).
+        robot: From :func:`pedi_opt.robot.model.load_problem_robot`.
+        impact_point: P_P, the toe's point of contact with the ball [m], world frame.
+
+    Raises:
+        UnreachableTarget: the toe cannot reach the impact point within the joint limits (a
+            well-formed problem without a solution, not bad input).
+    """
+    rs = problem.robot
+    R_s = rpy_matrix([0.0, 0.0, rs.support_foot_yaw])
+    waist = None if rs.waist_at_impact is None else (rpy_matrix(rs.waist_rpy), np.asarray(rs.waist_at_impact))
+    return solve_impact_configuration(robot, (R_s, np.asarray(rs.support_foot)), waist, impact_point,
+                                      rpy_matrix(rs.kicking_foot_rpy))

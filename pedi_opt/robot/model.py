@@ -1,7 +1,6 @@
-"""Robot descriptions (``models/robots/NAME.yaml``) and the Pinocchio robot loader.
+"""The Pinocchio robot loader: a robot description (:mod:`pedi_opt.robot.description`) as a model.
 
-A robot is described by one YAML file (see ``models/robots/gr001.yaml`` for the schema,
-documented in its header).  :func:`load_robot` turns it into a :class:`RobotModel`: a
+:func:`load_robot` turns a description into a :class:`RobotModel`: a
 ``pinocchio.Model`` with a free-flyer root, the extra frames of the description, the
 reflected rotor inertia (``model.armature``), checked frames and a checked standing
 posture.  Adding a robot needs a YAML file only, no code.
@@ -16,332 +15,25 @@ import functools
 import math
 import os
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pinocchio as pin
-import yaml
 
-from .exceptions import FrameNotFound, RobotModelError
+from ..exceptions import FrameNotFound, RobotModelError
+from .description import RobotDescription, _resolve_yaml
 
 __all__ = [
-    "ExtraFrame",
-    "JointLimitOverride",
-    "RobotDescription",
     "RobotModel",
-    "SoleRectangle",
-    "default_models_dir",
     "describe_frames",
-    "known_robots",
+    "impact_matrices",
+    "load_problem_robot",
     "load_robot",
 ]
 
 #: Tolerance [m] / [rad] of the standing-posture checks (soles flat, on the ground).
 STANDING_TOLERANCE = 1e-6
-
-
-# --------------------------------------------------------------------------------------
-# Description (YAML) dataclasses
-# --------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class SoleRectangle:
-    """Rectangle of a sole, expressed in the sole frame (on the sole plane, z up, x forward).
-
-    Attributes:
-        x_min: Rear edge [m].
-        x_max: Front edge [m].
-        y_min: Right edge [m].
-        y_max: Left edge [m].
-    """
-
-    x_min: float
-    x_max: float
-    y_min: float
-    y_max: float
-
-    @property
-    def length(self) -> float:
-        """Length along x [m]."""
-        return self.x_max - self.x_min
-
-    @property
-    def width(self) -> float:
-        """Width along y [m]."""
-        return self.y_max - self.y_min
-
-    def corners(self) -> np.ndarray:
-        """The four corners in the sole frame, shape (4, 3) [m], counter-clockwise from rear right."""
-        return np.array(
-            [
-                [self.x_min, self.y_min, 0.0],
-                [self.x_max, self.y_min, 0.0],
-                [self.x_max, self.y_max, 0.0],
-                [self.x_min, self.y_max, 0.0],
-            ]
-        )
-
-
-@dataclass(frozen=True)
-class ExtraFrame:
-    """A frame added to the model on load.
-
-    Attributes:
-        name: Name of the new frame (must not exist yet).
-        parent_frame: Existing frame the new one is rigidly attached to.
-        translation: Offset from the parent frame, in the parent frame [m], shape (3,).
-        rpy: Roll-pitch-yaw of the new frame relative to the parent frame [rad], shape (3,).
-    """
-
-    name: str
-    parent_frame: str
-    translation: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
-
-
-@dataclass(frozen=True)
-class JointLimitOverride:
-    """Replacement for some limits of one joint (``None`` keeps the model's value).
-
-    Attributes:
-        lower: Lower position limit [rad].
-        upper: Upper position limit [rad].
-        velocity: Velocity limit [rad/s] (before ``velocity_limit_scale``).
-        effort: Effort limit [N.m] (before ``effort_limit_scale``).
-    """
-
-    lower: float | None = None
-    upper: float | None = None
-    velocity: float | None = None
-    effort: float | None = None
-
-
-_REQUIRED = ("name", "waist_frame", "support_foot_frame", "kicking_foot_frame", "toe_frame", "sole", "standing_posture")
-_OPTIONAL = (
-    "urdf",
-    "example_robot_data",
-    "kicking_sole",
-    "extra_frames",
-    "armature",
-    "velocity_limit_scale",
-    "effort_limit_scale",
-    "joint_limits",
-    "description",
-    "sources",
-)
-
-
-@dataclass(frozen=True)
-class RobotDescription:
-    """Typed content of a robot description file ``models/robots/NAME.yaml``.
-
-    Mapping fields are plain dicts: the instance is immutable but not hashable.
-
-    Attributes:
-        name: Robot name.
-        yaml_path: Absolute path of the description file.
-        urdf: Absolute path of the URDF (``None`` when ``example_robot_data`` is used).
-        example_robot_data: Name passed to ``example_robot_data.load`` (or ``None``).
-        waist_frame: Frame whose pose is the waist P_C of the paper (the base).
-        support_foot_frame: Support sole frame (sole centre, on the sole plane, z up).
-        kicking_foot_frame: Kicking sole frame (same convention).
-        toe_frame: Frame at the striking point ("toe") of the kicking foot.
-        sole: Support sole rectangle, in ``support_foot_frame`` [m].
-        kicking_sole: Kicking sole rectangle, in ``kicking_foot_frame`` [m].
-        extra_frames: Frames added on load.
-        standing_posture: Joint name -> position [rad]; joints not listed are 0.
-        armature: Joint name -> reflected rotor inertia [kg m^2].
-        velocity_limit_scale: Factor applied to every joint velocity limit.
-        effort_limit_scale: Factor applied to every joint effort limit.
-        joint_limits: Joint name -> limit overrides.
-        text: Free-text description (``description`` key).
-        sources: Free-text provenance notes (``sources`` key).
-    """
-
-    name: str
-    yaml_path: Path
-    waist_frame: str
-    support_foot_frame: str
-    kicking_foot_frame: str
-    toe_frame: str
-    sole: SoleRectangle
-    kicking_sole: SoleRectangle
-    standing_posture: dict[str, float]
-    urdf: Path | None = None
-    example_robot_data: str | None = None
-    extra_frames: tuple[ExtraFrame, ...] = ()
-    armature: dict[str, float] = field(default_factory=dict)
-    velocity_limit_scale: float = 1.0
-    effort_limit_scale: float = 1.0
-    joint_limits: dict[str, JointLimitOverride] = field(default_factory=dict)
-    text: str = ""
-    sources: str = ""
-
-    @classmethod
-    def from_yaml(cls, path: str | os.PathLike) -> RobotDescription:
-        """Read and validate a robot description file.
-
-        Args:
-            path: Path of the YAML file.
-
-        Returns:
-            The description; ``urdf`` is resolved relative to the YAML file.
-
-        Raises:
-            RobotModelError: One line naming the file and the field, if the file is missing or
-                unreadable, a key is unknown, a required field is missing or has a wrong type,
-                or the URDF file does not exist.
-        """
-        path = Path(path).resolve()
-        if not path.is_file():
-            raise RobotModelError(f"{path}: robot description file not found")
-        try:
-            raw = yaml.safe_load(path.read_text())
-        except yaml.YAMLError as exc:
-            msg = " ".join(str(exc).split())
-            raise RobotModelError(f"{path}: invalid YAML: {msg}") from None
-        if not isinstance(raw, dict):
-            raise RobotModelError(f"{path}: expected a mapping of fields at top level, got {type(raw).__name__}")
-
-        def err(fld: str, msg: str) -> RobotModelError:
-            return RobotModelError(f"{path}: field '{fld}': {msg}")
-
-        unknown = sorted(set(raw) - set(_REQUIRED) - set(_OPTIONAL))
-        if unknown:
-            raise err(unknown[0], f"unknown key (allowed: {', '.join(_REQUIRED + _OPTIONAL)})")
-        for key in _REQUIRED:
-            if key not in raw:
-                raise err(key, "required field is missing")
-
-        def string(key: str) -> str:
-            val = raw[key]
-            if not isinstance(val, str) or not val:
-                raise err(key, f"expected a non-empty string, got {val!r}")
-            return val
-
-        def number(fld: str, val: Any) -> float:
-            if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val):
-                raise err(fld, f"expected a finite number, got {val!r}")
-            return float(val)
-
-        def vec3(fld: str, val: Any) -> tuple[float, float, float]:
-            if not isinstance(val, (list, tuple)) or len(val) != 3:
-                raise err(fld, f"expected a list of 3 numbers, got {val!r}")
-            return tuple(number(fld, v) for v in val)  # type: ignore[return-value]
-
-        def rectangle(key: str) -> SoleRectangle:
-            val = raw[key]
-            keys = ("x_min", "x_max", "y_min", "y_max")
-            if not isinstance(val, dict) or set(val) != set(keys):
-                raise err(key, f"expected a mapping with keys {', '.join(keys)}, got {val!r}")
-            rect = SoleRectangle(*(number(f"{key}.{k}", val[k]) for k in keys))
-            if not (rect.x_min < 0.0 < rect.x_max and rect.y_min < 0.0 < rect.y_max):
-                raise err(key, "the sole frame origin must lie strictly inside the rectangle")
-            return rect
-
-        def joint_map(key: str, positive: bool = False) -> dict[str, float]:
-            val = raw.get(key) or {}
-            if not isinstance(val, dict):
-                raise err(key, f"expected a mapping joint_name: value, got {val!r}")
-            out = {}
-            for jn, v in val.items():
-                if not isinstance(jn, str):
-                    raise err(key, f"joint names must be strings, got {jn!r}")
-                out[jn] = number(f"{key}.{jn}", v)
-                if positive and out[jn] < 0.0:
-                    raise err(f"{key}.{jn}", f"must be >= 0, got {v!r}")
-            return out
-
-        name = string("name")
-        has_urdf, has_erd = "urdf" in raw, "example_robot_data" in raw
-        if has_urdf == has_erd:
-            raise err("urdf", "exactly one of 'urdf' and 'example_robot_data' must be given")
-        urdf = None
-        erd_name = None
-        if has_urdf:
-            urdf = (path.parent / string("urdf")).resolve()
-            if not urdf.is_file():
-                raise err("urdf", f"URDF file not found: {urdf}")
-        else:
-            erd_name = string("example_robot_data")
-
-        extra = []
-        raw_extra = raw.get("extra_frames") or []
-        if not isinstance(raw_extra, list):
-            raise err("extra_frames", f"expected a list, got {raw_extra!r}")
-        for i, ef in enumerate(raw_extra):
-            fld = f"extra_frames[{i}]"
-            if not isinstance(ef, dict):
-                raise err(fld, f"expected a mapping, got {ef!r}")
-            bad = sorted(set(ef) - {"name", "parent_frame", "translation", "rpy"})
-            if bad:
-                raise err(f"{fld}.{bad[0]}", "unknown key (allowed: name, parent_frame, translation, rpy)")
-            for k in ("name", "parent_frame"):
-                if not isinstance(ef.get(k), str) or not ef.get(k):
-                    raise err(f"{fld}.{k}", f"expected a non-empty string, got {ef.get(k)!r}")
-            extra.append(
-                ExtraFrame(
-                    name=ef["name"],
-                    parent_frame=ef["parent_frame"],
-                    translation=vec3(f"{fld}.translation", ef.get("translation", [0, 0, 0])),
-                    rpy=vec3(f"{fld}.rpy", ef.get("rpy", [0, 0, 0])),
-                )
-            )
-
-        limits = {}
-        raw_limits = raw.get("joint_limits") or {}
-        if not isinstance(raw_limits, dict):
-            raise err("joint_limits", f"expected a mapping joint_name: {{lower, ...}}, got {raw_limits!r}")
-        for jn, lim in raw_limits.items():
-            fld = f"joint_limits.{jn}"
-            if not isinstance(lim, dict):
-                raise err(fld, f"expected a mapping with keys among lower, upper, velocity, effort, got {lim!r}")
-            bad = sorted(set(lim) - {"lower", "upper", "velocity", "effort"})
-            if bad:
-                raise err(f"{fld}.{bad[0]}", "unknown key (allowed: lower, upper, velocity, effort)")
-            limits[str(jn)] = JointLimitOverride(**{k: number(f"{fld}.{k}", v) for k, v in lim.items()})
-
-        scales = {}
-        for key in ("velocity_limit_scale", "effort_limit_scale"):
-            scales[key] = number(key, raw.get(key, 1.0))
-            if scales[key] <= 0.0:
-                raise err(key, f"must be > 0, got {raw[key]!r}")
-
-        for key in ("description", "sources"):
-            if key in raw and not isinstance(raw[key], str):
-                raise err(key, f"expected a string, got {raw[key]!r}")
-
-        sole = rectangle("sole")
-        kicking_sole = rectangle("kicking_sole") if "kicking_sole" in raw else sole
-        return cls(
-            name=name,
-            yaml_path=path,
-            urdf=urdf,
-            example_robot_data=erd_name,
-            waist_frame=string("waist_frame"),
-            support_foot_frame=string("support_foot_frame"),
-            kicking_foot_frame=string("kicking_foot_frame"),
-            toe_frame=string("toe_frame"),
-            sole=sole,
-            kicking_sole=kicking_sole,
-            extra_frames=tuple(extra),
-            standing_posture=joint_map("standing_posture"),
-            armature=joint_map("armature", positive=True),
-            velocity_limit_scale=scales["velocity_limit_scale"],
-            effort_limit_scale=scales["effort_limit_scale"],
-            joint_limits=limits,
-            text=raw.get("description", ""),
-            sources=raw.get("sources", ""),
-        )
-
-
-# --------------------------------------------------------------------------------------
-# Loaded model
-# --------------------------------------------------------------------------------------
-
 
 
 def impact_matrices(model: pin.Model, q: np.ndarray, toe_frame: str, support_frame: str):
@@ -588,21 +280,6 @@ class RobotModel:
 # Loader
 # --------------------------------------------------------------------------------------
 
-
-def default_models_dir() -> Path:
-    """The ``models/`` directory: ``$PEDI_OPT_MODELS`` if set, else the repository's ``models/``."""
-    env = os.environ.get("PEDI_OPT_MODELS")
-    if env:
-        return Path(env).expanduser().resolve()
-    return Path(__file__).resolve().parents[1] / "models"
-
-
-def known_robots(models_dir: str | os.PathLike | None = None) -> list[str]:
-    """Names of the robots described in ``models_dir/robots/*.yaml``, sorted."""
-    robots_dir = Path(models_dir) / "robots" if models_dir is not None else default_models_dir() / "robots"
-    return sorted(p.stem for p in robots_dir.glob("*.yaml"))
-
-
 @functools.lru_cache(maxsize=8)
 def _erd_robot(name: str):
     """example_robot_data.load(name), cached (loading meshes takes ~1-2 s)."""
@@ -625,20 +302,6 @@ def _copy_geometry(geom: pin.GeometryModel | None, njoints: int) -> pin.Geometry
         if obj.parentJoint < njoints:  # talos_legs keeps the full-body collision model
             out.addGeometryObject(obj.copy())
     return out
-
-
-def _resolve_yaml(name_or_path: str | os.PathLike, models_dir) -> Path:
-    text = str(name_or_path)
-    p = Path(text)
-    if text.endswith((".yaml", ".yml")) or os.sep in text or p.is_file():
-        return p
-    mdir = Path(models_dir) if models_dir is not None else default_models_dir()
-    candidate = mdir / "robots" / f"{text}.yaml"
-    if not candidate.is_file():
-        known = ", ".join(known_robots(mdir)) or "none"
-        raise RobotModelError(f"unknown robot '{text}' (known: {known})")
-    return candidate
-
 
 def load_robot(name_or_path: str | os.PathLike, models_dir: str | os.PathLike | None = None) -> RobotModel:
     """Load a robot by name (``models/robots/NAME.yaml``) or by path to a description file.
@@ -793,6 +456,17 @@ def load_robot(name_or_path: str | os.PathLike, models_dir: str | os.PathLike | 
             f"(height {height:.3g} m, tilt {tilt:.3g} rad)",
         )
     return robot
+
+
+def load_problem_robot(problem):
+    """The robot a :class:`~pedi_opt.problem.KickProblem` names: ``models/robots/NAME.yaml`` or its ``robot.description_file``.
+
+    Raises:
+        RobotModelError: the description or its model cannot be loaded (one line naming the file and field).
+    """
+    rs = problem.robot
+    return load_robot(rs.description_file or rs.name)
+
 
 
 def describe_frames(robot: RobotModel, names: Mapping[str, str] | None = None) -> str:

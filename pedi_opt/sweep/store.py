@@ -38,8 +38,8 @@ from typing import Any, Iterator
 
 import numpy as np
 
-from .exceptions import ProblemFileError
-from .solution import write_json_atomic
+from ..exceptions import ProblemFileError
+from ..solution import write_json_atomic
 
 __all__ = ["SweepStore", "read_results", "TIMING_FIELDS", "result_table", "check_records_for_plot"]
 

@@ -1,0 +1,420 @@
+"""The simulated ball: its contact with the floor calibrated by drop tests, and its free flight.
+
+:func:`drop_test` drops the ball on the floor and measures its coefficient of restitution
+(CoR), as Farkas & Ramsier do with a real ball (paper ref [23]); :func:`ball_contact_solref`
+chooses MuJoCo contact parameters so that the measured CoR equals the paper's ``e`` (a linear
+mass-spring-damper, then a secant correction); :func:`simulate_ball_flight` launches a free
+ball (no robot) and reports where it crosses the goal height, to check the inverse
+ballistics (paper Section III). The contact model is described in :mod:`pedi_opt.sim.kick`.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+from ..exceptions import SimulationError
+from .engine import GRAVITY, checked_vector, load_mujoco, world_angular_velocity
+
+
+
+# --------------------------------------------------------------------------- ball
+@dataclass(frozen=True)
+class SimBall:
+    """The ball as simulated (defaults: the paper's Section X rubber ball).
+
+    Attributes:
+        radius: r [m].
+        mass: m_B [kg].
+        rho: Construction coefficient; inertia rho m r^2 (2/5 for a solid sphere).
+        friction: Static friction coefficient mu_s with the foot and the floor.
+        restitution: Coefficient of restitution e the contact is tuned to.
+    """
+
+    radius: float = 0.0243
+    mass: float = 0.010
+    rho: float = 0.4
+    friction: float = 0.5
+    restitution: float = 0.74
+
+    @property
+    def inertia(self) -> float:
+        """Principal moment of inertia rho m r^2 [kg m^2]."""
+        return self.rho * self.mass * self.radius**2
+
+    @classmethod
+    def from_any(cls, obj) -> SimBall:
+        """A SimBall from a SimBall, a dict or an object with similar attribute names.
+
+        Accepted names: radius/r, mass/m/m_B, rho, friction/mu/mu_s,
+        restitution/e/cor. Missing fields keep the paper's values.
+        """
+        if obj is None:
+            return cls()
+        if isinstance(obj, cls):
+            return obj
+        get = obj.get if isinstance(obj, dict) else (lambda k, _o=obj: getattr(_o, k, None))
+        aliases = {
+            "radius": ("radius", "r"),
+            "mass": ("mass", "m", "m_B"),
+            "rho": ("rho",),
+            "friction": ("friction", "mu", "mu_s"),
+            "restitution": ("restitution", "e", "cor"),
+        }
+        kw = {}
+        for name, keys in aliases.items():
+            for k in keys:
+                val = get(k)
+                if val is not None:
+                    kw[name] = float(val)
+                    break
+        return cls(**kw)
+
+
+@dataclass(frozen=True)
+class ContactParams:
+    """MuJoCo contact parameters of the ball (its geom has the highest priority).
+
+    Attributes:
+        solref: ``(-k, -b)``, MuJoCo's direct stiffness/damping form.
+        solimp: ``(d, d, width, 0.5, 2)``, a constant impedance d.
+        stiffness: k, penetration stiffness per unit effective mass [1/s^2].
+        damping: b [1/s].
+        damping_ratio: b / (2 sqrt(k)).
+        contact_time: Half period of the damped oscillation pi / omega_d [s]; the
+            unclamped contact lasts this long.
+        target_e: CoR asked for.
+        measured_e: CoR measured by the drop test with these parameters (nan if not
+            measured).
+        timestep: Physics timestep used for the calibration [s].
+    """
+
+    solref: tuple
+    solimp: tuple
+    stiffness: float
+    damping: float
+    damping_ratio: float
+    contact_time: float
+    target_e: float
+    measured_e: float = float("nan")
+    timestep: float = float("nan")
+
+    def stiffness_n_per_m(self, mass: float) -> float:
+        """Equivalent spring stiffness for a ball of ``mass`` on a fixed surface [N/m]."""
+        return self.stiffness * mass
+
+    def rest_penetration(self, gravity: float = GRAVITY) -> float:
+        """Static penetration of a ball resting on the floor, (1 - d) g / k [m]."""
+        return (1.0 - self.solimp[0]) * gravity / self.stiffness
+
+
+def linear_damping_ratio(e: float) -> float:
+    r"""Damping ratio of a linear spring-damper contact whose CoR is ``e``.
+
+    Inverse of :math:`e = \exp(-\zeta\pi/\sqrt{1-\zeta^2})`:
+    :math:`\zeta = -\ln e / \sqrt{\pi^2 + \ln^2 e}`.
+    """
+    if not 0.0 < e < 1.0:
+        raise SimulationError(f"restitution must be in (0, 1) (got {e})")
+    le = math.log(e)
+    return -le / math.sqrt(math.pi**2 + le**2)
+
+
+def _contact_from_ratio(e, zeta, contact_time, impedance, omega_n=None):
+    if omega_n is None:
+        omega_n = math.pi / (contact_time * math.sqrt(1.0 - zeta**2))
+    k = omega_n**2
+    b = 2.0 * zeta * omega_n
+    return ContactParams(
+        solref=(-k, -b),
+        solimp=(impedance, impedance, 0.001, 0.5, 2.0),
+        stiffness=k,
+        damping=b,
+        damping_ratio=zeta,
+        contact_time=contact_time,
+        target_e=e,
+    )
+
+
+def ball_contact_solref(
+    e: float,
+    mass: float = 0.010,
+    contact_time: float = 5e-4,
+    timestep: float = 1e-5,
+    calibrate: bool = True,
+    impedance: float = 0.99,
+    radius: float = 0.0243,
+    drop_height: float = 0.2,
+    tol: float = 2e-3,
+) -> ContactParams:
+    """Contact parameters giving the ball a coefficient of restitution ``e``.
+
+    The stiffness sets the contact duration (``contact_time``, the half period of the
+    damped oscillation); the damping starts at the linear model's value
+    (:func:`linear_damping_ratio`) and, when ``calibrate``, is corrected by a secant
+    iteration on the damping ratio until the drop test measures ``e`` within ``tol``.
+    Results are cached.
+
+    Args:
+        e: Target CoR, in (0, 1).
+        mass: Ball mass [kg]. The MuJoCo parameters do not depend on it; it only scales
+            the equivalent stiffness in N/m (:meth:`ContactParams.stiffness_n_per_m`).
+        contact_time: Wanted contact duration [s]. Must span >= ~20 timesteps.
+        timestep: Physics timestep of the calibration drop tests [s]; use the one of
+            the simulation.
+        calibrate: Correct the damping by drop tests (otherwise the linear formula).
+        impedance: Constant MuJoCo impedance d in (0, 1).
+        radius: Ball radius for the drop test [m].
+        drop_height: Drop height of the calibration [m] (sets the impact speed).
+        tol: Tolerance on the measured CoR.
+    """
+    return _ball_contact_cached(
+        float(e),
+        float(mass),
+        float(contact_time),
+        float(timestep),
+        bool(calibrate),
+        float(impedance),
+        float(radius),
+        float(drop_height),
+        float(tol),
+    )
+
+
+@functools.lru_cache(maxsize=64)
+def _ball_contact_cached(e, mass, contact_time, timestep, calibrate, impedance, radius, drop_height, tol):
+    zeta0 = linear_damping_ratio(e)
+    omega_n = math.pi / (contact_time * math.sqrt(1.0 - zeta0**2))
+    ball = SimBall(radius=radius, mass=mass, restitution=e)
+
+    def measure(zeta):
+        c = _contact_from_ratio(e, zeta, contact_time, impedance, omega_n)
+        return drop_test(ball=ball, height=drop_height, timestep=timestep, contact=c).e, c
+
+    m0, c0 = measure(zeta0)
+    if not calibrate:
+        return replace(c0, measured_e=m0, timestep=timestep)
+    # the clamp makes the ball leave early: the CoR is higher than e, so more damping
+    z1 = zeta0 * 1.1
+    m1, c1 = measure(z1)
+    best = min(((abs(m0 - e), m0, c0), (abs(m1 - e), m1, c1)), key=lambda x: x[0])
+    za, ma, zb, mb = zeta0, m0, z1, m1
+    for _ in range(8):
+        if best[0] < tol or mb == ma:
+            break
+        zc = zb + (e - mb) * (zb - za) / (mb - ma)
+        zc = min(max(zc, 1e-4), 0.999)
+        mc, cc = measure(zc)
+        if abs(mc - e) < best[0]:
+            best = (abs(mc - e), mc, cc)
+        za, ma, zb, mb = zb, mb, zc, mc
+    return replace(best[2], measured_e=best[1], timestep=timestep)
+
+
+def _ball_geom_xml(ball: SimBall, contact: ContactParams, name="ball") -> str:
+    return (
+        f'<geom name="{name}" type="sphere" size="{ball.radius!r}" priority="2" condim="3" '
+        f'friction="{ball.friction!r} 0 0" solref="{contact.solref[0]!r} {contact.solref[1]!r}" '
+        f'solimp="{" ".join(repr(float(s)) for s in contact.solimp)}" contype="1" conaffinity="1"/>'
+    )
+
+
+def ball_body_xml(ball: SimBall, contact: ContactParams, pos) -> str:
+    inertia = ball.inertia
+    return (
+        f'<body name="ball" pos="{float(pos[0])!r} {float(pos[1])!r} {float(pos[2])!r}"><freejoint name="ball"/>'
+        f'<inertial pos="0 0 0" mass="{ball.mass!r}" diaginertia="{inertia!r} {inertia!r} {inertia!r}"/>'
+        f"{_ball_geom_xml(ball, contact)}</body>"
+    )
+
+
+@dataclass(frozen=True)
+class DropTestResult:
+    """What a drop test measured.
+
+    Attributes:
+        e: CoR v_out / v_in, both taken at the instant the ball centre crosses the
+            height r (first touch / separation), so gravity during the steps is removed.
+        e_height: sqrt(h_rebound / h_drop) from the rebound apex (Farkas & Ramsier).
+        v_in: Impact speed [m/s].
+        v_out: Rebound speed [m/s].
+        contact_duration: Time with the ball-floor contact active [s].
+        max_penetration: Deepest penetration of the ball into the floor [m].
+        target_e: CoR the contact was tuned to.
+    """
+
+    e: float
+    e_height: float
+    v_in: float
+    v_out: float
+    contact_duration: float
+    max_penetration: float
+    target_e: float
+
+
+def drop_test(
+    e: float | None = None,
+    ball: SimBall | None = None,
+    height: float = 0.2,
+    timestep: float = 1e-5,
+    contact: ContactParams | None = None,
+    integrator: str = "implicitfast",
+) -> DropTestResult:
+    """Drop the ball on the floor in MuJoCo and measure its coefficient of restitution.
+
+    The free fall is exact, so the ball starts 1 mm above the floor with the speed of a
+    fall from ``height``; the contact and the rebound are simulated.
+
+    Args:
+        e: CoR to build the contact for (``ball.restitution`` if None). Ignored when
+            ``contact`` is given.
+        ball: Ball parameters (paper's ball if None).
+        height: Drop height of the ball's bottom above the floor [m].
+        timestep: Physics timestep [s].
+        contact: Contact parameters to test (default: :func:`ball_contact_solref`).
+        integrator: MuJoCo integrator name.
+    """
+    mujoco = load_mujoco()
+    ball = SimBall.from_any(ball)
+    target = ball.restitution if e is None else float(e)
+    if contact is None:
+        contact = ball_contact_solref(target, ball.mass, timestep=timestep, radius=ball.radius)
+    gap = 1e-3
+    r = ball.radius
+    v_in = math.sqrt(2 * GRAVITY * height)
+    v_start = math.sqrt(max(v_in**2 - 2 * GRAVITY * gap, 0.0))
+    xml = (
+        f'<mujoco><option timestep="{timestep!r}" integrator="{integrator}"/><worldbody>'
+        '<geom name="floor" type="plane" size="1 1 0.1" contype="1" conaffinity="1"/>'
+        f"{ball_body_xml(ball, contact, (0.0, 0.0, r + gap))}</worldbody></mujoco>"
+    )
+    m = mujoco.MjModel.from_xml_string(xml)
+    d = mujoco.MjData(m)
+    d.qvel[2] = -v_start
+    state, t_on, pen, v_out_surface = 0, 0.0, 0.0, float("nan")
+    v_in_surface = v_in
+    t_limit = 2 * gap / max(v_start, 1e-6) + 0.2 + 4 * contact.contact_time
+    while d.time < t_limit:
+        z_prev, vz_prev = float(d.qpos[2]), float(d.qvel[2])
+        mujoco.mj_step(m, d)
+        if state == 0 and d.ncon > 0:
+            state, t_on = 1, d.time
+            # speed at the crossing of z = r, from the last free-flight state
+            v_in_surface = math.sqrt(vz_prev**2 + 2 * GRAVITY * max(z_prev - r, 0.0))
+        if state == 1:
+            pen = max(pen, r - float(d.qpos[2]))
+            if d.ncon == 0:
+                state = 2
+                duration = d.time - t_on
+                vz, z = float(d.qvel[2]), float(d.qpos[2])
+                v_out_surface = math.sqrt(max(vz**2 + 2 * GRAVITY * (z - r), 0.0)) if vz > 0 else 0.0
+                z_apex = z + max(vz, 0.0) ** 2 / (2 * GRAVITY)
+                break
+    if state != 2:
+        raise SimulationError(f"drop test: the ball did not rebound within {t_limit:.3g} s")
+    h_rebound = z_apex - r
+    return DropTestResult(
+        e=v_out_surface / v_in_surface,
+        e_height=math.sqrt(max(h_rebound, 0.0) / height),
+        v_in=v_in_surface,
+        v_out=v_out_surface,
+        contact_duration=duration,
+        max_penetration=pen,
+        target_e=target,
+    )
+
+
+# --------------------------------------------------------------------------- free flight
+def goal_crossing(t0, z0, vz0, z_goal, gravity):
+    """Time after ``t0`` at which a ballistic z(t) descends through ``z_goal`` (exact)."""
+    # z0 + vz0 s - g s^2 / 2 = z_goal, the later root
+    disc = vz0**2 + 2 * gravity * (z0 - z_goal)
+    return (vz0 + math.sqrt(max(disc, 0.0))) / gravity
+
+
+def simulate_ball_flight(
+    p0,
+    v0,
+    omega0=(0.0, 0.0, 0.0),
+    ball: SimBall | None = None,
+    z_end: float | None = None,
+    timestep: float = 1e-4,
+    t_max: float = 5.0,
+    gravity: float = GRAVITY,
+    integrator: str = "RK4",
+) -> dict:
+    """Fly a free ball in MuJoCo (no robot, no floor) until its centre returns to ``z_end``.
+
+    The ball is a free joint with a sphere geom of mass m and inertia rho m r^2 (explicit
+    ``diaginertia``). The crossing of ``z_end`` is located exactly inside the last step
+    (the motion in a step is ballistic).
+
+    Args:
+        p0: Ball centre at launch [m], world frame. Shape (3,).
+        v0: Launch velocity [m/s]. Shape (3,).
+        omega0: Launch angular velocity [rad/s], world frame. Shape (3,).
+        ball: Ball parameters.
+        z_end: Height of the centre that ends the flight [m] (default p0[2]).
+        timestep: Physics timestep [s].
+        t_max: Give up after this flight time [s].
+        gravity: g [m/s^2] along -Z.
+        integrator: MuJoCo integrator ("RK4" integrates the parabola exactly).
+
+    Returns:
+        Dict with ``t`` (N,), ``p`` (N, 3), ``v`` (N, 3), ``omega`` (N, 3), the last
+        sample being the landing; ``landing_point`` (3,), ``landing_time`` [s],
+        ``apex`` (3,) (highest sample, refined analytically).
+    """
+    mujoco = load_mujoco()
+    ball = SimBall.from_any(ball)
+    p0 = checked_vector(p0, 3, "p0")
+    v0 = checked_vector(v0, 3, "v0")
+    omega0 = checked_vector(omega0, 3, "omega0")
+    z_end = float(p0[2]) if z_end is None else float(z_end)
+    contact = _contact_from_ratio(0.74, linear_damping_ratio(0.74), 5e-4, 0.99)
+    xml = (
+        f'<mujoco><option timestep="{timestep!r}" integrator="{integrator}" gravity="0 0 {-gravity!r}"/>'
+        f"<worldbody>{ball_body_xml(ball, contact, (0.0, 0.0, 0.0))}</worldbody></mujoco>"
+    )
+    m = mujoco.MjModel.from_xml_string(xml)
+    d = mujoco.MjData(m)
+    d.qpos[:3] = p0
+    d.qpos[3:7] = (1, 0, 0, 0)
+    d.qvel[:3] = v0
+    d.qvel[3:6] = omega0  # the body frame is the world frame at t = 0
+    ts, ps, vs, ws = [0.0], [p0.copy()], [v0.copy()], [omega0.copy()]
+    landed = False
+    while d.time < t_max:
+        z_prev, vz_prev, t_prev = float(d.qpos[2]), float(d.qvel[2]), float(d.time)
+        p_prev, v_prev = d.qpos[:3].copy(), d.qvel[:3].copy()
+        mujoco.mj_step(m, d)
+        if d.qvel[2] < 0 and d.qpos[2] <= z_end and d.time > timestep * 0.5:
+            s = goal_crossing(t_prev, z_prev, vz_prev, z_end, gravity)
+            ts.append(t_prev + s)
+            ps.append(p_prev + v_prev * s - 0.5 * np.array([0, 0, gravity]) * s**2)
+            vs.append(v_prev - np.array([0, 0, gravity]) * s)
+            ws.append(world_angular_velocity(d, 0))
+            landed = True
+            break
+        ts.append(float(d.time))
+        ps.append(d.qpos[:3].copy())
+        vs.append(d.qvel[:3].copy())
+        ws.append(world_angular_velocity(d, 0))
+    if not landed:
+        raise SimulationError(f"ball flight: the ball did not come back to z = {z_end:.4g} m within {t_max} s")
+    p = np.array(ps)
+    t_apex = max(0.0, float(v0[2]) / gravity)
+    apex = p0 + v0 * t_apex - 0.5 * np.array([0, 0, gravity]) * t_apex**2
+    return {
+        "t": np.array(ts),
+        "p": p,
+        "v": np.array(vs),
+        "omega": np.array(ws),
+        "landing_point": p[-1].copy(),
+        "landing_time": ts[-1],
+        "apex": apex if p[:, 2].max() <= apex[2] + 1e-9 else p[np.argmax(p[:, 2])],
+    }
+
+

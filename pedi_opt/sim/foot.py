@@ -1,0 +1,217 @@
+"""The foot drop test: the ball thrown at the kicking foot held fixed (the robot in its URDF
+zero posture, no plan); :func:`calibrate_foot_contact` sets the ball-foot contact pairs'
+damping from it, as the floor drop test does for the ball-floor contact.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+from ..exceptions import SimulationError
+from .engine import load_mujoco
+from .model import KickModel
+
+
+
+@dataclass(frozen=True)
+class FootDropResult:
+    """What :func:`foot_drop_test` measured: the ball thrown at the kicking foot held fixed.
+
+    Attributes:
+        e: Mean CoR over the step phases, -(v_out . n) / (v_in . n).
+        e_phases: CoR at each step phase (first active step at (k + 1/2) / P steps of
+            approach of penetration).
+        speed: Approach speed [m/s].
+        normal: Contact normal, foot to ball (world frame).
+        geom: Name of the foot geom the ball met.
+        contact_duration: Contact duration of the first phase [s].
+        damping: Damping b of the toe-ball pairs' solref (-k, -b) [1/s].
+        target_e: CoR asked for (nan when only measured).
+    """
+
+    e: float
+    e_phases: tuple
+    speed: float
+    normal: tuple
+    geom: str
+    contact_duration: float
+    damping: float
+    target_e: float = float("nan")
+
+
+def _heavy_robot(km):
+    """Save and scale the robot's inertia by 1e4: the foot becomes (nearly) a fixed body for the ball."""
+    m = km.model
+    bodies = np.array([b for b in range(1, m.nbody) if b != km.ball_body])
+    saved = (
+        m.body_mass.copy(),
+        m.body_inertia.copy(),
+        m.dof_armature.copy(),
+        m.opt.gravity.copy(),
+        int(m.geom_contype[km.ball_geom]),
+        m.actuator_gainprm[:, 0].copy(),
+        m.actuator_biasprm[:, :3].copy(),
+        int(m.geom_conaffinity[km.floor_geom]),
+    )
+    m.body_mass[bodies] *= 1e4
+    m.body_inertia[bodies] *= 1e4
+    m.dof_armature[:] *= 1e4
+    m.opt.gravity[:] = 0.0
+    m.geom_contype[km.ball_geom] = 0  # no ball-floor contact
+    m.geom_conaffinity[km.floor_geom] = 0  # nor robot-floor: the zero posture may put the feet below the floor
+    m.actuator_gainprm[:, 0] = 0.0
+    m.actuator_biasprm[:, :3] = 0.0
+    return saved
+
+
+def _restore_robot(km, saved):
+    m = km.model
+    (
+        m.body_mass[:],
+        m.body_inertia[:],
+        m.dof_armature[:],
+        m.opt.gravity[:],
+        ct,
+        m.actuator_gainprm[:, 0],
+        m.actuator_biasprm[:, :3],
+        ca,
+    ) = saved
+    m.geom_contype[km.ball_geom] = ct
+    m.geom_conaffinity[km.floor_geom] = ca
+
+
+def _one_foot_drop(km, d, speed, phase, max_steps):
+    """One ball-foot contact at a given step phase: (CoR, normal, geom id, duration)."""
+    mujoco = load_mujoco()
+    m = km.model
+    bq, bv = km.ball_qpos_adr, km.ball_qvel_adr
+    r = float(m.geom_size[km.ball_geom][0])
+    d.qpos[:] = m.qpos0
+    d.qvel[:] = 0.0
+    d.time = 0.0
+    mujoco.mj_kinematics(m, d)
+    # the ball in front of the toe along the foot's forward axis; the nearest foot surface sets n
+    fwd = d.site_xmat[km.toe_site].reshape(3, 3)[:, 0] if km.toe_site >= 0 else np.array([1.0, 0, 0])
+    p_toe = d.site_xpos[km.toe_site].copy()
+    d.qpos[bq : bq + 3] = p_toe + (r + 0.01) * fwd + np.array([0.0, 0.0, 0.002])
+    d.qpos[bq + 3 : bq + 7] = (1.0, 0.0, 0.0, 0.0)
+    mujoco.mj_kinematics(m, d)
+    geoms = [int(g) for g in m.pair_geom1] if m.npair else [int(g) for g in km.robot_geoms]
+    fromto = np.zeros(6)
+    best = (float("inf"), -1, None)
+    for g in geoms:
+        dist = float(mujoco.mj_geomDistance(m, d, g, km.ball_geom, 0.05, fromto))
+        if dist < best[0]:
+            best = (dist, g, fromto.copy())
+    dist, g, ft = best
+    if g < 0 or not np.isfinite(dist) or dist >= 0.05:
+        raise SimulationError("foot drop test: no foot geometry within 5 cm of the toe")
+    n = ft[3:] - ft[:3]
+    n /= np.linalg.norm(n)
+    gap = (1.0 + phase) * speed * m.opt.timestep
+    d.qpos[bq : bq + 3] += (gap - dist) * n
+    d.qvel[bv : bv + 3] = -speed * n
+    in_contact, n_steps = False, 0
+    for _ in range(max_steps):
+        mujoco.mj_step(m, d)
+        touching = (
+            any(
+                (int(c.geom1) == km.ball_geom or int(c.geom2) == km.ball_geom) and c.dist < 0
+                for c in d.contact[: d.ncon]
+            )
+            if d.ncon
+            else False
+        )
+        if touching:
+            in_contact = True
+            n_steps += 1
+        elif in_contact:
+            break
+    else:
+        raise SimulationError("foot drop test: the ball-foot contact did not end")
+    if not in_contact:
+        raise SimulationError("foot drop test: the ball did not meet the foot")
+    jr = np.zeros((3, m.nv))
+    mujoco.mj_jac(m, d, jr, None, ft[:3], m.geom_bodyid[g])
+    v_out = float((d.qvel[bv : bv + 3] - jr @ d.qvel) @ n)  # relative to the foot, along n
+    return v_out / speed, n, g, n_steps * float(m.opt.timestep)
+
+
+def foot_drop_test(km: KickModel, speed: float = 1.98, phases: int = 4) -> FootDropResult:
+    """Throw the ball at the kicking foot held fixed and measure the ball-foot CoR.
+
+    The ball-foot counterpart of :func:`drop_test`, with nothing from a plan: the robot in
+    its URDF zero posture, made nearly immobile (its masses, inertias and armature scaled by 1e4,
+    gravity, servos and the floor off), the ball started just outside the
+    foot's collision surface nearest to a point in front of the toe site, moving at
+    ``speed`` along that surface's normal. The contact is run at the model's timestep with
+    its toe-ball pairs (solref, solimp, sticking friction reference); the CoR is averaged
+    over ``phases`` step phases (the first active step at (k + 1/2) / phases steps of
+    approach of penetration), so the calibration does not depend on where one run's first
+    step falls. The model is restored on return.
+    """
+    mujoco = load_mujoco()
+    m = km.model
+    d = mujoco.MjData(m)
+    saved = _heavy_robot(km)
+    k_b = m.pair_solref[0] if m.npair else m.geom_solref[km.ball_geom]
+    contact_time = math.pi / math.sqrt(-float(k_b[0])) if k_b[0] < 0 else 1e-3
+    max_steps = int(20 * contact_time / m.opt.timestep) + 200
+    try:
+        runs = [_one_foot_drop(km, d, speed, (k + 0.5) / phases, max_steps) for k in range(phases)]
+    finally:
+        _restore_robot(km, saved)
+    e = [x[0] for x in runs]
+    return FootDropResult(
+        e=float(np.mean(e)),
+        e_phases=tuple(e),
+        speed=float(speed),
+        normal=tuple(runs[0][1]),
+        geom=mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, runs[0][2]) or str(runs[0][2]),
+        contact_duration=runs[0][3],
+        damping=-float(k_b[1]),
+    )
+
+
+def calibrate_foot_contact(
+    km: KickModel, e: float, tol: float = 2e-4, max_iter: int = 10, speed: float = 1.98, phases: int = 4
+) -> FootDropResult:
+    """Set the damping of the toe-ball pairs so that :func:`foot_drop_test` measures ``e``.
+
+    Secant iteration on the damping b of the pairs' solref (-k, -b), the stiffness k (the
+    contact duration) unchanged; the ball-floor contact keeps its own drop-test
+    calibration. The pairs keep the result. No plan enters: the test uses the foot's
+    collision geometry in the URDF zero posture.
+    """
+    m = km.model
+    if not m.npair:
+        raise SimulationError("calibrate_foot_contact needs the explicit toe-ball pairs (ball_robot_solreffriction)")
+    k0, b0 = -float(m.pair_solref[0, 0]), -float(m.pair_solref[0, 1])
+    if k0 <= 0 or b0 <= 0:
+        raise SimulationError("calibrate_foot_contact needs the direct solref form (-k, -b) on the pairs")
+
+    def measure(b):
+        m.pair_solref[:, 0] = -k0
+        m.pair_solref[:, 1] = -b
+        return foot_drop_test(km, speed, phases)
+
+    r_a = measure(b0)
+    b_a, best = b0, r_a
+    b_b = b0 * (1.0 + (r_a.e - e) / max(0.5 * e, 1e-3))
+    for _ in range(max_iter):
+        if abs(best.e - e) <= tol:
+            break
+        r_b = measure(b_b)
+        if abs(r_b.e - e) < abs(best.e - e):
+            best = r_b
+        if abs(best.e - e) <= tol or r_b.e == r_a.e:
+            break
+        b_c = b_b + (e - r_b.e) * (b_b - b_a) / (r_b.e - r_a.e)
+        b_a, r_a, b_b = b_b, r_b, min(max(b_c, 0.5 * b_b), 2.0 * b_b)
+    m.pair_solref[:, 0] = -k0
+    m.pair_solref[:, 1] = -best.damping
+    return replace(best, target_e=float(e))
+
+

@@ -1,0 +1,296 @@
+"""A judged kick written out: ``simulation.json``, the comparison plots and the text report."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, is_dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..exceptions import PediOptError
+
+
+#: The paper's OpenHRP3 figures (Section X), for the report.
+PAPER_FIGURES = {"landing_error_pct": 0.52, "apex_ratio": 0.888, "toe_velocity_error_pct": 1.17}
+
+
+def _planned_ball_path(v0, start, goal, gravity, n=200):
+    v0 = np.asarray(v0, float)
+    vz = v0[2]
+    dz = goal[2] - start[2]
+    tf = (vz + math.sqrt(max(vz**2 - 2 * gravity * dz, 0.0))) / gravity
+    s = np.linspace(0.0, tf, n)[:, None]
+    return start + v0 * s - 0.5 * np.array([0, 0, gravity]) * s**2
+
+
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if is_dataclass(x) and not isinstance(x, type):
+        return _jsonable(asdict(x))
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, (np.floating, float)):
+        return float(x) if np.isfinite(x) else None
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, (np.bool_,)):
+        return bool(x)
+    return x
+
+
+def simulation_json(rep: dict, max_samples: int = 1500) -> dict:
+    """The report as plain JSON: every summary key; the traces decimated to <= ``max_samples``."""
+    out = {}
+    for k, v in rep.items():
+        if k in ("ball", "toe", "robot", "plan"):
+            continue
+        out[k] = _jsonable(v)
+
+    def dec(rec, keys):
+        n = len(rec["t"])
+        step = max(1, int(math.ceil(n / max_samples)))
+        return {k: _jsonable(np.asarray(rec[k])[::step]) for k in keys if k in rec}
+
+    out["traces"] = {
+        "ball": dec(rep["ball"], ("t", "p", "v", "omega")),
+        "toe": dec(rep["toe"], ("t", "p", "v")),
+        "robot": dec(rep["robot"], ("t", "base_pos", "base_quat", "tilt", "q", "q_ref", "tau", "cop", "zmp_margin")),
+    }
+    return out
+
+
+def write_outputs(rep, outdir, planned_toe, ball_sol, start, goal, gravity, plots, plot_ball, plot_toe):
+    from ..solution import write_json_atomic
+
+    outdir = Path(outdir)
+    if outdir.exists() and not outdir.is_dir():
+        raise PediOptError(f"{outdir}: output path exists and is not a directory")
+    outdir.mkdir(parents=True, exist_ok=True)
+    files = []
+    if plots:
+        bt = rep["ball"]
+        sim_p = bt["p"]
+        if rep.get("landed"):
+            sim_p = sim_p[bt["t"] <= rep["landing_time"] + 1e-12]
+        if rep.get("launch_time") is not None and np.isfinite(rep["launch_time"]):
+            sim_p = sim_p[bt["t"][: len(sim_p)] >= rep["first_contact_time"] - 1e-3]
+        if ball_sol.get("v0") is not None:
+            files.append(
+                plot_ball(
+                    _planned_ball_path(ball_sol["v0"], start, goal, gravity),
+                    sim_p,
+                    outdir / "sim_ball_trajectory.png",
+                    goal=goal,
+                    landing_point=rep.get("landing_point") if rep.get("landed") else None,
+                )
+            )
+        files.append(
+            plot_toe(
+                planned_toe,
+                rep["toe"]["p"],
+                rep["planned_impact_point"],
+                outdir / "sim_toe_trajectory.png",
+                ball_center=start,
+            )
+        )
+    files += (rep.get("trials") or {}).get("files", [])
+    rep["files"] = [str(f) for f in files] + [str(outdir / "simulation.json")]
+    write_json_atomic(outdir / "simulation.json", simulation_json(rep))
+    return rep["files"]
+
+
+# --------------------------------------------------------------------------- report
+def format_number(x, digits=3):
+    """A number rounded to ``digits`` significant figures ('-' when missing)."""
+    if x is None:
+        return "-"
+    x = float(x)
+    return "-" if not math.isfinite(x) else f"{x:.{digits}g}"
+
+
+def format_vector(x, scale=1.0, digits=3):
+    """A vector with each component at ``digits`` decimals after scaling."""
+    a = np.asarray(x, float).reshape(-1) * scale
+    return "-" if not np.all(np.isfinite(a)) else "[" + " ".join(f"{c:.{digits}f}" for c in a) + "]"
+
+
+def _attr(obj, key):
+    """``obj.key`` or ``obj[key]`` (a dataclass in a live report, a dict in a read one)."""
+    if obj is None:
+        return None
+    return obj.get(key) if isinstance(obj, dict) else getattr(obj, key, None)
+
+
+def _limits_comments(rep: dict) -> list[str]:
+    """One line for each margin the run used up (at or beyond its limit)."""
+    out = []
+    zmp = rep.get("min_zmp_margin")
+    if zmp is not None and math.isfinite(zmp) and zmp < 5e-4:
+        out.append(
+            f"centre of pressure at the sole edge (min margin {zmp * 1e3:.1f} mm): the support foot "
+            "can tip or spin there; the planner's zmp_margin is used up"
+        )
+    yaw = rep.get("support_sole_yaw_before_impact_deg")
+    if yaw is not None and yaw > 0.2:
+        out.append(
+            f"support sole spun {yaw:.2f} deg on the floor before the hit (the plan holds it fixed): the yaw "
+            f"moment on it exceeded what Coulomb friction mu = {format_number(rep.get('floor_friction'))} gives at its corners"
+        )
+    slip = rep.get("support_sole_slip_before_impact")
+    if slip is not None and slip > 1e-3:
+        out.append(f"support sole slid {slip * 1e3:.1f} mm before the hit")
+    sat = rep.get("torque_saturation_fraction")
+    if sat:
+        out.append(
+            f"a servo torque at its limit in {format_number(100 * sat, 2)} % of the ticks "
+            f"(peak {format_number(rep.get('peak_torque'))} N m at {rep.get('peak_torque_joint')})"
+        )
+    over = rep.get("joints_over_velocity_limit")
+    if over:
+        out.append(f"joint speed over the URDF limit at {', '.join(over)}")
+    dt1, dt = rep.get("kick_first_step_dt"), rep.get("timestep")
+    if dt1 is not None and dt is not None and dt1 > 1.5 * dt:
+        out.append(f"the foot-ball contact began on a {dt1 * 1e6:.0f} us step, not the {dt * 1e6:.0f} us contact "
+                   "step: the foot met the ball away from the toe site; the first step of the contact is coarse")
+    off = rep.get("hit_point_offset")
+    if off is not None and off > 2e-3:
+        out.append(
+            f"the foot met the ball {off * 1e3:.1f} mm from the planned point (normal "
+            f"{format_number(rep.get('hit_normal_angle_deg'), 2)} deg off): the foot was not where the plan puts it, or its "
+            "collision geometry is not where the plan's toe is"
+        )
+    wedge = rep.get("wedging_ratio")
+    if wedge is not None and math.isfinite(wedge) and wedge > 0.05:
+        out.append(f"ball wedged between foot and floor: floor impulse {100 * wedge:.0f} % of the kick's")
+    if rep.get("plan_success") is False:
+        out.append("the plan itself is not a successful solve (solution.json status)")
+    return out
+
+
+def format_simulation_report(report: dict) -> str:
+    """The simulation report as a table a person can scan: plan vs simulated, the verdict.
+
+    Times are on the plan's clock (t = 0 at the plan's start; the ``settle`` seconds before
+    it hold the plan's first state so the floor contacts build up). Figures are rounded.
+    """
+    r = report
+    settle = float(r.get("settle", 0.0) or 0.0)
+    dist = r.get("planned_distance")
+    kp, kd = np.asarray(r.get("kp", np.nan), float), np.asarray(r.get("kd", np.nan), float)
+    gains = f"kp {format_number(kp.mean())} N m/rad, kd {format_number(kd.mean())} N m s/rad" + (" (mean)" if kp.ndim else "")
+    servos = "digital" if r.get("digital_servo") else "analogue"
+    e_target = format_number(_attr(r.get("contact_params"), "target_e"))
+    e_foot = format_number(_attr(r.get("foot_drop_test"), "e"), 4)
+    head = [
+        f"MuJoCo check of '{r.get('problem_name')}' on {r.get('robot_name')}: {gains}, "
+        f"feed-forward {'on' if r.get('feedforward') else 'off'}, {servos} servos",
+        f"floor friction {format_number(r.get('floor_friction'))} (the problem's), ball e {e_target}: "
+        f"floor drop test {format_number(r.get('measured_restitution'), 4)}, foot drop test {e_foot}",
+        f"the run starts {settle:.2f} s before the plan's t = 0, holding its first state while the feet settle "
+        "on the floor",
+        "",
+    ]
+    land_err = r.get("landing_error")
+    rows = [
+        ("", "plan", "simulated", "difference"),
+        (
+            "landing point [mm]",
+            format_vector(r.get("goal"), 1e3, 1),
+            format_vector(r.get("landing_point"), 1e3, 1),
+            f"{format_number(land_err * 1e3 if land_err is not None else None, 4)} mm = {format_number(r.get('landing_error_pct'))} % "
+            f"of {(dist or float('nan')) * 1e3:.0f} mm",
+        ),
+        (
+            "apex above the start [mm]",
+            format_number(1e3 * r.get("planned_apex_height", float("nan"))),
+            format_number(1e3 * r.get("apex_height", float("nan"))),
+            f"{format_number(100 * r.get('apex_ratio', float('nan')))} % of plan",
+        ),
+        ("launch velocity v0 [m/s]", format_vector(r.get("planned_v0")), format_vector(r.get("launch_v0")), f"{format_number(r.get('v0_error_pct'))} %"),
+        ("launch spin [rad/s]", format_vector(r.get("planned_omega0"), digits=2), format_vector(r.get("launch_omega0"), digits=2), ""),
+        (
+            "toe velocity at contact [m/s]",
+            format_vector(r.get("planned_toe_velocity")),
+            format_vector(r.get("toe_velocity_at_impact")),
+            f"{format_number(r.get('toe_velocity_error_pct'))} %",
+        ),
+        (
+            "impact time [ms]",
+            format_number(1e3 * (r.get("planned_impact_time", float("nan")) - settle), 5),
+            format_number(1e3 * (r.get("first_contact_time", float("nan")) - settle), 5),
+            f"{1e3 * r.get('impact_time_offset', float('nan')):+.2f} ms",
+        ),
+        (
+            "contact [ms]",
+            "",
+            f"{format_number(1e3 * r.get('contact_duration', float('nan')))} ms",
+            f"CoR {format_number(r.get('kick_row_cor'), 4)} (normal row)",
+        ),
+        (
+            "first foot-ball contact",
+            "toe point, normal n",
+            f"{_attr(r.get('first_hit'), 'geom')} on {_attr(r.get('first_hit'), 'body')}",
+            f"{format_number(1e3 * r.get('hit_point_offset', float('nan')), 2)} mm from the "
+            f"planned point, normal {format_number(r.get('hit_normal_angle_deg'), 2)} deg off",
+        ),
+        (
+            "support sole, before the hit",
+            "fixed",
+            f"yaw {format_number(r.get('support_sole_yaw_before_impact_deg'), 2)} deg, "
+            f"slip {format_number(1e3 * r.get('support_sole_slip_before_impact', float('nan')), 2)} mm",
+            "",
+        ),
+        (
+            "base orientation",
+            "",
+            f"max {r.get('max_base_rotation_error_deg', float('nan')):.1f} deg from plan",
+            "upright" if r.get("upright") else "FELL",
+        ),
+        ("min ZMP margin [mm]", "", f"{1e3 * r.get('min_zmp_margin', float('nan')):.1f}", ""),
+        ("peak joint speed [rad/s]", "", f"{format_number(r.get('peak_joint_speed'))} ({r.get('peak_joint_speed_joint')})", ""),
+        ("peak torque [N m]", "", f"{format_number(r.get('peak_torque'))} ({r.get('peak_torque_joint')})", ""),
+    ]
+    w = [max(len(str(row[i])) for row in rows) for i in range(4)]
+    table = ["  ".join(str(c).ljust(w[i]) for i, c in enumerate(row)).rstrip() for row in rows]
+    table.insert(1, "  ".join("-" * x for x in w))
+    notes = [f"  ! {c}" for c in _limits_comments(r)]
+    pf = r.get("paper_figures", PAPER_FIGURES)
+    paper = (
+        f"paper's OpenHRP3 check (GR-001): landing {pf['landing_error_pct']} %, apex {100 * pf['apex_ratio']:.1f} %, "
+        f"toe speed error {pf['toe_velocity_error_pct']} %"
+    )
+    out = head + table + ([""] + notes if notes else []) + ["", paper]
+    tr = r.get("trials")
+    if tr:
+        land = tr.get("landing")
+        g = np.asarray(tr["goal"], float)
+        out.append("")
+        sp = tr["spread"]
+        out.append(
+            f"robustness trials: {tr['n']} runs (seed {tr['seed']}; sigma e {sp['sigma_e']:g}, mu {sp['sigma_mu']:g}, "
+            f"mass {sp['sigma_mass']:g}, gains {sp['sigma_gain']:g}, delay 0-{sp['delay_ticks']} ticks): "
+            f"{tr['passed']} passed, {tr['fallen']} fell, {tr['not_landed']} did not land"
+        )
+        if land:
+            off = (np.asarray(land["mean"]) - g[:2]) * 1e3
+            a, b = np.asarray(land["semi_axes"]) * 1e3
+            out.append(
+                f"  mean landing {format_vector(off, digits=1)} mm from the goal; 95 % ellipse {a:.1f} x {b:.1f} mm "
+                f"(semi-axes, major at {math.degrees(land['angle']):.0f} deg); landing error mean "
+                f"{format_number(tr['landing_error_pct_mean'])} %, max {format_number(tr['landing_error_pct_max'])} %"
+            )
+    v = r.get("verdict") or {}
+    out.append("")
+    if v.get("success"):
+        out.append(f"verdict: PASS (landing within {v.get('tolerance_pct'):g} % of the distance, robot upright)")
+    else:
+        out.append("verdict: FAIL: " + "; ".join(v.get("reasons", ["?"])))
+    out.append(f"wall time {r.get('total_wall_time', r.get('wall_time', float('nan'))):.0f} s")
+    files = list(dict.fromkeys(r.get("files") or []))
+    if files:
+        out.append("wrote " + ", ".join(files))
+    return "\n".join(out)
