@@ -1,6 +1,6 @@
 """Benchmark: whole-kick NLP vs the paper's sequential pipeline, through the solve users get.
 
-Every measurement calls ``pedi_opt.solve.solve_kick`` (what ``pedi-opt solve`` and
+Every measurement calls ``pedi_opt.pipeline.solve.solve_kick`` (what ``pedi-opt solve`` and
 ``pedi_opt.solve`` call), so the figures are those of the command line:
 
 * cold: ``solve_kick(problem)`` from the validated problem to the re-checked plan (ball side,
@@ -37,7 +37,7 @@ from bench_peer import _instrument_nlp_solves  # noqa: E402
 
 from pedi_opt.api import KickPlanner  # noqa: E402
 from pedi_opt.problem import load_problem  # noqa: E402
-from pedi_opt.solve import solve_kick  # noqa: E402
+from pedi_opt.pipeline.solve import solve_kick  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 

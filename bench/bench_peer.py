@@ -3,7 +3,7 @@
 Two comparisons, each printed as per-run rows, medians and the ratio of the medians:
 
 * ``--compare peer`` (default): pedi_opt's cold solve of ``problems/talos_free_kick.yaml``
-  (``pedi_opt.solve.solve_kick``, the function ``pedi-opt solve`` calls) against the Crocoddyl
+  (``pedi_opt.pipeline.solve.solve_kick``, the function ``pedi-opt solve`` calls) against the Crocoddyl
   FDDP peer (``kick_talos.py --solvers fddp`` of the Crocoddyl kick peer: Talos legs, given toe
   target and velocity, no ball). Ratio = pedi_opt cold solve / FDDP solve (each as timed inside its
   own process: pedi_opt from the validated problem to the re-checked plan, the peer its
@@ -58,7 +58,7 @@ def _instrument_nlp_solves(record: list) -> None:
     wall time, the build and derivation times [s], the objective IPOPT minimised and the unscaled
     motion cost. The solve itself is unchanged.
     """
-    from pedi_opt.nlp import KickNLP, SampledDerivatives  # noqa: PLC0415
+    from pedi_opt.kick.nlp import KickNLP, SampledDerivatives
 
     original = KickNLP.solve
     if not getattr(KickNLP, "_bench_instrumented", False):
@@ -124,10 +124,10 @@ def _structure(nlp) -> dict:
 def child_pedi(problem_path: str, method: str | None) -> dict:
     """One cold ``solve_kick`` of ``problem_path``; returns its figures (times in s)."""
     t_start = time.perf_counter()
-    from pedi_opt.problem import load_problem  # noqa: PLC0415
-    from pedi_opt.solve import solve_kick  # noqa: PLC0415
+    from pedi_opt.problem import load_problem
+    from pedi_opt.pipeline.solve import solve_kick
 
-    import pedi_opt.robot_side  # noqa: F401, PLC0415  (Pinocchio and CasADi imports, outside the clock)
+    import pedi_opt.pipeline.robot_side  # noqa: F401, PLC0415  (Pinocchio and CasADi imports, outside the clock)
 
     t_import = time.perf_counter() - t_start
     nlp_solves: list = []

@@ -1,4 +1,4 @@
-"""Benchmark of pedi_opt.rbd: symbolic build time and evaluation time vs Pinocchio.
+"""Benchmark of pedi_opt.robot.rbd: symbolic build time and evaluation time vs Pinocchio.
 
 Run from the checkout root: ``python bench/bench_rbd.py``.
 
@@ -27,7 +27,7 @@ import pinocchio as pin
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
-from pedi_opt.rbd import CasadiRobot  # noqa: E402
+from pedi_opt.robot.rbd import CasadiRobot  # noqa: E402
 
 GR001_URDF = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "models", "gr001", "gr001.urdf")
 FOOT_FRAMES = {"talos": "left_sole_link", "g1": "left_ankle_roll_link", "gr001": "l_sole"}

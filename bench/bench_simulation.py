@@ -13,14 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from pedi_opt.ballistics import solve_launch
-from pedi_opt.simulation import (
-    SimBall,
-    ball_contact_solref,
-    drop_test,
-    measure_toe_ball_contact,
-    simulate_ball_flight,
-)
+from pedi_opt.ball.ballistics import solve_launch
+from pedi_opt.sim.ball import SimBall, ball_contact_solref, drop_test, simulate_ball_flight
+from pedi_opt.sim.demo import measure_toe_ball_contact
 
 np.set_printoptions(precision=5, suppress=True)
 
@@ -127,8 +122,8 @@ def mesh_feet_on_floor():
     import mujoco
     from scipy.spatial import ConvexHull
 
-    from pedi_opt.robot import load_robot
-    from pedi_opt.simulation import build_kick_model
+    from pedi_opt.robot.model import load_robot
+    from pedi_opt.sim.model import build_kick_model
 
     print("== URDF foot collision geometry standing on the floor (robot_floor_contact, no sole boxes)")
     for name, kp, kd in (("talos", 8000.0, 500.0), ("gr001", 30.0, 0.1)):
@@ -191,7 +186,7 @@ def judge_table(solution):
     import copy
     import json
 
-    from pedi_opt.simulate_solution import simulate_solution
+    from pedi_opt.sim.judge import simulate_solution
 
     sol = json.loads(open(solution).read())
     print(f"== judge table: {solution} ({sol['problem'].get('name')}, plan success {sol['status'].get('success')})")

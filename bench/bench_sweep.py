@@ -5,7 +5,7 @@ paper's), the median over ``--runs`` runs of:
 
 - cases per second, cold (no warm starts) with 1 worker: the baseline;
 - cases per second, warm-started from the neighbour tree, with 1 and with 2 workers;
-- the re-solve of a moved goal from the sweep's atlas (``pedi_opt.sweep.atlas_solve``) against a
+- the re-solve of a moved goal from the sweep's atlas (``pedi_opt.sweep.atlas.atlas_solve``) against a
   cold solve of the same goal (``solve_kick``), over ``--goals`` random goals inside the swept area.
 
 Ratios are against the baselines measured in the same process. Run:
@@ -24,8 +24,11 @@ from pathlib import Path
 import numpy as np
 
 from pedi_opt.problem import problem_from_dict
-from pedi_opt.solve import solve_kick
-from pedi_opt.sweep import apply_inputs, atlas_solve, expand_cases, load_sweep, make_executor, run_sweep
+from pedi_opt.pipeline.solve import solve_kick
+from pedi_opt.sweep.atlas import atlas_solve
+from pedi_opt.sweep.executors import make_executor
+from pedi_opt.sweep.run import run_sweep
+from pedi_opt.sweep.spec import apply_inputs, expand_cases, load_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -1,6 +1,6 @@
 """Where the time of one cold solve goes: IPOPT's timing statistics next to the NLP's own figures.
 
-Runs ``pedi_opt.solve.solve_kick`` on one problem (the solve of ``pedi-opt solve``) with
+Runs ``pedi_opt.pipeline.solve.solve_kick`` on one problem (the solve of ``pedi-opt solve``) with
 ``print_timing_statistics`` added to the problem's ``solver.ipopt`` options, and prints for every
 NLP solve it makes (a tightening or a mesh refinement re-solves):
 
@@ -97,7 +97,7 @@ def parse_ipopt_output(text: str) -> list[dict]:
 
 def _add_solver_options(extra: dict) -> None:
     """Pass ``extra`` IPOPT options to every ``KickNLP.solve`` on top of the problem's ``solver.ipopt``."""
-    from pedi_opt.nlp import KickNLP  # noqa: PLC0415
+    from pedi_opt.kick.nlp import KickNLP
 
     original = KickNLP.solve
 
@@ -117,7 +117,7 @@ def _drop_sample_hessian() -> None:
     """
     import casadi as ca  # noqa: PLC0415
 
-    from pedi_opt.nlp import SampledDerivatives  # noqa: PLC0415
+    from pedi_opt.kick.nlp import SampledDerivatives
 
     original = SampledDerivatives._sample_functions
 
@@ -132,10 +132,10 @@ def _drop_sample_hessian() -> None:
 def profile(problem_path: str, ipopt: dict, method: str | None = None, raw: dict | None = None,
             drop_sample_hessian: bool = False) -> dict:
     """One cold ``solve_kick`` of the problem with IPOPT's timing statistics; returns the figures."""
-    from pedi_opt.problem import load_problem  # noqa: PLC0415
-    from pedi_opt.solve import solve_kick  # noqa: PLC0415
+    from pedi_opt.problem import load_problem
+    from pedi_opt.pipeline.solve import solve_kick
 
-    import pedi_opt.robot_side  # noqa: F401, PLC0415
+    import pedi_opt.pipeline.robot_side  # noqa: F401, PLC0415
 
     record: list = []
     if raw:

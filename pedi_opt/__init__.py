@@ -12,7 +12,7 @@ Public API (see :mod:`pedi_opt.api`)::
     sol.to_json("solution.json"); pedi_opt.KickSolution.from_json("solution.json")
     nlp = pedi_opt.build_kick_nlp("problems/gr001_paper.yaml")   # the KickNLP, to extend and solve
 
-Each stage is also importable on its own: ``pedi_opt.ballistics``, ``ball_contact``,
+Each stage is also importable on its own: ``pedi_opt.ball.ballistics``, ``ball_contact``,
 ``impact_point``, ``robot``, ``rbd``, ``impact_pose``, ``robot_impact``, ``nlp`` (``KickNLP``,
 the whole kick as a CasADi Opti to extend), ``sequential``, ``validation``, ``simulation``.
 """

@@ -101,7 +101,7 @@ def build_kick_nlp(problem: ProblemLike, *, warm_start: Any = None, **options):
     """The whole-kick NLP of a problem, built but not solved, to extend before :meth:`KickNLP.solve`.
 
     Runs the stages before the NLP as :func:`solve` does (launch, impulse and impact point, the
-    robot's impact configuration by IK, the rest posture) and builds :class:`~pedi_opt.nlp.KickNLP`
+    robot's impact configuration by IK, the rest posture) and builds :class:`~pedi_opt.kick.nlp.KickNLP`
     from them. Add constraints with ``nlp.opti.subject_to(...)`` on ``nlp.var`` (decision
     variables) and ``nlp.expr`` (toe at the impact, toe velocity, landing error ...), or change the
     cost with ``nlp.opti.minimize(nlp.cost + ...)``; then ``result = nlp.solve(problem.solver.ipopt)``
@@ -110,7 +110,7 @@ def build_kick_nlp(problem: ProblemLike, *, warm_start: Any = None, **options):
     Args:
         problem: A YAML path, a dict of fields or a :class:`KickProblem` naming a robot.
         warm_start: A previous solution (path, dict or KickSolution) whose NLP state fits.
-        **options: Passed to :class:`~pedi_opt.nlp.KickNLP` (``derivatives``, ``expand``).
+        **options: Passed to :class:`~pedi_opt.kick.nlp.KickNLP` (``derivatives``, ``expand``).
 
     Raises:
         PediOptError: the problem names no robot or its robot cannot be loaded; ``GoalUnreachable``
@@ -126,7 +126,7 @@ def build_kick_nlp(problem: ProblemLike, *, warm_start: Any = None, **options):
     if p.robot is None:
         raise PediOptError(f"problem '{p.name}': field 'robot' missing; the kick NLP needs a robot")
     ball_side = solve_ball_side(p)
-    # the same robot and impact pose as pedi_opt.robot_side.solve_robot_side
+    # the same robot and impact pose as pedi_opt.pipeline.robot_side.solve_robot_side
     robot = load_problem_robot(p).set_gravity(p.gravity)
     ik = impact_configuration(p, robot, ball_side.impact.point)
     return KickNLP(p, robot, ball_side.ball, ball_side.impact, ik.q, warm_start=_warm_start_dict(warm_start),

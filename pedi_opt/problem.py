@@ -193,7 +193,7 @@ class MotionSpec(_Strict):
         0.35, description="largest waist yaw relative to the support foot over the motion [rad]")
     landing_robustness: Annotated[Num, Field(ge=0, le=1e6)] = Field(
         0.0, description="weight [-] in the cost of the expected squared landing spread (first-order, default "
-        "model errors of pedi_opt.sensitivity) over the squared kick distance; 0 plans for the nominal model only")
+        "model errors of pedi_opt.robot.sensitivity) over the squared kick distance; 0 plans for the nominal model only")
 
 
 class SolverSpec(_Strict):

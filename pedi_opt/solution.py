@@ -76,7 +76,7 @@ class MotionSplines:
     r"""The planned joint motion exactly as the NLP chose it: one clamped uniform B-spline per phase.
 
     A phase of duration :math:`\tau` is :math:`q_j(t) = \sum_i c_i B_i(t/\tau)` (paper Section VII-A,
-    basis in :mod:`pedi_opt.splines`); the kick phase runs over :math:`t \in [0, \tau_{kick}]` and ends
+    basis in :mod:`pedi_opt.kick.splines`); the kick phase runs over :math:`t \in [0, \tau_{kick}]` and ends
     at the impact, the recovery over :math:`[\tau_{kick}, \tau_{kick} + \tau_{rec}]`. The other joints
     stay in the standing posture and the floating base follows from the support foot held still.
     Written under ``motion_splines`` in solution.json.
@@ -99,7 +99,7 @@ class MotionSplines:
 
     @classmethod
     def from_nlp(cls, nlp, values: dict) -> "MotionSplines":
-        """The splines of a solved :class:`~pedi_opt.nlp.KickNLP` (``values``: ``NLPResult.values``)."""
+        """The splines of a solved :class:`~pedi_opt.kick.nlp.KickNLP` (``values``: ``NLPResult.values``)."""
         return cls(list(nlp.active), np.array(values["C_kick"], float), np.array(values["C_rec"], float),
                    float(values["T_kick"]), float(values["T_rec"]), int(nlp.basis.degree))
 
@@ -205,10 +205,10 @@ class KickSolution:
         Evaluates the motion's spline control points (:attr:`splines`, not the stored trajectory
         samples) at any ``t`` in ``[0, kick_duration + recovery_duration]``; the impact is at
         ``t = kick_duration`` (the state there is the pre-impact one). ``t`` a scalar gives one
-        :class:`~pedi_opt.sampling.KickSample`; an array gives one with a leading time axis.
+        :class:`~pedi_opt.kick.sampling.KickSample`; an array gives one with a leading time axis.
 
         Returns:
-            :class:`~pedi_opt.sampling.KickSample`: ``q``, ``v``, ``a`` (full model, Pinocchio
+            :class:`~pedi_opt.kick.sampling.KickSample`: ``q``, ``v``, ``a`` (full model, Pinocchio
             convention), ``toe`` position and velocity, ``zmp``, and the ball's position, velocity
             and angular velocity.
 

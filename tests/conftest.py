@@ -2,7 +2,7 @@
 
 import pytest
 
-from pedi_opt.robot import load_robot
+from pedi_opt.robot.model import load_robot
 
 
 @pytest.fixture(scope="module")

@@ -16,8 +16,8 @@ import yaml
 import pedi_opt
 from pedi_opt.cli import main as cli_main
 from pedi_opt.exceptions import PediOptError, ProblemFileError
-from pedi_opt.robot import load_robot
-from pedi_opt.robot_side import impact_state
+from pedi_opt.robot.model import load_robot
+from pedi_opt.pipeline.robot_side import impact_state
 
 PAPER = "problems/gr001_paper.yaml"
 

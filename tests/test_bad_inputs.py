@@ -108,7 +108,7 @@ GOOD_RECORD = {"index": 0, "status": "success", "goal": [0.3, 0, 0.02], "ball": 
 def _locked_sweep(tmp: Path, ctx: dict) -> list[str]:
     """A sweep folder whose lock a live process holds (it exits when the test is done)."""
     out = tmp / "locked"
-    code = ("import sys, time; from pedi_opt.sweep_store import SweepStore; s = SweepStore(sys.argv[1]); "
+    code = ("import sys, time; from pedi_opt.sweep.store import SweepStore; s = SweepStore(sys.argv[1]); "
             "s.outdir.mkdir(); s.acquire(); print('held', flush=True); time.sleep(120)")
     holder = subprocess.Popen([sys.executable, "-c", code, str(out)], env=ENV, stdout=subprocess.PIPE, text=True)
     ctx["cleanup"].append(holder)
@@ -477,7 +477,7 @@ def test_validate_runs_the_reach_check_exit_1_and_solve_writes_infeasible(tmp_pa
     assert "cannot reach impact point" in st["message"] and st["limiting_constraint"] == "impact reach (IK)"
     assert st["ik_residual"] > 0.1  # the toe stays tens of centimetres short of a ball 0.6 m ahead
     assert "trajectory" not in sol and (tmp_path / "o" / "ball_trajectory.png").is_file()
-    from pedi_opt.sweep import INFEASIBLE_CODES
+    from pedi_opt.sweep.cases import INFEASIBLE_CODES
 
     assert st["code"] in INFEASIBLE_CODES  # a sweep counts it as infeasible, as it records it
 
@@ -524,9 +524,9 @@ def test_ipopt_accepts_what_the_table_accepts():
 
 def test_lock_is_dropped_when_its_holder_dies(tmp_path):
     """A holder killed with SIGKILL leaves the lock free for the next run."""
-    from pedi_opt.sweep_store import SweepStore
+    from pedi_opt.sweep.store import SweepStore
 
-    code = ("import sys, time; from pedi_opt.sweep_store import SweepStore; s = SweepStore(sys.argv[1]); "
+    code = ("import sys, time; from pedi_opt.sweep.store import SweepStore; s = SweepStore(sys.argv[1]); "
             "s.acquire(); print('held', flush=True); time.sleep(120)")
     holder = subprocess.Popen([sys.executable, "-c", code, str(tmp_path)], env=ENV, stdout=subprocess.PIPE, text=True)
     try:

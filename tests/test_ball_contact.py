@@ -4,7 +4,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from pedi_opt.ball_contact import ball_impact_functions, euler_zyx_rotation
+from pedi_opt.ball.contact import ball_impact_functions, euler_zyx_rotation
 
 
 def _rotation(phi, theta, psi):

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from pedi_opt.ballistics import GoalUnreachable, launch_velocity_function, line_of_sight_angle, solve_launch
+from pedi_opt.ball.ballistics import launch_velocity_function, line_of_sight_angle, solve_launch
+from pedi_opt.exceptions import GoalUnreachable
 
 
 def _fly(p0, v0, g, t_end):

@@ -84,7 +84,7 @@ def test_theory_maps_equations_1_to_33(site):
 def test_api_reference_generated(site):
     """The API page is rendered from the docstrings (a signature and a docstring sentence appear)."""
     html = (site / "api" / "index.html").read_text()
-    assert 'id="pedi_opt.ballistics.launch_velocity"' in html
+    assert 'id="pedi_opt.ball.ballistics.launch_velocity"' in html
     assert "rewritten with the horizontal distance" in html  # from launch_velocity's docstring
 
 
@@ -94,7 +94,7 @@ def test_broken_reference_fails_the_strict_build(tmp_path):
     cfg = (ROOT / "mkdocs.yml").read_text().replace("paths: [.]", f"paths: [{ROOT}]")
     (tmp_path / "mkdocs.yml").write_text(cfg)
     with (tmp_path / "docs" / "theory.md").open("a") as f:
-        f.write("\nSee [`nowhere`][pedi_opt.ballistics.no_such_function].\n")
+        f.write("\nSee [`nowhere`][pedi_opt.ball.ballistics.no_such_function].\n")
     r = _build(tmp_path / "mkdocs.yml", tmp_path / "site")
     assert r.returncode != 0
     assert "no_such_function" in r.stderr

@@ -10,15 +10,16 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from pedi_opt.contact_wrench import contact_wrench_cone, inscribed_pyramid_friction, sole_wrench
-from pedi_opt.impact_law import required_toe_velocity
-from pedi_opt.nlp import KickNLP
+from pedi_opt.robot.contact_wrench import contact_wrench_cone, inscribed_pyramid_friction, sole_wrench
+from pedi_opt.robot.impact_law import required_toe_velocity
+from pedi_opt.kick.nlp import KickNLP
 from pedi_opt.problem import load_problem
-from pedi_opt.robot import SoleRectangle, load_robot
-from pedi_opt.robot_impact import slaved_base_map
-from pedi_opt.robot_side import solve_robot_side
-from pedi_opt.solve import solve_ball_side
-from pedi_opt.validation import evaluate_trajectory, fly_ball, resolve_impact_forward, wrench_cone_lp
+from pedi_opt.robot.description import SoleRectangle
+from pedi_opt.robot.model import load_robot
+from pedi_opt.robot.impact import slaved_base_map
+from pedi_opt.pipeline.robot_side import solve_robot_side
+from pedi_opt.pipeline.solve import solve_ball_side
+from pedi_opt.check.validation import evaluate_trajectory, fly_ball, resolve_impact_forward, wrench_cone_lp
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER_V0 = np.array([1.9087, 0.19087, 0.51397])  # eq (39) of the paper
@@ -284,7 +285,7 @@ def test_low_floor_friction_changes_the_plan_or_fails(paper_plan):
 def test_planner_foot_points_lie_on_the_collision_geometry(name):
     """The points the planner keeps behind the ball's tangent plane are the foot the re-check (coal) sees:
     a mirrored or rescaled mesh (Talos' right foot has meshScale [1, -1, 1]) would put them off it."""
-    from pedi_opt.foot_geometry import ball_foot_distance, foot_hull_points
+    from pedi_opt.robot.foot_geometry import ball_foot_distance, foot_hull_points
 
     robot = load_robot(name)
     frame = robot.description.kicking_foot_frame

@@ -17,8 +17,8 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from pedi_opt import solve_ball_side
-from pedi_opt.robot import load_robot
-from pedi_opt.sampling import KickSampler
+from pedi_opt.robot.model import load_robot
+from pedi_opt.kick.sampling import KickSampler
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "docs" / "examples"
 

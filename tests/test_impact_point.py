@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from pedi_opt.ballistics import solve_launch
-from pedi_opt.impact_point import solve_impact_point
+from pedi_opt.ball.ballistics import solve_launch
+from pedi_opt.ball.impact_point import solve_impact_point
 
 M, R, RHO, MU = 0.010, 0.0243, 0.4, 0.5
 P_B = np.array([0.09, -0.02, 0.0243])

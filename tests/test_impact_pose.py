@@ -5,8 +5,8 @@ import pinocchio as pin
 import pytest
 
 from pedi_opt.exceptions import FrameNotFound, UnreachableTarget
-from pedi_opt.impact_pose import FrameTarget, solve_ik, solve_impact_configuration
-from pedi_opt.robot import load_robot
+from pedi_opt.robot.impact_pose import FrameTarget, solve_ik, solve_impact_configuration
+from pedi_opt.robot.model import load_robot
 
 # Paper Section X
 P_S = np.array([0.0, 0.0196, 0.0])  # eq (34)

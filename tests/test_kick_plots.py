@@ -1,4 +1,4 @@
-"""Tests of pedi_opt.kick_plots on a small synthetic whole-kick solution (GR-001)."""
+"""Tests of pedi_opt.plots.kick on a small synthetic whole-kick solution (GR-001)."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from pedi_opt.kick_plots import kick_trajectory, plot_kick
-from pedi_opt.robot import load_robot
+from pedi_opt.plots.kick import kick_trajectory, plot_kick
+from pedi_opt.robot.model import load_robot
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 NAMES = ["toe_trajectory.png", "joint_velocities.png", "zmp.png", "kick_frames.png"]
@@ -158,7 +158,7 @@ def _labels(fig):
 
 def test_joint_velocity_limit_written_and_legend_once(robot, tmp_path, figures):
     """The limit's value is written on the plot; the marker legend appears once for all panels."""
-    from pedi_opt.kick_plots import plot_joint_velocities
+    from pedi_opt.plots.kick import plot_joint_velocities
 
     sol = synthetic_solution(robot)
     plot_joint_velocities(sol, tmp_path / "jv.png", robot=robot)
@@ -183,8 +183,8 @@ def _inside_with_margin(ax, points, frac=0.04):
 
 def test_ball_trajectory_launch_in_legend_and_3d_readable(tmp_path, figures):
     """The launch arrow has a legend entry; the 3D axes have few ticks and no marker on the box edge."""
-    from pedi_opt.ballistics import solve_launch
-    from pedi_opt.kick_plots import plot_ball_trajectory
+    from pedi_opt.ball.ballistics import solve_launch
+    from pedi_opt.plots.kick import plot_ball_trajectory
 
     start, goal = np.array([0.09, -0.02, 0.0243]), np.array([0.29, 0.0, 0.0243])
     launch = solve_launch(start, goal, approach_angle=-0.2618)
@@ -202,7 +202,7 @@ def test_ball_trajectory_launch_in_legend_and_3d_readable(tmp_path, figures):
 
 def test_kick_frames_one_instant_per_panel(robot, tmp_path, figures):
     """Each panel holds one stick figure: as many chain lines as the model has leaf joints."""
-    from pedi_opt.kick_plots import plot_kick_frames
+    from pedi_opt.plots.kick import plot_kick_frames
 
     sol = synthetic_solution(robot)
     plot_kick_frames(sol, tmp_path / "frames.png", robot=robot)
@@ -220,7 +220,7 @@ def test_toe_trajectory_ball_over_the_recovery(robot, tmp_path, figures):
     """The ball is drawn translucent above the recovery path, and its departure is drawn."""
     from matplotlib.patches import Circle
 
-    from pedi_opt.kick_plots import plot_toe_trajectory
+    from pedi_opt.plots.kick import plot_toe_trajectory
 
     sol = synthetic_solution(robot)
     sol["ball"]["v0"] = [1.9, 0.19, 0.51]
@@ -238,7 +238,7 @@ def test_toe_comparison_title_ball_and_zoom_beside(tmp_path, figures):
     """Plan vs simulation toe plot: titled, with the ball, and its zoom beside the path, not over it."""
     from matplotlib.patches import Circle
 
-    from pedi_opt.kick_plots import plot_toe_comparison
+    from pedi_opt.plots.kick import plot_toe_comparison
 
     s = np.linspace(0, 1, 50)
     planned = np.c_[0.1 * s, np.zeros_like(s), 0.02 * np.sin(np.pi * s)]
@@ -260,7 +260,7 @@ def test_toe_comparison_title_ball_and_zoom_beside(tmp_path, figures):
 
 def test_ball_comparison_landing_in_title(tmp_path, figures):
     """The simulated landing's distance to the goal, computed here, is the one in the title."""
-    from pedi_opt.kick_plots import plot_ball_comparison
+    from pedi_opt.plots.kick import plot_ball_comparison
 
     t = np.linspace(0, 0.1, 40)[:, None]
     planned = np.array([0.09, -0.02, 0.0243]) + t * [2.0, 0.2, 0.5] - 0.5 * 9.81 * t**2 * [0, 0, 1]
@@ -277,7 +277,7 @@ def test_landing_ellipse_plot(tmp_path):
     import matplotlib.image as mpimg
     import pytest
 
-    from pedi_opt.kick_plots import plot_landing_ellipse
+    from pedi_opt.plots.kick import plot_landing_ellipse
 
     sens = {"parameters": ["restitution", "toe_speed"], "sigma": {"restitution": 0.03, "toe_speed": 0.02},
             "landing_sigma": [[0.006, 0.0006], [0.008, 0.0008]],

@@ -7,9 +7,9 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from pedi_opt.problem import load_problem
-from pedi_opt.robot import load_robot
-from pedi_opt.robot_side import impact_state
-from pedi_opt.solve import solve_kick
+from pedi_opt.robot.model import load_robot
+from pedi_opt.pipeline.robot_side import impact_state
+from pedi_opt.pipeline.solve import solve_kick
 
 PAPER = load_problem("problems/gr001_paper.yaml")
 
@@ -153,8 +153,8 @@ def test_sampled_derivatives_match_casadi_ad(robot):
     CasADi's AD of the MX graph at a perturbed point, and are rebuilt when a constraint is added."""
     import casadi as ca
 
-    from pedi_opt.nlp import KickNLP, SampledDerivatives
-    from pedi_opt.solve import solve_ball_side
+    from pedi_opt.kick.nlp import KickNLP, SampledDerivatives
+    from pedi_opt.pipeline.solve import solve_ball_side
 
     sol = solve_ball_side(PAPER)
     nlp = KickNLP(PAPER, robot, sol.ball, sol.impact, None)

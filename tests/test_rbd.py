@@ -1,4 +1,4 @@
-"""pedi_opt.rbd against Pinocchio numerics on Talos, G1, GR-001 and a synthetic
+"""pedi_opt.robot.rbd against Pinocchio numerics on Talos, G1, GR-001 and a synthetic
 robot that carries the rarer joint types (unaligned, unbounded, prismatic)."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import pinocchio as pin
 import pytest
 
 from pedi_opt.exceptions import FrameNotFound
-from pedi_opt.rbd import CasadiRobot, integrate, quat_to_rot, zmp_from_wrench
+from pedi_opt.robot.rbd import CasadiRobot, integrate, quat_to_rot, zmp_from_wrench
 
 GR001_URDF = os.path.join(os.path.dirname(__file__), "..", "models", "gr001", "gr001.urdf")
 N_SAMPLES = 10

@@ -11,10 +11,10 @@ from pathlib import Path
 import numpy as np
 
 from pedi_opt.problem import load_problem, problem_from_dict
-from pedi_opt.robot import load_robot
-from pedi_opt.robot_side import SAMPLED_CONSTRAINTS
-from pedi_opt.solve import solve_kick
-from pedi_opt.sweep import apply_inputs
+from pedi_opt.robot.model import load_robot
+from pedi_opt.pipeline.robot_side import SAMPLED_CONSTRAINTS
+from pedi_opt.pipeline.solve import solve_kick
+from pedi_opt.sweep.spec import apply_inputs
 
 ROOT = Path(__file__).resolve().parents[1]
 

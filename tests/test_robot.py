@@ -8,7 +8,8 @@ import pytest
 import yaml
 
 from pedi_opt.exceptions import FrameNotFound, RobotModelError
-from pedi_opt.robot import RobotDescription, default_models_dir, known_robots, load_robot
+from pedi_opt.robot.description import RobotDescription, default_models_dir, known_robots
+from pedi_opt.robot.model import load_robot
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
 GR001_YAML = MODELS / "robots" / "gr001.yaml"
@@ -70,7 +71,7 @@ def test_standing_posture_flat_and_placed(robot, support):
     toe = _fk(robot, q, d.toe_frame).translation
     assert toe[0] > K.translation[0] and -1e-9 < toe[2] < 0.03  # toe in front, near the sole
     # ... and on the foot's collision geometry (coal: a 1 um probe sphere at the toe just touches it)
-    from pedi_opt.foot_geometry import ball_foot_distance
+    from pedi_opt.robot.foot_geometry import ball_foot_distance
 
     probe = ball_foot_distance(robot, d.kicking_foot_frame, K, toe, 1e-6)
     assert abs(probe["distance"] + 1e-6) < 2e-6, probe

@@ -5,14 +5,14 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from pedi_opt.ballistics import solve_launch
-from pedi_opt.impact_pose import solve_impact_configuration
-from pedi_opt.impact_point import solve_impact_point
+from pedi_opt.ball.ballistics import solve_launch
+from pedi_opt.robot.impact_pose import solve_impact_configuration
+from pedi_opt.ball.impact_point import solve_impact_point
 from pedi_opt.problem import load_problem
-from pedi_opt.robot import load_robot
-from pedi_opt.robot_impact import inverse_inertia_fixed_support, inverse_inertia_floating_base
-from pedi_opt.robot_side import impact_state, solve_robot_side
-from pedi_opt.solve import solve_ball_side
+from pedi_opt.robot.model import load_robot
+from pedi_opt.robot.impact import inverse_inertia_fixed_support, inverse_inertia_floating_base
+from pedi_opt.pipeline.robot_side import impact_state, solve_robot_side
+from pedi_opt.pipeline.solve import solve_ball_side
 
 PAPER = load_problem("problems/gr001_paper.yaml")
 

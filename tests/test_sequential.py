@@ -1,4 +1,4 @@
-"""The paper's sequential pipeline (pedi_opt.sequential) on problems/gr001_paper.yaml."""
+"""The paper's sequential pipeline (pedi_opt.pipeline.sequential) on problems/gr001_paper.yaml."""
 
 from __future__ import annotations
 
@@ -10,9 +10,9 @@ import pinocchio as pin
 import pytest
 
 from pedi_opt.problem import load_problem
-from pedi_opt.robot import load_robot
-from pedi_opt.sequential import ZMPPreviewController, interpolating_spline, solve_sequential
-from pedi_opt.impact_law import required_toe_velocity
+from pedi_opt.robot.model import load_robot
+from pedi_opt.pipeline.sequential import ZMPPreviewController, interpolating_spline, solve_sequential
+from pedi_opt.robot.impact_law import required_toe_velocity
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -97,7 +97,7 @@ def test_toe_at_impact_point_at_impact_sample(result, robot, problem):
     q = result["q"][result["impact_index"]]
     pin.framesForwardKinematics(model, data, q)
     toe = data.oMf[robot.toe_frame_id].translation
-    from pedi_opt.impact_law import impact_data
+    from pedi_opt.robot.impact_law import impact_data
 
     imp = impact_data(problem, None)
     assert np.linalg.norm(toe - imp["point"]) < 1e-6

@@ -23,8 +23,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from pedi_opt.robot import load_robot
-from pedi_opt.show import ball_positions, goal_frame_segments, gif_times, load_replay, simulated_ball_path
+from pedi_opt.robot.model import load_robot
+from pedi_opt.plots.show import ball_positions, goal_frame_segments, gif_times, load_replay, simulated_ball_path
 
 pytestmark = pytest.mark.slow  # the module's fixture solves GR-001 and renders the GIF (about a minute here)
 

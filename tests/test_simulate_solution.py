@@ -1,4 +1,4 @@
-"""Tests of pedi_opt.simulate_solution (``pedi-opt simulate``): bad inputs and a closed-loop GR-001 kick.
+"""Tests of pedi_opt.sim.judge (``pedi-opt simulate``): bad inputs and a closed-loop GR-001 kick.
 
 The closed-loop test (slow) solves problems/gr001_paper.yaml itself (whole-kick NLP, ~10-70 s) in a
 module-scoped fixture, then simulates the plan twice (~10 s each). The rest takes well under 1 s.
@@ -17,11 +17,9 @@ pytest.importorskip("mujoco")
 pytest.importorskip("pinocchio")
 
 from pedi_opt.exceptions import PediOptError  # noqa: E402
-from pedi_opt.simulate_solution import (  # noqa: E402
-    format_simulation_report,
-    simulate_solution,
-    solution_feedforward,
-)
+from pedi_opt.sim.judge import simulate_solution
+from pedi_opt.sim.output import format_simulation_report
+from pedi_opt.sim.plan import solution_feedforward
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -34,7 +32,7 @@ def _one_line_error(exc_info):
 
 def _tiny_solution(robot_name="gr001", joint_names=None):
     """A structurally valid (static) solution for the input checks; never simulated."""
-    from pedi_opt.robot import load_robot
+    from pedi_opt.robot.model import load_robot
 
     robot = load_robot("gr001")
     names = list(robot.joint_names) if joint_names is None else list(joint_names)
@@ -121,7 +119,7 @@ def test_feedforward_static_balances_gravity():
     """Standing still on the support foot: the feed-forward equals the static joint torques."""
     import pinocchio as pin
 
-    from pedi_opt.robot import load_robot
+    from pedi_opt.robot.model import load_robot
 
     robot = load_robot("gr001")
     q = robot.standing_configuration((0.0, 0.0196, 0.0))
@@ -141,7 +139,7 @@ def test_feedforward_static_balances_gravity():
 def gr001_plan():
     """The paper's GR-001 kick solved by the whole-kick NLP (~45-70 s, once per module)."""
     from pedi_opt.problem import load_problem
-    from pedi_opt.solve import solve_kick
+    from pedi_opt.pipeline.solve import solve_kick
 
     sol = solve_kick(load_problem(ROOT / "problems" / "gr001_paper.yaml"))
     assert sol.status.success, sol.status.message
@@ -197,7 +195,7 @@ def test_closed_loop_gr001(gr001_plan, tmp_path):
 
 def test_verdict_reasons():
     """The verdict names each failure: no contact, no landing, a landing beyond the tolerance, a fall."""
-    from pedi_opt.simulate_solution import verdict
+    from pedi_opt.sim.judge import verdict
 
     base = {"contact_episodes": [(0.6, 0.6001)], "landed": True, "landing_error_pct": 0.8,
             "max_base_rotation_error_deg": 2.0, "fall_time": None}
@@ -215,7 +213,7 @@ def test_verdict_reasons():
 def test_landing_ellipse_holds_95_percent():
     """The 95 % ellipse of a normal spread: semi-axes sqrt(5.991 lambda) of its covariance, and
     about 95 % of fresh samples inside it."""
-    from pedi_opt.simulate_solution import landing_ellipse
+    from pedi_opt.sim.trials import landing_ellipse
 
     rng = np.random.default_rng(3)
     cov = np.array([[4e-6, 1.5e-6], [1.5e-6, 1e-6]])
@@ -234,7 +232,7 @@ def test_landing_ellipse_holds_95_percent():
 
 def test_trial_spread_draws():
     """Zero spread reproduces the nominal physics; the log-normal factors have the asked spread."""
-    from pedi_opt.simulate_solution import TrialSpread
+    from pedi_opt.sim.trials import TrialSpread
 
     rng = np.random.default_rng(0)
     p = TrialSpread(0, 0, 0, 0, 0).draw(rng, 0.74, 0.5, 0.7, 0.01, 27, 20)
@@ -254,18 +252,18 @@ def test_toe_and_sole_frames_in_their_links(name):
     world placement times the returned offset is the frame's world placement (Pinocchio FK)."""
     import pinocchio as pin
 
-    from pedi_opt.robot import load_robot
-    from pedi_opt.simulate_solution import _body_and_offset, _urdf_links_and_collisions
+    from pedi_opt.robot.model import load_robot
+    from pedi_opt.sim.plan import body_and_offset, urdf_links_and_collisions
 
     robot = load_robot(name)
-    links, _ = _urdf_links_and_collisions(robot.urdf_path)
+    links, _ = urdf_links_and_collisions(robot.urdf_path)
     q = robot.standing_configuration((0.0, 0.0, 0.0))
     q[7:] += 0.1  # a posture where the frames of different links do not line up by chance
     data = robot.model.createData()
     pin.framesForwardKinematics(robot.model, data, q)
     desc = robot.description
     for frame in (desc.toe_frame, desc.support_foot_frame, desc.kicking_foot_frame):
-        body, placement = _body_and_offset(robot, frame, links)
+        body, placement = body_and_offset(robot, frame, links)
         assert body in links
         world = data.oMf[robot.model.getFrameId(body)] * placement
         np.testing.assert_allclose(world.homogeneous, data.oMf[robot.model.getFrameId(frame)].homogeneous, atol=1e-12)
@@ -278,15 +276,16 @@ def test_sole_boxes_lie_on_the_sole_rectangles(name):
     import mujoco
     import pinocchio as pin
 
-    from pedi_opt.robot import load_robot
-    from pedi_opt.simulate_solution import _sole_spec, _urdf_links_and_collisions
-    from pedi_opt.simulation import SimBall, build_kick_model
+    from pedi_opt.robot.model import load_robot
+    from pedi_opt.sim.plan import sole_spec, urdf_links_and_collisions
+    from pedi_opt.sim.ball import SimBall
+    from pedi_opt.sim.model import build_kick_model
 
     robot = load_robot(name)
-    links, _ = _urdf_links_and_collisions(robot.urdf_path)
+    links, _ = urdf_links_and_collisions(robot.urdf_path)
     desc = robot.description
-    soles = [_sole_spec(robot, desc.support_foot_frame, desc.sole, links, 0.004),
-             _sole_spec(robot, desc.kicking_foot_frame, desc.kicking_sole, links, 0.004)]
+    soles = [sole_spec(robot, desc.support_foot_frame, desc.sole, links, 0.004),
+             sole_spec(robot, desc.kicking_foot_frame, desc.kicking_sole, links, 0.004)]
     names = list(robot.joint_names)
     km = build_kick_model(str(robot.urdf_path), names, ball=SimBall(), ball_position=(2.0, 2.0, None), soles=soles)
     q = robot.standing_configuration((0.0, 0.0, 0.0))

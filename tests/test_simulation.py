@@ -1,4 +1,4 @@
-"""Tests of the MuJoCo validation (pedi_opt.simulation)."""
+"""Tests of the MuJoCo validation (pedi_opt.sim)."""
 
 from __future__ import annotations
 
@@ -9,25 +9,14 @@ import pytest
 
 pytest.importorskip("mujoco")
 
-from pedi_opt.ballistics import solve_launch  # noqa: E402
+from pedi_opt.ball.ballistics import solve_launch  # noqa: E402
 from pedi_opt.exceptions import PediOptError  # noqa: E402
-from pedi_opt.simulation import (  # noqa: E402
-    PlanShapeError,
-    SimBall,
-    SoleSpec,
-    UnknownJointError,
-    UrdfLoadError,
-    ball_contact_solref,
-    demo_swing_plan,
-    drop_test,
-    format_report,
-    linear_damping_ratio,
-    measure_toe_ball_contact,
-    plot_ball_comparison,
-    plot_toe_comparison,
-    simulate_ball_flight,
-    simulate_kick,
-)
+from pedi_opt.exceptions import PlanShapeError, UnknownJointError, UrdfLoadError
+from pedi_opt.sim.ball import SimBall, ball_contact_solref, drop_test, linear_damping_ratio, simulate_ball_flight
+from pedi_opt.sim.demo import demo_swing_plan, measure_toe_ball_contact
+from pedi_opt.sim.kick import simulate_kick
+from pedi_opt.sim.model import SoleSpec
+from pedi_opt.sim.report import format_report, plot_ball_comparison, plot_toe_comparison
 
 PAPER_BALL = [0.09, -0.02, 0.0243]
 PAPER_GOAL = [0.29, 0.0, 0.0243]
@@ -191,7 +180,7 @@ def test_sticking_toe_ball_pairs_and_digital_servos():
     dynamic contacts of those bodies with the ball; digital servos are plain torque motors."""
     import mujoco
 
-    from pedi_opt.simulation import build_kick_model
+    from pedi_opt.sim.model import build_kick_model
 
     km = build_kick_model(GR001_URDF, ["r_knee_joint"], ball=SimBall(), ball_position=(0.2, 0.0, None),
                           ball_robot_solreffriction=(-0.0, -1e5), digital_servo=True)
@@ -210,7 +199,7 @@ def test_sticking_toe_ball_pairs_and_digital_servos():
 
 # --------------------------------------------------------------------------- the judge's contact parameters
 def _gr001_kick_model(**kw):
-    from pedi_opt.simulation import build_kick_model
+    from pedi_opt.sim.model import build_kick_model
 
     sole = SoleSpec("l_sole", 0.06096, 0.034, (0.0, 0.0), 0.004)
     return build_kick_model(GR001_URDF, ["r_knee_joint"], ball=SimBall(), ball_position=(0.2, 0.0, None),
@@ -327,7 +316,7 @@ def test_foot_drop_test_calibrates_the_toe_ball_pairs():
     independent model (a sphere against a fixed box with the pairs' parameters) measures e."""
     import mujoco
 
-    from pedi_opt.simulation import calibrate_foot_contact, foot_drop_test
+    from pedi_opt.sim.foot import calibrate_foot_contact, foot_drop_test
 
     km = _gr001_kick_model(ball_robot_solreffriction=(-0.0, -1e5))
     m = km.model
@@ -375,7 +364,7 @@ def test_foot_drop_test_calibrates_the_toe_ball_pairs():
 def test_digital_servo_delay_and_mass_scale(delay):
     """A digital servo with a delay applies the PD torque computed ``delay`` ticks earlier
     (recomputed here from the recorded state); body_mass_scale scales the weight on the floor."""
-    from pedi_opt.robot import load_robot
+    from pedi_opt.robot.model import load_robot
 
     robot = load_robot("gr001")
     q0 = robot.standing_configuration((0.0, 0.0196, 0.0))

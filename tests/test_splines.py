@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.interpolate import BSpline
 
-from pedi_opt.splines import BSplineBasis
+from pedi_opt.kick.splines import BSplineBasis
 
 
 @pytest.mark.parametrize("n_ctrl", [4, 5, 8, 13])

@@ -21,10 +21,12 @@ import pytest
 
 from pedi_opt.exceptions import ProblemFileError
 from pedi_opt.problem import load_problem, problem_from_dict
-from pedi_opt.sweep import (apply_inputs, atlas_lookup, atlas_solve, expand_cases, field_value, format_summary,
-                            load_sweep, make_executor, run_sweep)
-from pedi_opt.sweep_plots import plot_sweep, reachable_frontier
-from pedi_opt.sweep_store import SweepStore, read_results, result_table
+from pedi_opt.sweep.atlas import atlas_lookup, atlas_solve
+from pedi_opt.sweep.executors import make_executor
+from pedi_opt.sweep.run import format_summary, run_sweep
+from pedi_opt.sweep.spec import apply_inputs, expand_cases, field_value, load_sweep
+from pedi_opt.plots.sweep import plot_sweep, reachable_frontier
+from pedi_opt.sweep.store import SweepStore, read_results, result_table
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = Path(__file__).parent / "data"
@@ -199,7 +201,7 @@ def test_atlas_skips_a_case_whose_state_is_gone(tmp_path):
 
 def test_one_writer_per_sweep_folder(tmp_path):
     """A second run on a folder is refused while the first holds it, naming the holder; free after it ends."""
-    code = ("import sys, time; from pedi_opt.sweep_store import SweepStore; s = SweepStore(sys.argv[1]); "
+    code = ("import sys, time; from pedi_opt.sweep.store import SweepStore; s = SweepStore(sys.argv[1]); "
             "s.create({'spec': {}, 'base_problem': {}, 'cases': []}, False); print('held', flush=True); "
             "time.sleep(120)")
     holder = subprocess.Popen([sys.executable, "-c", code, str(tmp_path)], env=ENV, stdout=subprocess.PIPE, text=True)
@@ -328,8 +330,8 @@ def test_plots_frontier_and_plot_sweep_cli(reference, tmp_path):
 
 def test_atlas_warm_start_picks_the_nearest_case_and_solves(reference):
     out, _ = reference
-    from pedi_opt.solve import solve_kick
-    from pedi_opt.sweep import apply_inputs as apply
+    from pedi_opt.pipeline.solve import solve_kick
+    from pedi_opt.sweep.spec import apply_inputs as apply
     from pedi_opt.problem import problem_from_dict
 
     base = load_problem(ROOT / "problems" / "gr001_paper.yaml")

@@ -1,4 +1,4 @@
-"""pedi_opt.validation on synthetic GR-001 trajectories built here (no planner involved)."""
+"""pedi_opt.check.validation on synthetic GR-001 trajectories built here (no planner involved)."""
 
 from __future__ import annotations
 
@@ -8,11 +8,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from pedi_opt.impact_law import impact_data, required_toe_velocity
-from pedi_opt.impact_pose import FrameTarget, solve_ik, solve_impact_configuration
+from pedi_opt.robot.impact_law import impact_data, required_toe_velocity
+from pedi_opt.robot.impact_pose import FrameTarget, solve_ik, solve_impact_configuration
 from pedi_opt.problem import load_problem
-from pedi_opt.robot import load_robot
-from pedi_opt.validation import (
+from pedi_opt.robot.model import load_robot
+from pedi_opt.check.validation import (
     evaluate_trajectory,
     finite_differences,
     format_status,

@@ -19,7 +19,7 @@ import casadi as ca
 import numpy as np
 
 import pedi_opt
-from pedi_opt.splines import BSplineBasis
+from pedi_opt.kick.splines import BSplineBasis
 
 PROBLEM = "problems/gr001_paper.yaml"
 T_KICK_MAX = 0.35  # [s]

@@ -4,12 +4,12 @@ The question: the gentlest kick (smallest impulse) that sends the ball of
 ``problems/gr001_paper.yaml`` onto its goal with a given backspin, the approach angle left
 free. pedi_opt supplies the physics as CasADi expressions:
 
-* ``pedi_opt.ballistics.launch_velocity``: the launch velocity that reaches the goal at an
+* ``pedi_opt.ball.ballistics.launch_velocity``: the launch velocity that reaches the goal at an
   approach angle (paper eqs 2-6);
-* ``pedi_opt.ball_contact.ball_impact_functions()["velocity_jump"]``: the ball's velocity and
+* ``pedi_opt.ball.contact.ball_impact_functions()["velocity_jump"]``: the ball's velocity and
   spin after an impulse at the impact point (eq 18), and ``["N_B"]``, the ball's inverse
   inertia seen at that point (used by eqs 32-33);
-* ``pedi_opt.impact_point.spin_residuals`` and ``friction_cone``: the spin equations (20)
+* ``pedi_opt.ball.impact_point.spin_residuals`` and ``friction_cone``: the spin equations (20)
   and the friction cone (21)-(22) at the impact coordinates.
 
 Your own problem decides the variables, the cost and which of these to enforce.
@@ -25,9 +25,9 @@ import casadi as ca
 import numpy as np
 
 import pedi_opt
-from pedi_opt.ball_contact import ball_impact_functions, impact_normal
-from pedi_opt.ballistics import launch_velocity
-from pedi_opt.impact_point import friction_cone, spin_residuals
+from pedi_opt.ball.contact import ball_impact_functions, impact_normal
+from pedi_opt.ball.ballistics import launch_velocity
+from pedi_opt.ball.impact_point import friction_cone, spin_residuals
 
 PROBLEM = "problems/gr001_paper.yaml"
 BACKSPIN = 30.0  # [rad/s]

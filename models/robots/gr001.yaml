@@ -1,5 +1,5 @@
 # Robot description file for pedi_opt (one per robot in models/robots/NAME.yaml).
-# Adding a robot needs only such a file; `pedi_opt.robot.load_robot("NAME")` reads it.
+# Adding a robot needs only such a file; `pedi_opt.robot.model.load_robot("NAME")` reads it.
 # Conventions: world z up, x forward (kick direction); the RIGHT leg kicks, the LEFT supports.
 # Units: m, rad, kg m^2.
 #

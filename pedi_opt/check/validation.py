@@ -50,18 +50,16 @@ from ..exceptions import PediOptError
 from ..robot.foot_geometry import ball_foot_distance
 from ..robot.rbd import zmp_from_wrench
 from ..robot.model import RobotModel
+from ..robot.zmp import finite_differences, rectangle_signed_distance
 
 __all__ = [
     "DEFAULT_TOLERANCES",
     "evaluate_trajectory",
-    "finite_differences",
     "fly_ball",
     "format_status",
     "landing_error",
-    "rectangle_signed_distance",
     "resolve_impact_forward",
     "wrench_cone_lp",
-    "zmp_trajectory",
 ]
 
 #: Thresholds of the OK / VIOLATED flags (override with ``evaluate_trajectory(tolerances=)``).
@@ -96,66 +94,6 @@ _SOLE_FRAME_TOL = 1e-12
 # --------------------------------------------------------------------------------------
 
 
-def rectangle_signed_distance(x: float, y: float, rect) -> float:
-    """Signed distance of a point to the edge of a sole rectangle, positive inside [m].
-
-    Inside it is the distance to the nearest edge; outside it is minus the Euclidean
-    distance to the rectangle.
-
-    Args:
-        x, y: Point in the sole frame [m].
-        rect: Object with ``x_min, x_max, y_min, y_max`` [m] (a SoleRectangle).
-    """
-    dx = max(rect.x_min - x, 0.0, x - rect.x_max)
-    dy = max(rect.y_min - y, 0.0, y - rect.y_max)
-    if dx > 0.0 or dy > 0.0:
-        return -math.hypot(dx, dy)
-    return min(x - rect.x_min, rect.x_max - x, y - rect.y_min, rect.y_max - y)
-
-
-def _phases(n: int, impact_index: int | None) -> list[tuple[int, int]]:
-    """Index ranges [start, stop) of the phases for the finite differences."""
-    if impact_index is None or impact_index <= 0 or impact_index >= n - 1:
-        return [(0, n)]
-    return [(0, impact_index + 1), (impact_index, n)]
-
-
-def finite_differences(model: pin.Model, t, q, impact_index: int | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Velocities and accelerations of sampled configurations by finite differences.
-
-    Second order (``numpy.gradient``, central inside, one-sided second order at the ends) on
-    the tangent coordinates ``pin.difference(q[0], q[k])`` of each phase.  With an
-    ``impact_index`` the kick phase ``[0, impact_index]`` and the recovery phase
-    ``[impact_index, N-1]`` are differentiated separately; the impact sample keeps the
-    kick-phase (pre-impact) values.  Exact for a base of constant orientation; for a rotating
-    base the tangent coordinates are a (second-order accurate) approximation.
-
-    Args:
-        model: Pinocchio model.
-        t: Sample times [s], shape (N,), strictly increasing (need not be uniform).
-        q: Configurations, shape (N, nq).
-        impact_index: Impact sample, or ``None`` for a single phase.
-
-    Returns:
-        ``(v, a)``, each of shape (N, nv); ``v`` in rad/s (base: m/s, rad/s local frame).
-    """
-    t = np.asarray(t, float)
-    q = np.asarray(q, float)
-    n = len(t)
-    v = np.zeros((n, model.nv))
-    a = np.zeros((n, model.nv))
-    for k, (s, e) in enumerate(_phases(n, impact_index)):
-        x = np.array([pin.difference(model, q[s], q[i]) for i in range(s, e)])
-        ts = t[s:e]
-        order = 2 if e - s >= 3 else 1
-        vs = np.gradient(x, ts, axis=0, edge_order=order)
-        as_ = np.gradient(vs, ts, axis=0, edge_order=order)
-        first = s if k == 0 else s + 1  # the impact sample keeps the pre-impact values
-        v[first:e] = vs[first - s :]
-        a[first:e] = as_[first - s :]
-    return v, a
-
-
 def landing_error(problem, v0, start=None) -> dict:
     """Fly the ball from its rest position with launch velocity ``v0`` to the goal's height.
 
@@ -182,35 +120,6 @@ def landing_error(problem, v0, start=None) -> dict:
         return {"landing_point": None, "landing_error": math.inf, "flight_time": None}
     p = ball_position(p0, v0, T, g)
     return {"landing_point": p.tolist(), "landing_error": float(np.linalg.norm(p - goal)), "flight_time": float(T)}
-
-
-def zmp_trajectory(robot: RobotModel, q, v, a) -> tuple[np.ndarray, np.ndarray]:
-    """Multibody ZMP of sampled motion, from the RNEA base wrench (single support).
-
-    The RNEA base wrench (``tau[:6]``, base LOCAL frame) is mapped to the world with
-    ``oMi[1].act`` and cut with the horizontal plane at the support-sole height
-    (:func:`pedi_opt.rbd.zmp_from_wrench`).
-
-    Args:
-        robot: The robot.
-        q, v, a: Samples, shapes (N, nq), (N, nv), (N, nv).
-
-    Returns:
-        ``(zmp (N, 2) [m] world, ground_height (N,) [m])``.
-    """
-    model = robot.model
-    data = model.createData()
-    fid_s = robot.support_foot_frame_id
-    q, v, a = (np.atleast_2d(np.asarray(x, float)) for x in (q, v, a))
-    out = np.zeros((len(q), 2))
-    heights = np.zeros(len(q))
-    for k in range(len(q)):
-        tau = pin.rnea(model, data, q[k], v[k], a[k])
-        pin.framesForwardKinematics(model, data, q[k])  # rnea does not update data.oMi
-        w = data.oMi[1].act(pin.Force(tau[:6]))
-        heights[k] = data.oMf[fid_s].translation[2]
-        out[k] = zmp_from_wrench(np.r_[w.linear, w.angular], heights[k])
-    return out, heights
 
 
 # --------------------------------------------------------------------------------------
@@ -300,7 +209,7 @@ def fly_ball(p0, v0, goal_height: float, gravity: float, t_max: float = 30.0) ->
     """Integrate the ball's flight (gravity only) until its centre comes down through ``goal_height``.
 
     Numerical integration (``scipy.integrate.solve_ivp``, DOP853, rtol 1e-12) with a
-    terminal event, independent of the closed form of :mod:`pedi_opt.ballistics`.
+    terminal event, independent of the closed form of :mod:`pedi_opt.ball.ballistics`.
 
     Args:
         p0, v0: Launch position [m] and velocity [m/s]. Shape (3,).
@@ -346,7 +255,7 @@ def wrench_cone_lp(wrench_world, R_ws, sole, mu: float, margin: float = 0.0) -> 
     (:math:`|f_x|, |f_y| \le (\mu/\sqrt 2) f_z`). For the given force and roll/pitch
     moment, two LPs (``scipy.optimize.linprog``, HiGHS) find the range of yaw moment the
     corners can produce; the wrench is transmittable iff its yaw moment lies inside.
-    This checks the closed-form cone of :mod:`pedi_opt.contact_wrench` independently.
+    This checks the closed-form cone of :mod:`pedi_opt.robot.contact_wrench` independently.
 
     Args:
         wrench_world: ``[f; tau]`` on the robot at the sole frame's origin, world axes. Shape (6,).

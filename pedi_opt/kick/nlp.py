@@ -18,11 +18,11 @@ is here one NLP:
   goal-attain slack; joint position and velocity limits everywhere through the B-spline
   convex hull (every velocity control point, the post-impact one included); torque limits,
   multibody ZMP inside the support sole with a margin (RNEA base wrench), the support
-  sole's contact wrench cone (:mod:`pedi_opt.contact_wrench`), positive normal force and
+  sole's contact wrench cone (:mod:`pedi_opt.robot.contact_wrench`), positive normal force and
   support friction at every sample; the support impulse of the impact in the same cone; no
   ground penetration of the kicking sole; the kicking foot's collision geometry out of the
   ball before the impact and behind its tangent plane at the toe
-  (:mod:`pedi_opt.foot_geometry`); rest in the standing posture at both ends; the recovery
+  (:mod:`pedi_opt.robot.foot_geometry`); rest in the standing posture at both ends; the recovery
   starts from the post-impact velocity (eq 28).
 
 Why joint-space splines (not foot and waist splines tied to the joints by IK
@@ -154,7 +154,7 @@ def ball_goal_errors(v0, p_ball, p_goal, approach_angle: float, gravity: float):
 
 @dataclass
 class NLPResult:
-    """Raw outcome of the NLP (numbers; :mod:`pedi_opt.robot_side` turns it into a KickSolution)."""
+    """Raw outcome of the NLP (numbers; :mod:`pedi_opt.pipeline.robot_side` turns it into a KickSolution)."""
 
     success: bool
     return_status: str
@@ -448,7 +448,7 @@ class KickNLP:
         add("support_impulse_cone", self.par["impulse_scale"] * contact_wrench_cone(
             w_imp, X_imp, Y_imp, inscribed_pyramid_friction(mo.ground_friction)))
 
-        # first-order landing spread under the default model errors (pedi_opt.sensitivity)
+        # first-order landing spread under the default model errors (pedi_opt.robot.sensitivity)
         from ..robot.sensitivity import landing_function, nominal_parameters, sigma_vector
 
         ddqj_imp = (_sp(basis.D2[-1:, :]) @ Ck).T / T1**2

@@ -3,10 +3,10 @@ r"""The planned kick at any time, evaluated from the NLP's B-splines (not from s
 A solved kick (``method: nlp``) carries its motion as two clamped cubic B-splines of the
 moving joints, one per phase (:class:`~pedi_opt.solution.MotionSplines`). At a time ``t`` the
 joint angles, rates and accelerations are the spline and its derivatives (paper Section
-VII-A, :mod:`pedi_opt.splines`); the locked joints stay in the standing posture; the floating
-base follows from the support foot held still (:class:`~pedi_opt.nlp.BaseFromSupport`, exact
+VII-A, :mod:`pedi_opt.kick.splines`); the locked joints stay in the standing posture; the floating
+base follows from the support foot held still (:class:`~pedi_opt.kick.nlp.BaseFromSupport`, exact
 derivatives). The toe and the ZMP then follow from the robot's kinematics and inverse
-dynamics (:class:`~pedi_opt.rbd.CasadiRobot`; ZMP from the base wrench, :func:`~pedi_opt.rbd.zmp_from_wrench`),
+dynamics (:class:`~pedi_opt.robot.rbd.CasadiRobot`; ZMP from the base wrench, :func:`~pedi_opt.robot.rbd.zmp_from_wrench`),
 and the ball rests until the impact at ``t = kick_duration`` and then flies by eq (1).
 
 Use it through :meth:`pedi_opt.KickSolution.sample`.
@@ -63,11 +63,11 @@ class KickSampler:
     """Evaluates a solution's motion splines at any time (see module docstring).
 
     Args:
-        robot: The robot (:func:`pedi_opt.robot.load_robot`).
+        robot: The robot (:func:`pedi_opt.robot.model.load_robot`).
         splines: The motion's control points and durations.
         support_foot: Support sole position in the world [m]. Shape (3,).
         support_foot_yaw: Support sole yaw [rad].
-        ball: The planned launch (:class:`~pedi_opt.ballistics.BallLaunch`: start, v0, omega0, gravity).
+        ball: The planned launch (:class:`~pedi_opt.ball.ballistics.BallLaunch`: start, v0, omega0, gravity).
     """
 
     def __init__(self, robot, splines, support_foot, support_foot_yaw: float, ball):

@@ -3,7 +3,7 @@
 Stages (paper Sections VI-IX): load the robot -> IK at the impact (eq 26) -> the robot's
 impulsive contact model and the toe velocity (eqs 27-33) -> the motion, by the whole-kick
 NLP (``method: nlp``) or the paper's sequential pipeline (``method: sequential``) ->
-numeric re-check of the plan with Pinocchio (:mod:`pedi_opt.validation`).
+numeric re-check of the plan with Pinocchio (:mod:`pedi_opt.check.validation`).
 """
 
 from __future__ import annotations
@@ -77,7 +77,7 @@ def impact_state(robot: RobotModel, q: np.ndarray, problem: KickProblem, impact,
         robot: The robot (full model).
         q: Configuration at the impact. Shape (nq,).
         problem: The kick problem (ball e, mass, radius, rho; robot.impact_model).
-        impact: Ball-side :class:`~pedi_opt.impact_point.ImpactSolution` (impulse, normal, phi0, theta0).
+        impact: Ball-side :class:`~pedi_opt.ball.impact_point.ImpactSolution` (impulse, normal, phi0, theta0).
         form: ``"fixed_support"`` or ``"floating_base"`` (default: the problem's).
 
     Returns:
@@ -167,7 +167,7 @@ def _set_impact_fields(sol: KickSolution, robot: RobotModel, q: np.ndarray, prob
 
 
 def _landing_sensitivity(robot, traj: dict, problem, sol: KickSolution) -> dict:
-    """First-order landing sensitivities of the plan to the model's errors (:mod:`pedi_opt.sensitivity`)."""
+    """First-order landing sensitivities of the plan to the model's errors (:mod:`pedi_opt.robot.sensitivity`)."""
     from ..robot.sensitivity import landing_sensitivity
 
     i = traj["impact_index"]

@@ -6,7 +6,7 @@ Cisneros, Yokoi, Yoshida, Sections VI-VIII, step by step, each stage solved on i
    P_S, the waist at P_C (``robot.waist_at_impact``), the toe at the impact point P_P
    and the kicking foot at its orientation (``robot.kicking_foot_rpy``).
 2. **Toe velocity** (Section VII, eqs 28-33): v_RP from M, J at that configuration
-   (:mod:`pedi_opt.robot_impact`, floating-base KKT form with the support foot as a
+   (:mod:`pedi_opt.robot.impact`, floating-base KKT form with the support foot as a
    bilateral contact, ``"sticking"`` impact law), and the toe velocity just after the
    impact from the robot's velocity jump.
 3. **Kicking-foot path** (Section VII-A): two interpolating cubic splines in Cartesian
@@ -32,7 +32,7 @@ Cisneros, Yokoi, Yoshida, Sections VI-VIII, step by step, each stage solved on i
    implemented in Choreonoid [21]; here a stand-in with the same role: a ZMP preview
    controller on the cart-table model (Kajita et al. 2003), used as a dynamics filter.
    The reference ZMP is the support-sole centre; the multibody ZMP of the current motion
-   (RNEA, :func:`pedi_opt.validation.zmp_trajectory`) gives the error, the preview
+   (RNEA, :func:`pedi_opt.robot.zmp.zmp_trajectory`) gives the error, the preview
    controller turns the error into a CoM correction, which moves the waist horizontally
    (divided by the measured CoM / waist ratio).  Repeated a few passes per iteration;
    a pass that does not lower the ZMP error is rejected and the next step halved.
@@ -42,9 +42,9 @@ Cisneros, Yokoi, Yoshida, Sections VI-VIII, step by step, each stage solved on i
    ``solver.sequential_tolerance`` (at most ``solver.sequential_max_iterations``).
 
 Nothing is clipped: joint speeds, torques and ZMP margins are whatever the pipeline
-produces, re-checked by :func:`pedi_opt.validation.evaluate_trajectory` and reported.
+produces, re-checked by :func:`pedi_opt.check.validation.evaluate_trajectory` and reported.
 
-Trajectory convention: see :mod:`pedi_opt.validation`.  ``q[impact_index]`` is the
+Trajectory convention: see :mod:`pedi_opt.check.validation`.  ``q[impact_index]`` is the
 impact configuration and ``v[impact_index]`` the pre-impact velocity (end of the kick
 phase); ``v_post_impact`` (nv) is the impact model's velocity just after the impact
 (pre-impact + velocity jump, eq 28).  The recovery samples ``impact_index + 1 ...`` are
@@ -75,8 +75,9 @@ from ..robot.impact_pose import FrameTarget, solve_ik, solve_impact_configuratio
 from ..robot.rotations import rpy_matrix
 from ..robot.model import RobotModel, load_robot
 from ..robot.impact import inverse_inertia_floating_base, toe_velocity, velocity_jump
-from ..robot.impact_law import _ball_inverse_inertia, _impact_matrices, impact_data, required_toe_velocity
-from ..check.validation import evaluate_trajectory, finite_differences, zmp_trajectory
+from ..robot.impact_law import ball_inverse_inertia, impact_data, required_toe_velocity
+from ..check.validation import evaluate_trajectory
+from ..robot.zmp import finite_differences, zmp_trajectory
 
 __all__ = [
     "SequentialOptions",
@@ -308,9 +309,9 @@ def _impact_stage(st: _Setup, problem, imp: dict, waist_imp: np.ndarray, q_init:
     res = solve_impact_configuration(robot, (st.R_S, st.p_S), (st.R_C, waist_imp), st.P_P, st.R_K,
                                      q_init=q_init, tol=st.opts.ik_tolerance)
     q_imp = res.q
-    M, J_toe, J_c = _impact_matrices(robot, q_imp)
+    M, J_toe, J_c = robot.impact_matrices(q_imp)
     N_R = np.asarray(inverse_inertia_floating_base(M, J_toe, J_c), float)
-    N_B = _ball_inverse_inertia(problem, imp["phi0"], imp["theta0"])
+    N_B = ball_inverse_inertia(problem, imp["phi0"], imp["theta0"])
     v_rp = np.asarray(toe_velocity(imp["impulse"], imp["normal"], N_R, N_B, problem.ball.restitution,
                                    form=st.opts.toe_velocity_form), float).reshape(3)
     dv = np.asarray(velocity_jump(M, J_toe, J_c, imp["impulse"]), float).reshape(-1)
@@ -517,7 +518,7 @@ def solve_sequential(problem, robot: RobotModel | None = None, launch=None, impa
           between the recovery plan's first finite-difference velocity and ``v_post_impact``)
         - ``min_zmp_margin`` [m], ``max_joint_torque_ratio``, ``toe_position_error_at_impact``,
           ``toe_velocity_error_at_impact``, ``landing_error``, ``all_ok``
-        - ``validation``: the full :func:`pedi_opt.validation.evaluate_trajectory` report.
+        - ``validation``: the full :func:`pedi_opt.check.validation.evaluate_trajectory` report.
 
     Raises:
         PediOptError: The problem has no robot section.

@@ -1,6 +1,6 @@
 """Every plot of a kick, one look: ball flight, toe path, joint speeds, ZMP, frames, plan vs simulation.
 
-(The maps of a sweep, drawn from its table alone, are :mod:`pedi_opt.sweep_plots`, with the
+(The maps of a sweep, drawn from its table alone, are :mod:`pedi_opt.plots.sweep`, with the
 same resolution and palette.)
 
 Ball side (paper Figs 6-7): :func:`plot_ball_trajectory` (``ball_trajectory.png``, the planned
@@ -20,11 +20,11 @@ flight in 3D and in its plane of motion, with the launch velocity) and
 ``kick_frames.png``      stick-figure frames of the kick, one panel per instant, side (XZ)
                          and front (YZ) views, with the ball where it is at that instant.
 
-The trajectory follows :mod:`pedi_opt.validation`'s convention: ``q`` (N, nq) with the
+The trajectory follows :mod:`pedi_opt.check.validation`'s convention: ``q`` (N, nq) with the
 free-flyer base first, ``v``/``a`` (N, nv) in Pinocchio's convention, ``v[impact_index]``
 the PRE-impact velocity and ``v_post_impact`` the velocity just after the impact.
 
-Matplotlib Agg backend; units m, s, rad.  Run ``python -m pedi_opt.kick_plots
+Matplotlib Agg backend; units m, s, rad.  Run ``python -m pedi_opt.plots.kick
 SOLUTION.json OUTDIR`` to render a saved solution.
 """
 
@@ -49,7 +49,7 @@ from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.patches import Circle, Polygon  # noqa: E402
 
 from ..robot.model import RobotModel, load_robot  # noqa: E402
-from ..check.validation import rectangle_signed_distance, zmp_trajectory  # noqa: E402
+from ..robot.zmp import rectangle_signed_distance, zmp_trajectory  # noqa: E402
 
 __all__ = [
     "KickTrajectory",
@@ -280,7 +280,7 @@ def plot_ball_trajectory(launch, path: str | Path, samples: int = 200) -> Path:
     """The ball's planned flight in 3D and in its plane of motion, with the launch velocity.
 
     Args:
-        launch: The planned launch state (:class:`pedi_opt.ballistics.BallLaunch`: ``start``,
+        launch: The planned launch state (:class:`pedi_opt.ball.ballistics.BallLaunch`: ``start``,
             ``goal``, ``v0``, ``flight_time``, ``heading``, ``launch_angle``, ``position(t)``).
         path: Output PNG path.
         samples: Points along the flight.
@@ -594,7 +594,7 @@ def plot_zmp(solution: Mapping, path: str | Path, robot: RobotModel | None = Non
 
     The support sole rectangle is drawn at its first-sample placement, with the rectangle
     shrunk by ``problem["motion"]["zmp_margin"]``.  The ZMP is
-    :func:`pedi_opt.validation.zmp_trajectory` (pre-impact acceleration at the impact sample).
+    :func:`pedi_opt.robot.zmp.zmp_trajectory` (pre-impact acceleration at the impact sample).
 
     Args:
         solution: Solution dict (see :func:`kick_trajectory`).
@@ -774,7 +774,7 @@ def plot_landing_ellipse(solution: Mapping, path: str | Path) -> Path:
     """Where the ball may land when the model is a little wrong: the 95 % ellipse around the goal.
 
     Top view of the floor around the goal [mm]: the first-order landing spread of
-    ``impact.landing_sensitivity`` (:mod:`pedi_opt.sensitivity`), its 95 % ellipse, and each
+    ``impact.landing_sensitivity`` (:mod:`pedi_opt.robot.sensitivity`), its 95 % ellipse, and each
     model error's 1-sigma shift of the landing point as an arrow.
 
     Args:
@@ -858,10 +858,10 @@ def plot_kick(solution: Mapping, outdir: str | Path, robot: RobotModel | None = 
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m pedi_opt.kick_plots SOLUTION.json OUTDIR``: render a saved solution."""
+    """``python -m pedi_opt.plots.kick SOLUTION.json OUTDIR``: render a saved solution."""
     argv = sys.argv[1:] if argv is None else argv
     if len(argv) != 2:
-        print("usage: python -m pedi_opt.kick_plots SOLUTION.json OUTDIR", file=sys.stderr)
+        print("usage: python -m pedi_opt.plots.kick SOLUTION.json OUTDIR", file=sys.stderr)
         return 2
     for p in plot_kick(json.loads(Path(argv[0]).read_text()), Path(argv[1])):
         print(p)

@@ -266,7 +266,7 @@ def load_replay(outdir: str | Path, robot=None) -> tuple[Replay, object]:
     Args:
         outdir: A folder written by ``pedi-opt solve`` (``solution.json``; ``simulation.json``
             is used when present).
-        robot: The robot model (:class:`pedi_opt.robot.RobotModel`); loaded from the
+        robot: The robot model (:class:`pedi_opt.robot.model.RobotModel`); loaded from the
             solution's robot name when ``None``.
 
     Returns:
@@ -408,7 +408,7 @@ def geometry_tracks(robot, q: np.ndarray, geometry: str = "visual") -> list[Geom
     """World placements of every robot geometry along a motion (Pinocchio forward kinematics).
 
     Args:
-        robot: :class:`pedi_opt.robot.RobotModel`.
+        robot: :class:`pedi_opt.robot.model.RobotModel`.
         q: Configurations, shape (N, nq).
         geometry: ``"visual"`` (meshes as drawn) or ``"collision"`` (collision shapes);
             falls back to the other when the model has none.
@@ -782,7 +782,7 @@ def write_replay_gif(replay: Replay, robot, path: str | Path, fps: float = 12.0,
     """The replay as an animated GIF (matplotlib 3D, stick-figure robot, Pillow writer).
 
     The robot is drawn as its kinematic chains (joint placements to the toe and sole
-    frames, :func:`pedi_opt.kick_plots.skeleton`), the ball as a sphere, the goal with
+    frames, :func:`pedi_opt.plots.kick.skeleton`), the ball as a sphere, the goal with
     its posts, the planned path and, with a simulation, the simulated ball and path.
     Frames are even in time plus extra frames over the ball's flight, so the GIF is not
     in real time; each frame's time is in its title.

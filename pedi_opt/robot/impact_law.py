@@ -3,7 +3,7 @@ r"""The planner's numeric impact law at a configuration (paper eqs 28-33), with 
 What the impact must look like at a robot configuration: the toe velocity :math:`v_{RP}`
 the planned impulse needs (eqs 29-33), and the inverse, the impulse and launch a given toe
 velocity gives. These are the planner's own formulas evaluated numerically (the NLP holds
-the same equations symbolically); :mod:`pedi_opt.validation` does *not* use them: it
+the same equations symbolically); :mod:`pedi_opt.check.validation` does *not* use them: it
 resolves the collision forward on its own.
 """
 
@@ -20,7 +20,7 @@ from ..ball.impact_point import solve_impact_point
 from .model import RobotModel
 from .impact import inverse_inertia_fixed_support, inverse_inertia_floating_base, toe_velocity
 
-__all__ = ["ball_launch_from_toe_velocity", "impact_data", "required_toe_velocity"]
+__all__ = ["ball_inverse_inertia", "ball_launch_from_toe_velocity", "impact_data", "required_toe_velocity"]
 
 
 def _get(obj, key, default=None):
@@ -68,7 +68,13 @@ def _impact_matrices(robot: RobotModel, q: np.ndarray):
     return robot.impact_matrices(q)
 
 
-def _ball_inverse_inertia(problem, phi0: float, theta0: float) -> np.ndarray:
+def ball_inverse_inertia(problem, phi0: float, theta0: float) -> np.ndarray:
+    """N_B, the ball's inverse inertia at the contact point (paper eq 15), shape (3, 3) [1/kg].
+
+    Args:
+        problem: The problem (its ``ball``: position, mass, radius, rho).
+        phi0, theta0: Spherical angles of the impact point on the ball [rad].
+    """
     b = problem.ball
     q_B = [*b.position, phi0, theta0, 0.0]
     return np.array(ball_impact_functions()["N_B"](q_B, b.mass, b.radius, b.rho), float)
@@ -102,7 +108,7 @@ def required_toe_velocity(robot: RobotModel, q_impact, problem, impact, *, model
     else:
         raise PediOptError(f"impact model must be 'fixed_support' or 'floating_base', got {which!r}")
     N_R = np.asarray(N_R, float)
-    N_B = _ball_inverse_inertia(problem, imp["phi0"], imp["theta0"])
+    N_B = ball_inverse_inertia(problem, imp["phi0"], imp["theta0"])
     v_rp = np.asarray(toe_velocity(imp["impulse"], imp["normal"], N_R, N_B, problem.ball.restitution, form=form), float)
     return {"v_RP": v_rp.reshape(3), "N_R": N_R, "N_B": N_B, "M": M, "J_toe": J_toe, "J_c": J_c}
 

@@ -270,7 +270,7 @@ def integrate(model: pin.Model, q, dq):
 
 
 def _unsupported_message(name: str) -> str:
-    return (f"pedi_opt.rbd: joint type {name} is not supported "
+    return (f"pedi_opt.robot.rbd: joint type {name} is not supported "
             f"(supported: {', '.join(_SUPPORTED)})")
 
 

@@ -161,7 +161,7 @@ def simulate_solution(
 
     Nothing of the simulator is tuned to the plan: the ball-floor contact is calibrated by a
     drop test on the floor, the ball-foot pairs by a drop test on the fixed foot
-    (:func:`pedi_opt.simulation.calibrate_foot_contact`), the floor's Coulomb friction is
+    (:func:`pedi_opt.sim.foot.calibrate_foot_contact`), the floor's Coulomb friction is
     the problem's ``motion.ground_friction`` with no torsional friction and no noslip
     iterations (docs/simulation.md).
 
@@ -187,7 +187,7 @@ def simulate_solution(
         floor_solref: solref of the sole-floor contacts.
         floor_solimp: solimp of the sole-floor contacts.
         impact_switch: Switch the servo reference to the post-impact plan at the detected
-            contact (see :func:`pedi_opt.simulation.simulate_kick`).
+            contact (see :func:`pedi_opt.sim.kick.simulate_kick`).
         kicking_foot_floor: The kicking sole touches the floor too.
         noslip_iterations: MuJoCo ``noslip_iterations`` (0: none; a diagnostic only).
         floor_torsion: Torsional friction of the sole-floor contacts [m] (None: none; a
@@ -220,7 +220,7 @@ def simulate_solution(
         seed: Random seed of the trials.
 
     Returns:
-        The report of :func:`pedi_opt.simulation.simulate_kick` plus ``robot_name``,
+        The report of :func:`pedi_opt.sim.kick.simulate_kick` plus ``robot_name``,
         ``kp``, ``kd``, ``feedforward``, ``solution_source``, ``kick_restitution`` (CoR of
         the toe-ball impact along the planned normal), ``kick_row_cor`` (CoR of the
         contact's normal constraint row), ``foot_drop_test``, ``settle``,

@@ -182,7 +182,7 @@ def solution_feedforward(robot, q, v, a) -> np.ndarray:
     rows, :math:`\\tau_j - J_{c,j}^T \\lambda` (``LOCAL_WORLD_ALIGNED`` Jacobian).
 
     Args:
-        robot: :class:`pedi_opt.robot.RobotModel`.
+        robot: :class:`pedi_opt.robot.model.RobotModel`.
         q: Configurations (Pinocchio order). Shape (N, nq).
         v: Velocities. Shape (N, nv).
         a: Accelerations. Shape (N, nv).

@@ -238,14 +238,14 @@ def pyplot():
 
 
 def plot_ball_comparison(planned_p, simulated_p, path, goal=None, landing_point=None) -> str:
-    """Planned vs simulated ball path (paper Fig. 7): :func:`pedi_opt.kick_plots.plot_ball_comparison`."""
+    """Planned vs simulated ball path (paper Fig. 7): :func:`pedi_opt.plots.kick.plot_ball_comparison`."""
     from ..plots.kick import plot_ball_comparison as plot
 
     return str(plot(planned_p, simulated_p, path, goal=goal, landing_point=landing_point))
 
 
 def plot_toe_comparison(planned_toe, simulated_toe, impact_point, path, zoom: float = 0.01, ball_center=None) -> str:
-    """Planned vs simulated toe path (Figs 9-10): :func:`pedi_opt.kick_plots.plot_toe_comparison`."""
+    """Planned vs simulated toe path (Figs 9-10): :func:`pedi_opt.plots.kick.plot_toe_comparison`."""
     from ..plots.kick import plot_toe_comparison as plot
 
     return str(plot(planned_toe, simulated_toe, impact_point, path, zoom=zoom, ball_center=ball_center))

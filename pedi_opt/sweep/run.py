@@ -77,7 +77,7 @@ def run_sweep(sweep: LoadedSweep, outdir: str | Path, executor=None, resume: boo
 
     Args:
         sweep: From :func:`load_sweep`.
-        outdir: Folder of the table (see :mod:`pedi_opt.sweep_store`).
+        outdir: Folder of the table (see :mod:`pedi_opt.sweep.store`).
         executor: From :func:`make_executor` (default: a local pool on every core); closed by the caller.
         resume: Keep the finished cases of OUTDIR and solve the rest.
         progress: A progress bar with rate and ETA on stderr.

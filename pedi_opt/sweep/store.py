@@ -45,7 +45,7 @@ __all__ = ["SweepStore", "read_results", "TIMING_FIELDS", "result_table", "check
 
 _HELD_LOCKS: dict[str, int] = {}
 """Lock files this process holds (resolved path -> open descriptor): a process re-entering its
-own sweep folder (the CLI's early check, then :func:`pedi_opt.sweep.run_sweep`) is not refused."""
+own sweep folder (the CLI's early check, then :func:`pedi_opt.sweep.run.run_sweep`) is not refused."""
 
 TIMING_FIELDS = ("solve_time_s", "wall_time_s", "worker")
 """Record fields that depend on the machine and on scheduling, not on the case: they are
