@@ -19,11 +19,11 @@ the whole kick as a CasADi Opti to extend), ``sequential``, ``validation``, ``si
 
 __version__ = "0.1.0"
 
+from .api import KickPlanner, build_kick_nlp, load_problem, solve  # noqa: E402
 from .exceptions import PediOptError, ProblemFileError, RobotModelError  # noqa: E402
+from .pipeline.solve import solve_ball_side, solve_kick  # noqa: E402
 from .problem import KickProblem, problem_from_dict  # noqa: E402
 from .solution import KickSolution, KickStatus, MotionSplines, SolveStatus  # noqa: E402
-from .pipeline.solve import solve_ball_side, solve_kick  # noqa: E402
-from .api import KickPlanner, build_kick_nlp, load_problem, solve  # noqa: E402
 
 __all__ = [
     "KickPlanner",

@@ -291,10 +291,10 @@ def _read_warm_start(path: str, problem) -> dict:
 
 
 def _cmd_solve(args) -> int:
+    from .pipeline.solve import solve_kick
     from .plots.kick import plot_ball_trajectory
     from .problem import load_problem
     from .solution import write_json_atomic
-    from .pipeline.solve import solve_kick
 
     if args.warm_start and args.atlas:
         raise PediOptError("--warm-start and --atlas: give one of them")
@@ -431,8 +431,8 @@ def _cmd_sweep(args) -> int:
 def _sweep_plots(outdir: Path, records: list[dict], title: str) -> list[Path]:
     import json  # noqa: PLC0415
 
-    from .solution import write_json_atomic
     from .plots.sweep import plot_sweep, reachable_frontier
+    from .solution import write_json_atomic
 
     with tempfile.TemporaryDirectory(dir=outdir, prefix=".plots-") as tmp:
         written = plot_sweep(records, tmp, title)
@@ -524,8 +524,8 @@ def _cmd_show(args) -> int:
 
 
 def _cmd_validate(args) -> int:
-    from .problem import load_problem
     from .pipeline.solve import check_problem
+    from .problem import load_problem
 
     p = load_problem(args.problem)
     if p.robot is None:

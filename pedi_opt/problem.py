@@ -209,9 +209,7 @@ class SolverSpec(_Strict):
     @field_validator("ipopt")
     @classmethod
     def _ipopt_accepts(cls, v):
-        from .ipopt_options import check_ipopt_option
-
-        from .ipopt_options import normalised_ipopt_value
+        from .ipopt_options import check_ipopt_option, normalised_ipopt_value
 
         for key, value in v.items():
             why = check_ipopt_option(key, value)

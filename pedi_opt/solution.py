@@ -16,8 +16,8 @@ from typing import Any, Optional
 import numpy as np
 
 from .ball.ballistics import BallLaunch
-from .exceptions import ProblemFileError
 from .ball.impact_point import ImpactSolution
+from .exceptions import ProblemFileError
 
 __all__ = ["KickSolution", "KickStatus", "MotionSplines", "SolveStatus", "read_solution_json", "write_json_atomic"]
 

@@ -30,8 +30,8 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
-from ..exceptions import GoalUnreachable
 
+from ..exceptions import GoalUnreachable
 
 __all__ = [
     "ball_position",

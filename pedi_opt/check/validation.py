@@ -48,8 +48,8 @@ import pinocchio as pin
 from ..ball.ballistics import ball_position
 from ..exceptions import PediOptError
 from ..robot.foot_geometry import ball_foot_distance
-from ..robot.rbd import zmp_from_wrench
 from ..robot.model import RobotModel
+from ..robot.rbd import zmp_from_wrench
 from ..robot.zmp import finite_differences, rectangle_signed_distance
 
 __all__ = [

@@ -69,14 +69,14 @@ from scipy.interpolate import CubicSpline
 from scipy.linalg import solve_discrete_are
 
 from ..ball.ballistics import solve_launch
-from ..exceptions import PediOptError
 from ..ball.impact_point import solve_impact_point
-from ..robot.impact_pose import FrameTarget, solve_ik, solve_impact_configuration
-from ..robot.rotations import rpy_matrix
-from ..robot.model import RobotModel, load_robot
+from ..check.validation import evaluate_trajectory
+from ..exceptions import PediOptError
 from ..robot.impact import inverse_inertia_floating_base, toe_velocity, velocity_jump
 from ..robot.impact_law import ball_inverse_inertia, impact_data, required_toe_velocity
-from ..check.validation import evaluate_trajectory
+from ..robot.impact_pose import FrameTarget, solve_ik, solve_impact_configuration
+from ..robot.model import RobotModel, load_robot
+from ..robot.rotations import rpy_matrix
 from ..robot.zmp import finite_differences, zmp_trajectory
 
 __all__ = [

@@ -41,13 +41,14 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.lines  # noqa: E402
-import matplotlib.ticker  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.patches import Circle, Polygon  # noqa: E402
 
+from ..kick.hermite import cubic_hermite  # noqa: E402
 from ..robot.model import RobotModel, load_robot  # noqa: E402
 from ..robot.zmp import rectangle_signed_distance, zmp_trajectory  # noqa: E402
 
@@ -239,13 +240,13 @@ def _toe_states(robot: RobotModel, q: np.ndarray, v: np.ndarray) -> tuple[np.nda
 
 
 def _hermite(t: np.ndarray, p: np.ndarray, v0: np.ndarray, v1: np.ndarray, m: int) -> np.ndarray:
-    """Cubic Hermite densification of samples p (N, d) with end velocities v0/v1 per segment."""
+    """Cubic Hermite densification of samples p (N, d), ``m`` points per segment, with the
+    slopes v0[k] at its start and v1[k] at its end (a jump at the impact sample)."""
     out = [p[:1]]
-    s = np.linspace(0.0, 1.0, m + 1)[1:, None]
-    h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
+    frac = np.linspace(0.0, 1.0, m + 1)[1:]
     for k in range(len(p) - 1):
-        dt = t[k + 1] - t[k]
-        out.append(h00 * p[k] + h10 * dt * v0[k] + h01 * p[k + 1] + h11 * dt * v1[k])
+        seg = t[k:k + 2]
+        out.append(cubic_hermite(seg, p[k:k + 2], np.stack([v0[k], v1[k]]), seg[0] + frac * (seg[1] - seg[0]))[0])
     return np.vstack(out)
 
 

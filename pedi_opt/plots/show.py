@@ -35,8 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..exceptions import PediOptError
-from ..exceptions import ShowInputError
+from ..exceptions import PediOptError, ShowInputError
 
 __all__ = [
     "ball_positions",

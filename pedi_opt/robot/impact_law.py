@@ -13,12 +13,12 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from ..ball.contact import ball_impact_functions
 from ..ball.ballistics import solve_launch
-from ..exceptions import PediOptError
+from ..ball.contact import ball_impact_functions
 from ..ball.impact_point import solve_impact_point
-from .model import RobotModel
+from ..exceptions import PediOptError
 from .impact import inverse_inertia_fixed_support, inverse_inertia_floating_base, toe_velocity
+from .model import RobotModel
 
 __all__ = ["ball_inverse_inertia", "ball_launch_from_toe_velocity", "impact_data", "required_toe_velocity"]
 

@@ -15,9 +15,9 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
+
 from ..exceptions import SimulationError
 from .engine import GRAVITY, checked_vector, load_mujoco, world_angular_velocity
-
 
 
 # --------------------------------------------------------------------------- ball

@@ -5,10 +5,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
 from ..exceptions import SimulationError
 from .ball import ContactParams, SimBall, ball_body_xml, ball_contact_solref
 from .engine import GRAVITY, load_mujoco, quat_wxyz_to_matrix
-
 
 
 # --------------------------------------------------------------------------- demo plan

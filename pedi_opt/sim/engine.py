@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-
 import numpy as np
+
 from ..exceptions import PlanShapeError, SimulationError
-
-
 
 GRAVITY = 9.81
 

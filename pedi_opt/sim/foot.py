@@ -9,10 +9,10 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
+
 from ..exceptions import SimulationError
 from .engine import load_mujoco
 from .model import KickModel
-
 
 
 @dataclass(frozen=True)

@@ -28,10 +28,17 @@ from pathlib import Path
 import numpy as np
 
 from ..exceptions import ProblemFileError
-from .output import format_number, format_vector, write_outputs
-from .plan import body_and_offset, load_solution, plan_from_solution, resample_plan, sole_spec, solution_feedforward, urdf_links_and_collisions
+from .output import PAPER_FIGURES, format_number, format_vector, write_outputs
+from .plan import (
+    body_and_offset,
+    load_solution,
+    plan_from_solution,
+    resample_plan,
+    sole_spec,
+    solution_feedforward,
+    urdf_links_and_collisions,
+)
 from .trials import Perturbation, TrialSpread, landing_ellipse, plot_landing_spread
-from .output import PAPER_FIGURES
 
 __all__ = [
     "DEFAULT_GAINS",
@@ -275,8 +282,8 @@ def simulate_solution(
         e_meas = drop_test(ball=ball, contact=contact, timestep=timestep).e
         _say(progress, f"drop test: e = {e_meas:.4f} (problem {ball.restitution})")
         if abs(e_meas - ball.restitution) > 2e-3:
-            from ..problem import KickProblem
             from ..pipeline.solve import solve_kick
+            from ..problem import KickProblem
 
             _say(progress, "re-solving the plan with the measured restitution")
             prob = KickProblem.model_validate(problem).with_updates({"ball.restitution": float(e_meas)})

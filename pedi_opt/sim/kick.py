@@ -39,13 +39,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
 from ..exceptions import PlanShapeError
+from ..kick.hermite import HeldHermite
 from .ball import ContactParams, SimBall, ball_contact_solref, goal_crossing
 from .engine import GRAVITY, load_mujoco, quat_wxyz_to_matrix
 from .foot import calibrate_foot_contact
 from .model import build_kick_model
 from .report import kick_report
-
 
 __all__ = [
     "simulate_kick",
@@ -74,27 +75,6 @@ def _check_plan(t, q, v, joint_names, tau_ff):
         if not np.all(np.isfinite(a)):
             raise PlanShapeError(f"{name} has non-finite values")
     return t, q, v, tau_ff
-
-
-class _Hermite:
-    """Cubic Hermite interpolation of joint angles from samples of q and v (held outside)."""
-
-    def __init__(self, t, q, v):
-        self.t, self.q, self.v = t, q, v
-
-    def __call__(self, s):
-        t = self.t
-        if s <= t[0]:
-            return self.q[0].copy(), np.zeros_like(self.v[0]) if s < t[0] else self.v[0].copy()
-        if s >= t[-1]:
-            return self.q[-1].copy(), np.zeros_like(self.v[-1]) if s > t[-1] else self.v[-1].copy()
-        i = int(np.searchsorted(t, s) - 1)
-        h = t[i + 1] - t[i]
-        u = (s - t[i]) / h
-        q0, q1, v0, v1 = self.q[i], self.q[i + 1], self.v[i] * h, self.v[i + 1] * h
-        h00, h10, h01, h11 = 2 * u**3 - 3 * u**2 + 1, u**3 - 2 * u**2 + u, -2 * u**3 + 3 * u**2, u**3 - u**2
-        d00, d10, d01, d11 = 6 * u**2 - 6 * u, 3 * u**2 - 4 * u + 1, -6 * u**2 + 6 * u, 3 * u**2 - 2 * u
-        return h00 * q0 + h10 * v0 + h01 * q1 + h11 * v1, (d00 * q0 + d10 * v0 + d01 * q1 + d11 * v1) / h
 
 
 def _xyzw_to_wxyz(qx):
@@ -371,7 +351,7 @@ def simulate_kick(
     z_goal = float(goal[2]) if goal is not None else float(ball_p_init[2])
     kp_all, kd_all = km.info["kp"], km.info["kd"]
     ff = np.zeros(nj)
-    interp = _Hermite(t, q[:, 7:], v[:, 6:])
+    interp = HeldHermite(t, q[:, 7:], v[:, 6:])
     t_end_plan = float(t[-1] - t[0])
     t_stop = t_end_plan + t_after
 

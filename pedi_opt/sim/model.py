@@ -7,10 +7,10 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 
 import numpy as np
+
 from ..exceptions import PlanShapeError, UnknownJointError, UrdfLoadError
 from .ball import ContactParams, SimBall, ball_contact_solref
 from .engine import GRAVITY, load_mujoco
-
 
 
 # --------------------------------------------------------------------------- robot model

@@ -10,7 +10,6 @@ import numpy as np
 
 from ..exceptions import PediOptError
 
-
 #: The paper's OpenHRP3 figures (Section X), for the report.
 PAPER_FIGURES = {"landing_error_pct": 0.52, "apex_ratio": 0.888, "toe_velocity_error_pct": 1.17}
 

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..exceptions import ProblemFileError
+from ..kick.hermite import cubic_hermite
 
 
 # --------------------------------------------------------------------------- loading
@@ -128,18 +129,6 @@ def plan_from_solution(sol: dict, src: str):
 
 
 # --------------------------------------------------------------------------- plan processing
-def _hermite(t, y, dy, s):
-    """Cubic Hermite of rows y(t) with slopes dy at the times s (inside [t0, tN])."""
-    i = np.clip(np.searchsorted(t, s, side="right") - 1, 0, len(t) - 2)
-    h = (t[i + 1] - t[i])[:, None]
-    u = ((s - t[i])[:, None]) / h
-    h00, h10, h01, h11 = 2 * u**3 - 3 * u**2 + 1, u**3 - 2 * u**2 + u, -2 * u**3 + 3 * u**2, u**3 - u**2
-    d00, d10, d01, d11 = 6 * u**2 - 6 * u, 3 * u**2 - 4 * u + 1, -6 * u**2 + 6 * u, 3 * u**2 - 2 * u
-    val = h00 * y[i] + h10 * h * dy[i] + h01 * y[i + 1] + h11 * h * dy[i + 1]
-    der = (d00 * y[i] + d10 * h * dy[i] + d01 * y[i + 1] + d11 * h * dy[i + 1]) / h
-    return val, der
-
-
 def resample_plan(plan, dt):
     """The plan on a grid of step ``dt``, split at the impact (pre/post-impact velocities).
 
@@ -162,7 +151,7 @@ def resample_plan(plan, dt):
         s = np.linspace(ts[0], ts[-1], n + 1)
         if si == 1:  # the post-impact state just after the impact (t strictly increasing)
             s = np.concatenate([[ts[0] + 1e-7], s[1:]])
-        jq, jv = _hermite(ts, qs[:, 7:], vs[:, 6:], s)
+        jq, jv = cubic_hermite(ts, qs[:, 7:], vs[:, 6:], s)
         base = np.array([np.interp(s, ts, qs[:, c]) for c in range(7)]).T
         base[:, 3:7] /= np.linalg.norm(base[:, 3:7], axis=1, keepdims=True)
         vb = np.array([np.interp(s, ts, vs[:, c]) for c in range(6)]).T

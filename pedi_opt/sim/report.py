@@ -4,10 +4,9 @@ and the comparison plots of the planned and simulated ball and toe paths.
 
 from __future__ import annotations
 
-
 import numpy as np
-from .ball import drop_test
 
+from .ball import drop_test
 
 
 def _pct(err, ref):

@@ -8,7 +8,6 @@ from dataclasses import dataclass
 import numpy as np
 
 
-
 # --------------------------------------------------------------------------- perturbations
 @dataclass(frozen=True)
 class Perturbation:

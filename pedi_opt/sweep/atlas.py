@@ -6,12 +6,11 @@ import math
 from pathlib import Path
 from typing import Optional
 
-
 from ..exceptions import ProblemFileError
 from ..problem import KickProblem
-from .store import SweepStore
 from .cases import solve_warm
 from .spec import AxisSpec, field_value
+from .store import SweepStore
 
 
 # -- atlas: warm starts from a stored sweep ------------------------------------------------------------------

@@ -18,7 +18,6 @@ import numpy as np
 from ..exceptions import PediOptError, UnreachableTarget
 from ..problem import KickProblem, problem_from_dict
 
-
 CORE_FIELDS = ("index", "inputs", "goal", "ball", "approach_angle", "status", "code", "reason", "warm_start_from",
                "warm_started", "retried_cold", "limiting_constraint", "at_limit", "sim_error")
 INFEASIBLE_CODES = ("infeasible", "goal_unreachable", "spin_unattainable", "impact_unreachable")

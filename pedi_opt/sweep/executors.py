@@ -5,10 +5,8 @@ from __future__ import annotations
 import time
 from typing import Optional
 
-
 from ..exceptions import PediOptError
 from .cases import solve_case
-
 
 WORKER_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "PEDI_OPT_THREADS": "1"}
 """One thread per worker process, as Dask's nanny sets by default: besides avoiding

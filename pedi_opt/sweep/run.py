@@ -32,11 +32,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Optional
 
-
-from .store import SweepStore
 from .cases import CORE_FIELDS, one_line
 from .executors import make_executor
 from .spec import Case, LoadedSweep, case_problem, inputs_str, manifest
+from .store import SweepStore
 
 __all__ = [
     "format_summary",

@@ -36,7 +36,6 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from ..exceptions import ProblemFileError
 from ..problem import KickProblem, check_plain_data, format_validation_error, load_problem, problem_from_dict, read_yaml
 
-
 METRICS = (
     "gamma", "landing_error", "landing_error_ratio", "peak_joint_speed", "peak_speed_ratio", "peak_speed_joint",
     "min_zmp_margin", "max_torque_ratio", "toe_speed", "toe_velocity", "effective_mass", "impact_time",
