@@ -429,7 +429,6 @@ def _cmd_sweep(args) -> int:
 
 
 def _sweep_plots(outdir: Path, records: list[dict], title: str) -> list[Path]:
-    import json  # noqa: PLC0415
 
     from .plots.sweep import plot_sweep, reachable_frontier
     from .solution import write_json_atomic
@@ -438,7 +437,7 @@ def _sweep_plots(outdir: Path, records: list[dict], title: str) -> list[Path]:
         written = plot_sweep(records, tmp, title)
         for f in written:
             shutil.move(str(f), outdir / Path(f).name)
-    write_json_atomic(outdir / "frontier.json", {"frontier": json.loads(json.dumps(reachable_frontier(records)))})
+    write_json_atomic(outdir / "frontier.json", {"frontier": reachable_frontier(records)})
     return [outdir / Path(f).name for f in written]
 
 

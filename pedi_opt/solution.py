@@ -5,8 +5,10 @@
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import json
+import math
 import os
 import tempfile
 from dataclasses import dataclass, field
@@ -19,7 +21,8 @@ from .ball.ballistics import BallLaunch
 from .ball.impact_point import ImpactSolution
 from .exceptions import ProblemFileError
 
-__all__ = ["KickSolution", "KickStatus", "MotionSplines", "SolveStatus", "read_solution_json", "write_json_atomic"]
+__all__ = ["KickSolution", "KickStatus", "MotionSplines", "SolveStatus", "plain_json", "read_solution_json",
+           "write_json_atomic"]
 
 
 class KickStatus(str, enum.Enum):
@@ -166,14 +169,14 @@ class KickSolution:
         if self.robot is not None:
             out["robot"] = self.robot
         if self.trajectory is not None:
-            out["trajectory"] = {k: _plain(v) for k, v in self.trajectory.items()}
+            out["trajectory"] = {k: plain_json(v, finite=False) for k, v in self.trajectory.items()}
         if self.problem is not None:
             out["problem"] = self.problem
         if self.nlp_state is not None:
             out["nlp_state"] = self.nlp_state
         if self.splines is not None:
             out["motion_splines"] = self.splines.to_dict()
-        return _plain(out)
+        return plain_json(out, finite=False)
 
     @classmethod
     def from_dict(cls, d: dict, source: str = "<dict>") -> "KickSolution":
@@ -230,6 +233,11 @@ _BALL_KEYS = ("v0", "omega0", "flight_time", "launch_angle", "heading", "speed",
 _TRAJECTORY_LISTS = ("joint_names", "active_joints")
 
 
+def _number(x) -> float:
+    """A float field of solution.json: ``null`` (a value that was not finite) reads as NaN."""
+    return math.nan if x is None else float(x)
+
+
 def _vec3(x) -> np.ndarray:
     v = np.array(x, float)
     if v.shape != (3,):
@@ -257,17 +265,17 @@ def _solution_from_dict(d: dict, source: str) -> KickSolution:
     block = "status"
     try:
         status = SolveStatus(bool(st["success"]), code, str(st["message"]), str(st["method"]), int(st["iterations"]),
-                             float(st["solve_time_s"]), {k: v for k, v in st.items() if k not in _STATUS_KEYS})
+                             _number(st["solve_time_s"]), {k: v for k, v in st.items() if k not in _STATUS_KEYS})
         block = "ball"
         gravity = b.get("gravity", (d.get("problem") or {}).get("gravity", 9.81))
-        ball = BallLaunch(_vec3(b["v0"]), _vec3(b["omega0"]), float(b["flight_time"]), float(b["launch_angle"]),
-                          float(b["heading"]), float(b["speed"]), _vec3(b["start"]), _vec3(b["goal"]),
-                          float(b["approach_angle"]), float(gravity))
+        ball = BallLaunch(_vec3(b["v0"]), _vec3(b["omega0"]), _number(b["flight_time"]), _number(b["launch_angle"]),
+                          _number(b["heading"]), _number(b["speed"]), _vec3(b["start"]), _vec3(b["goal"]),
+                          _number(b["approach_angle"]), _number(gravity))
         block = "impact"
         solve = im.get("ball_side_solve") or {}
-        impact = ImpactSolution(_vec3(im["impulse"]), float(im["phi0"]), float(im["theta0"]), _vec3(im["normal"]),
-                                _vec3(im["point"]), float(im["normal_impulse"]), _vec3(im["tangential_impulse"]),
-                                float(im["friction_ratio"]), float(im["gamma"]), _vec3(im["spin_residuals"]),
+        impact = ImpactSolution(_vec3(im["impulse"]), _number(im["phi0"]), _number(im["theta0"]), _vec3(im["normal"]),
+                                _vec3(im["point"]), _number(im["normal_impulse"]), _vec3(im["tangential_impulse"]),
+                                _number(im["friction_ratio"]), _number(im["gamma"]), _vec3(im["spin_residuals"]),
                                 _vec3(im["omega_achieved"]), bool(solve.get("success", st["success"])),
                                 str(solve.get("message", "")), int(solve.get("iterations", 0)),
                                 str(solve.get("ipopt_status", "")))
@@ -292,27 +300,40 @@ def _version() -> str:
     return __version__
 
 
-def _plain(x):
-    """Plain JSON-able Python values from numpy ones, recursively."""
+def plain_json(x, finite: bool = True):
+    """``x`` as plain JSON values, recursively: the one conversion of every file pedi_opt writes.
+
+    numpy arrays and scalars, enums, dataclasses and tuples become lists, numbers, strings and
+    dicts (with string keys). With ``finite``, NaN and infinities become ``None``: JSON has
+    neither, and strict readers (``jq``, a browser's ``JSON.parse``) reject the ``NaN`` that
+    Python writes, so a ``null`` number in a pedi_opt file is a value that was not finite (a
+    figure not measured, a ball that never lands). :meth:`KickSolution.from_json` reads such a
+    ``null`` back as NaN.
+    """
     if isinstance(x, dict):
-        return {k: _plain(v) for k, v in x.items()}
+        return {str(k): plain_json(v, finite) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
-        return [_plain(v) for v in x]
+        return [plain_json(v, finite) for v in x]
+    if dataclasses.is_dataclass(x) and not isinstance(x, type):
+        return plain_json(dataclasses.asdict(x), finite)
     if isinstance(x, np.ndarray):
-        return x.tolist()
-    if isinstance(x, (np.floating,)):
-        return float(x)
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    if isinstance(x, (np.bool_,)):
-        return bool(x)
+        if x.dtype.kind in "iub" or (x.dtype.kind == "f" and (not finite or np.isfinite(x).all())):
+            return x.tolist()
+        return plain_json(x.tolist(), finite)
     if isinstance(x, enum.Enum):
         return x.value
+    if isinstance(x, (bool, np.bool_)):
+        return bool(x)
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, (float, np.floating)):
+        return float(x) if not finite or math.isfinite(x) else None
     return x
 
 
 def write_json_atomic(path: str | Path, data: dict) -> None:
-    """Write JSON so that a crash never leaves a half-written file under ``path``."""
+    """Write ``data`` as strict JSON (:func:`plain_json`: no NaN) so that a crash never leaves a
+    half-written file under ``path``."""
     path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
@@ -320,7 +341,7 @@ def write_json_atomic(path: str | Path, data: dict) -> None:
         os.umask(mask)
         os.fchmod(fd, 0o666 & ~mask)  # mkstemp makes 0600: readable like the plots instead
         with os.fdopen(fd, "w") as fh:
-            json.dump(data, fh, indent=2, allow_nan=True)
+            json.dump(plain_json(data), fh, indent=2, allow_nan=False)
             fh.write("\n")
         os.replace(tmp, path)
     except BaseException:

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, is_dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ..exceptions import PediOptError
+from ..solution import plain_json, write_json_atomic
 
 #: The paper's OpenHRP3 figures (Section X), for the report.
 PAPER_FIGURES = {"landing_error_pct": 0.52, "apex_ratio": 0.888, "toe_velocity_error_pct": 1.17}
@@ -23,36 +23,18 @@ def _planned_ball_path(v0, start, goal, gravity, n=200):
     return start + v0 * s - 0.5 * np.array([0, 0, gravity]) * s**2
 
 
-def _jsonable(x):
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if is_dataclass(x) and not isinstance(x, type):
-        return _jsonable(asdict(x))
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
-    if isinstance(x, (np.floating, float)):
-        return float(x) if np.isfinite(x) else None
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    if isinstance(x, (np.bool_,)):
-        return bool(x)
-    return x
-
-
 def simulation_json(rep: dict, max_samples: int = 1500) -> dict:
     """The report as plain JSON: every summary key; the traces decimated to <= ``max_samples``."""
     out = {}
     for k, v in rep.items():
         if k in ("ball", "toe", "robot", "plan"):
             continue
-        out[k] = _jsonable(v)
+        out[k] = plain_json(v)
 
     def dec(rec, keys):
         n = len(rec["t"])
         step = max(1, int(math.ceil(n / max_samples)))
-        return {k: _jsonable(np.asarray(rec[k])[::step]) for k in keys if k in rec}
+        return {k: plain_json(np.asarray(rec[k])[::step]) for k in keys if k in rec}
 
     out["traces"] = {
         "ball": dec(rep["ball"], ("t", "p", "v", "omega")),
@@ -63,7 +45,6 @@ def simulation_json(rep: dict, max_samples: int = 1500) -> dict:
 
 
 def write_outputs(rep, outdir, planned_toe, ball_sol, start, goal, gravity, plots, plot_ball, plot_toe):
-    from ..solution import write_json_atomic
 
     outdir = Path(outdir)
     if outdir.exists() and not outdir.is_dir():

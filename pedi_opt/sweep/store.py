@@ -39,7 +39,7 @@ from typing import Any, Iterator
 import numpy as np
 
 from ..exceptions import ProblemFileError
-from ..solution import write_json_atomic
+from ..solution import plain_json, write_json_atomic
 
 __all__ = ["SweepStore", "read_results", "TIMING_FIELDS", "result_table", "check_records_for_plot"]
 
@@ -127,19 +127,6 @@ def result_table(records: list[dict], drop_timing: bool = True) -> list[dict]:
     for r in sorted(records, key=lambda r: r["index"]):
         rows.append({k: v for k, v in r.items() if not (drop_timing and k in TIMING_FIELDS)})
     return rows
-
-
-def _finite(x):
-    """NaN and infinities -> None, so that the table is strict JSON (jq and others reject NaN)."""
-    if isinstance(x, float):
-        return x if np.isfinite(x) else None
-    if isinstance(x, dict):
-        return {k: _finite(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_finite(v) for v in x]
-    if isinstance(x, np.generic):
-        return _finite(x.item())
-    return x
 
 
 def _umask() -> int:
@@ -295,7 +282,7 @@ class SweepStore:
         """Store one finished case: its state first (atomic rename), then its record (one fsync'ed line)."""
         if state is not None:
             self.write_state(int(record["index"]), state)
-        line = (json.dumps(_finite(record), sort_keys=True, allow_nan=False) + "\n").encode()
+        line = (json.dumps(plain_json(record), sort_keys=True, allow_nan=False) + "\n").encode()
         self._fh.write(line)
         self._fh.flush()
         os.fsync(self._fh.fileno())
