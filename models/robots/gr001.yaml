@@ -26,6 +26,10 @@
 #   effort_limit_scale:   factor on every joint effort limit (default 1)
 #   joint_limits:       {joint_name: {lower, upper, velocity, effort}} overrides of the
 #                       URDF limits (any subset; applied before the scales)
+#   simulation:         how the MuJoCo simulation (pedi-opt simulate) drives the robot:
+#                       {servo_kp: N m/rad, servo_kd: N m s/rad, coarse_timestep: s,
+#                        digital_servo: true/false, sole_thickness: m}; defaults are the
+#                       paper's (Section X): 8000, 500, 5e-4, false (analogue PD), 0.01
 #   description:        free text
 #   sources:            free text: where the numbers come from
 name: gr001
@@ -52,6 +56,12 @@ standing_posture:
   r_hip_pitch_joint: -0.42
   r_knee_joint: 0.84
   r_ankle_pitch_joint: -0.42
+# Simulation: GR-001's servos give at most 0.637 N m, so the paper's 8000/500 would only
+# switch the torque between its limits; kp = 30 N m/rad (0.637 N m for a 1.2 degree error)
+# and kd = 0.1 N m s/rad with the feed-forward torques track the joints within 0.4 mrad
+# (docs/simulation.md). Its RS303MR are digital servos (PD computed at each control tick and
+# held); the sole plates are 4 mm thick.
+simulation: {servo_kp: 30.0, servo_kd: 0.1, coarse_timestep: 2.0e-4, digital_servo: true, sole_thickness: 0.004}
 # Reflected rotor inertia J_rotor * N^2 (estimate, see models/gr001/README.md):
 # RS303MR (legs) 5e-5 kg m^2, RS304MD (waist, neck, arms) 1e-4 kg m^2.
 armature:

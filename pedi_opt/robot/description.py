@@ -26,6 +26,7 @@ __all__ = [
     "ExtraFrame",
     "JointLimitOverride",
     "RobotDescription",
+    "SimulationSpec",
     "SoleRectangle",
     "default_models_dir",
     "known_robots",
@@ -111,6 +112,29 @@ class JointLimitOverride:
     effort: float | None = None
 
 
+@dataclass(frozen=True)
+class SimulationSpec:
+    """How the robot's servos and soles are simulated (``simulation:`` of the description).
+
+    The defaults are the paper's (Section X): analogue PD servos of 8000 N m/rad and
+    500 N m s/rad, a 0.5 ms coarse physics step.
+
+    Attributes:
+        servo_kp: Servo stiffness [N m/rad].
+        servo_kd: Servo damping [N m s/rad].
+        coarse_timestep: Physics step away from the ball contact [s].
+        digital_servo: PD torque computed at each control tick and held (a digital servo),
+            instead of at every physics step.
+        sole_thickness: Thickness of the simulated sole plates [m].
+    """
+
+    servo_kp: float = 8000.0
+    servo_kd: float = 500.0
+    coarse_timestep: float = 5e-4
+    digital_servo: bool = False
+    sole_thickness: float = 0.01
+
+
 _REQUIRED = ("name", "waist_frame", "support_foot_frame", "kicking_foot_frame", "toe_frame", "sole", "standing_posture")
 _OPTIONAL = (
     "urdf",
@@ -121,6 +145,7 @@ _OPTIONAL = (
     "velocity_limit_scale",
     "effort_limit_scale",
     "joint_limits",
+    "simulation",
     "description",
     "sources",
 )
@@ -149,6 +174,7 @@ class RobotDescription:
         velocity_limit_scale: Factor applied to every joint velocity limit.
         effort_limit_scale: Factor applied to every joint effort limit.
         joint_limits: Joint name -> limit overrides.
+        simulation: Servo gains, coarse timestep and sole plates of the MuJoCo simulation.
         text: Free-text description (``description`` key).
         sources: Free-text provenance notes (``sources`` key).
     """
@@ -169,6 +195,7 @@ class RobotDescription:
     velocity_limit_scale: float = 1.0
     effort_limit_scale: float = 1.0
     joint_limits: dict[str, JointLimitOverride] = field(default_factory=dict)
+    simulation: SimulationSpec = field(default_factory=SimulationSpec)
     text: str = ""
     sources: str = ""
 
@@ -302,6 +329,24 @@ class RobotDescription:
             if scales[key] <= 0.0:
                 raise err(key, f"must be > 0, got {raw[key]!r}")
 
+        sim = raw.get("simulation") or {}
+        if not isinstance(sim, dict):
+            raise err("simulation", f"expected a mapping, got {sim!r}")
+        sim_keys = ("servo_kp", "servo_kd", "coarse_timestep", "digital_servo", "sole_thickness")
+        bad = sorted(set(sim) - set(sim_keys))
+        if bad:
+            raise err(f"simulation.{bad[0]}", f"unknown key (allowed: {', '.join(sim_keys)})")
+        sim_values: dict[str, Any] = {}
+        for key in sim_keys[:3] + sim_keys[4:]:
+            if key in sim:
+                sim_values[key] = number(f"simulation.{key}", sim[key])
+                if sim_values[key] <= 0.0:
+                    raise err(f"simulation.{key}", f"must be > 0, got {sim[key]!r}")
+        if "digital_servo" in sim:
+            if not isinstance(sim["digital_servo"], bool):
+                raise err("simulation.digital_servo", f"expected true or false, got {sim['digital_servo']!r}")
+            sim_values["digital_servo"] = sim["digital_servo"]
+
         for key in ("description", "sources"):
             if key in raw and not isinstance(raw[key], str):
                 raise err(key, f"expected a string, got {raw[key]!r}")
@@ -325,16 +370,15 @@ class RobotDescription:
             velocity_limit_scale=scales["velocity_limit_scale"],
             effort_limit_scale=scales["effort_limit_scale"],
             joint_limits=limits,
+            simulation=SimulationSpec(**sim_values),
             text=raw.get("description", ""),
             sources=raw.get("sources", ""),
         )
 
 
 # --------------------------------------------------------------------------------------
-# Loaded model
+# Where the descriptions are
 # --------------------------------------------------------------------------------------
-
-
 
 
 def default_models_dir() -> Path:

@@ -38,38 +38,14 @@ from .plan import (
     solution_feedforward,
     urdf_links_and_collisions,
 )
+from .settings import STICK_RATE, SimSettings
 from .trials import Perturbation, TrialSpread, landing_ellipse, plot_landing_spread
 
 __all__ = [
-    "DEFAULT_GAINS",
     "run_trials",
     "simulate_solution",
     "verdict",
 ]
-
-#: Default servo gains per robot name: (kp [N m/rad], kd [N m s/rad], coarse timestep [s]).
-#: GR-001's servos give at most 0.637 N m, so the paper's 8000/500 would only switch
-#: the torque between its limits; kp = 30 N m/rad (0.637 N m for a 1.2 degree error) and
-#: kd = 0.1 N m s/rad with the feed-forward torques track the joints within 0.4 mrad
-#: (docs/simulation.md).
-DEFAULT_GAINS = {
-    "gr001": (30.0, 0.1, 2e-4),
-    "talos": (8000.0, 500.0, 5e-4),
-    "talos_legs": (8000.0, 500.0, 5e-4),
-}
-#: Robots simulated with digital servos by default (PD computed at each control tick and held):
-#: GR-001's RS303MR. Talos keeps the analogue PD: its 8000/500 gains held over a 0.5 ms coarse
-#: step chatter at the torque limits (43 % of the time saturated).
-DIGITAL_SERVO_ROBOTS = ("gr001",)
-#: Gains for robots not in DEFAULT_GAINS: the paper's (Section X).
-PAPER_GAINS = (8000.0, 500.0, 5e-4)
-
-#: Tangential slip decay rate of the toe-ball contact, in 1/contact_time: the slip of the
-#: soft contact dies within a tenth of the contact, so the toe sticks to the ball as the
-#: plan's impact law assumes (docs/simulation.md, "toe-ball friction").
-STICK_RATE = 10.0
-
-
 
 def _say(progress, msg):
     if progress:
@@ -130,39 +106,17 @@ def verdict(rep: dict, tolerance_pct: float = 1.0, max_rotation_deg: float = 30.
 def simulate_solution(
     solution_path_or_dict,
     outdir=None,
+    settings: SimSettings | None = None,
     *,
-    kp=None,
-    kd=None,
-    timestep=None,
-    feedforward: bool = True,
-    replan_restitution: bool = False,
     progress: bool = False,
-    coarse_timestep=None,
-    control_dt: float = 2e-4,
-    contact_time: float = 1e-4,
-    floor_solref=(0.002, 1.0),
-    floor_solimp=(0.999, 0.9999, 0.001, 0.5, 2.0),
-    impact_switch: bool = True,
-    kicking_foot_floor: bool = True,
-    noslip_iterations: int = 0,
-    floor_torsion=None,
-    flight_timestep: float = 2e-5,
-    t_after: float = 0.2,
-    settle: float = 0.2,
     plots: bool = True,
-    impratio: float = 1.0,
-    ball_robot_solreffriction="stick",
-    ball_robot_condim: int = 3,
-    fine_distance=5e-3,
-    digital_servo=None,
-    switch_after_contact: bool = True,
-    foot_calibration: bool = True,
     tolerance: float = 1.0,
     perturbation: Perturbation | None = None,
     trials: int = 0,
     spread: TrialSpread | None = None,
     seed: int = 0,
     _prepared=None,
+    **options,
 ) -> dict:
     """Simulate a planned kick in MuJoCo and compare it with the plan (paper Section X).
 
@@ -177,45 +131,10 @@ def simulate_solution(
             :class:`pedi_opt.solution.KickSolution`.
         outdir: Where to write ``simulation.json``, ``sim_ball_trajectory.png`` and
             ``sim_toe_trajectory.png`` (created if needed; None: write nothing).
-        kp: Servo stiffness [N m/rad], scalar or per joint (model joint order). Default
-            per robot, :data:`DEFAULT_GAINS` (paper's 8000 for unknown robots).
-        kd: Servo damping [N m s/rad]. Default per robot.
-        timestep: Physics timestep near the foot-ball contact [s] (default
-            ``contact_time`` / 100).
-        feedforward: Add the inverse-dynamics torques of the plan on the support foot
-            (:func:`solution_feedforward`) to the PD servos.
-        replan_restitution: Before simulating, measure the CoR of the simulated ball
-            contact (drop test) and, when it differs from the problem's ``e`` by more than
-            0.002, re-solve the plan with the measured value (warm-started).
+        settings: The simulator's options (:class:`~pedi_opt.sim.settings.SimSettings`; default
+            its defaults and the robot description's ``simulation:``).
         progress: Print the stages on stderr.
-        coarse_timestep: Override the per-robot coarse timestep [s].
-        control_dt: Control period (plan sampling, servo ticks, recording) [s].
-        contact_time: Duration of the ball contacts [s] (sets the contact stiffness).
-        floor_solref: solref of the sole-floor contacts.
-        floor_solimp: solimp of the sole-floor contacts.
-        impact_switch: Switch the servo reference to the post-impact plan at the detected
-            contact (see :func:`pedi_opt.sim.kick.simulate_kick`).
-        kicking_foot_floor: The kicking sole touches the floor too.
-        noslip_iterations: MuJoCo ``noslip_iterations`` (0: none; a diagnostic only).
-        floor_torsion: Torsional friction of the sole-floor contacts [m] (None: none; a
-            diagnostic only: a flat sole's resistance to yaw comes from its four corner
-            contacts' Coulomb friction).
-        flight_timestep: Physics step of the ball's flight [s].
-        t_after: Simulated time after the end of the plan [s].
-        settle: Time [s] simulated before the plan's t = 0 with the robot holding the
-            plan's first (resting) state, so the floor contacts build up.
         plots: Write the two plots (with ``outdir``).
-        impratio: MuJoCo ``impratio``.
-        ball_robot_solreffriction: Friction reference of the toe-ball pairs: ``"stick"``
-            (slip decays within contact_time / 10, as Coulomb friction acting during the
-            contact), None (MuJoCo's default contacts) or a solref pair.
-        ball_robot_condim: condim of the toe-ball pairs (3: no torsional or rolling).
-        fine_distance: The fine step is used only within this distance of the ball [m].
-        digital_servo: PD torque computed at each control tick and held (default per
-            robot, :data:`DIGITAL_SERVO_ROBOTS`).
-        switch_after_contact: The post-impact reference starts after the contact ends.
-        foot_calibration: Calibrate the ball-foot pairs by the foot drop test (False: they
-            keep the floor drop test's parameters).
         tolerance: Largest landing error that passes [% of the planned distance]; see
             :func:`verdict`.
         perturbation: A :class:`Perturbation` of the physics (robustness trials).
@@ -225,6 +144,7 @@ def simulate_solution(
             verdict stays the nominal run's.
         spread: :class:`TrialSpread` of the trials (default: its documented defaults).
         seed: Random seed of the trials.
+        **options: Fields of ``settings`` to replace (``kp=30.0``, ``timestep=1e-6`` ...).
 
     Returns:
         The report of :func:`pedi_opt.sim.kick.simulate_kick` plus ``robot_name``,
@@ -234,13 +154,15 @@ def simulate_solution(
         ``toe_velocity_at_impact_plan_time``, ``verdict`` ({success, reasons}) and ``files``.
 
     Raises:
+        TypeError: an option that is not a :class:`~pedi_opt.sim.settings.SimSettings` field.
         ProblemFileError: One line, for a missing or corrupt file, a solution without a
             trajectory, or a robot / joint mismatch.
     """
-    from .ball import SimBall, ball_contact_solref, drop_test
+    from .ball import SimBall, ball_contact_solref
     from .kick import simulate_kick
     from .report import plot_ball_comparison, plot_toe_comparison
 
+    st = SimSettings.of(settings, **options)
     wall0 = time.perf_counter()
     if _prepared is not None:
         sol, src, robot, plan, problem = _prepared
@@ -252,58 +174,45 @@ def simulate_solution(
         raise ProblemFileError(f"robot '{robot.name}' has no URDF file to simulate")
     pert = perturbation or Perturbation()
     name = robot.name
-    kp0, kd0, coarse0 = DEFAULT_GAINS.get(name, PAPER_GAINS)
-    kp = np.asarray(kp0 if kp is None else kp, float)
-    kd = np.asarray(kd0 if kd is None else kd, float)
+    spec = robot.description.simulation
+    kp = np.asarray(spec.servo_kp if st.kp is None else st.kp, float)
+    kd = np.asarray(spec.servo_kd if st.kd is None else st.kd, float)
     if pert.gain_scale is not None:
         kp = kp * np.asarray(pert.gain_scale)
         kd = kd * np.asarray(pert.gain_scale)
-    timestep = contact_time / 100.0 if timestep is None else float(timestep)
-    if digital_servo is None:
-        digital_servo = name in DIGITAL_SERVO_ROBOTS
+    timestep = st.contact_time / 100.0 if st.timestep is None else float(st.timestep)
+    digital_servo = spec.digital_servo if st.digital_servo is None else st.digital_servo
+    ball_robot_solreffriction = st.ball_robot_solreffriction
     if isinstance(ball_robot_solreffriction, str):
         if ball_robot_solreffriction != "stick":
             raise ValueError(
                 f"ball_robot_solreffriction must be 'stick', None or a pair (got {ball_robot_solreffriction!r})"
             )
         # slip decays with time constant contact_time / STICK_RATE (Coulomb friction acting in the contact)
-        ball_robot_solreffriction = (-0.0, -STICK_RATE / contact_time)
-    coarse = coarse0 if coarse_timestep is None else coarse_timestep
+        ball_robot_solreffriction = (-0.0, -STICK_RATE / st.contact_time)
+    coarse = spec.coarse_timestep if st.coarse_timestep is None else st.coarse_timestep
     bp = dict(problem["ball"])
     for key, val in (("restitution", pert.restitution), ("friction", pert.ball_friction), ("mass", pert.ball_mass)):
         if val is not None:
             bp[key] = val
     ball = SimBall.from_any(bp)
     contact = ball_contact_solref(
-        ball.restitution, ball.mass, contact_time=contact_time, timestep=timestep, radius=ball.radius
+        ball.restitution, ball.mass, contact_time=st.contact_time, timestep=timestep, radius=ball.radius
     )
-    replanned = False
-    if replan_restitution:
-        e_meas = drop_test(ball=ball, contact=contact, timestep=timestep).e
-        _say(progress, f"drop test: e = {e_meas:.4f} (problem {ball.restitution})")
-        if abs(e_meas - ball.restitution) > 2e-3:
-            from ..pipeline.solve import solve_kick
-            from ..problem import KickProblem
-
-            _say(progress, "re-solving the plan with the measured restitution")
-            prob = KickProblem.model_validate(problem).with_updates({"ball.restitution": float(e_meas)})
-            sol = solve_kick(prob, warm_start=sol).to_dict()
-            robot, plan, problem = plan_from_solution(sol, src + " (replanned)")
-            replanned = True
 
     # ---- geometry from the description
     desc = robot.description
     links, n_col = urdf_links_and_collisions(robot.urdf_path)
     # the URDF plates already touch the ball when it has collision geometry
     sole_ball = n_col == 0
-    thick = 0.004 if name == "gr001" else 0.01
+    thick = spec.sole_thickness
     soles = [sole_spec(robot, desc.support_foot_frame, desc.sole, links, thick)]
-    if kicking_foot_floor:
+    if st.kicking_foot_floor:
         soles.append(sole_spec(robot, desc.kicking_foot_frame, desc.kicking_sole, links, thick))
     toe_body, toe_pl = body_and_offset(robot, desc.toe_frame, links)
 
     # ---- plan on the control grid, feed-forward (nominal model), planned toe path
-    t_r, q_r, v_r, tau_ff, planned_toe = _settle_and_resample(plan, robot, control_dt, settle, feedforward)
+    t_r, q_r, v_r, tau_ff, planned_toe = _settle_and_resample(plan, robot, st.control_dt, st.settle, st.feedforward)
     imp = sol.get("impact", {})
     ball_sol = sol.get("ball", {})
     goal = np.asarray(problem["goal"]["position"], float)
@@ -316,7 +225,7 @@ def simulate_solution(
     _say(
         progress,
         f"simulating (kp {np.round(kp, 4).tolist() if kp.ndim else kp}, dt {timestep:g}/{coarse:g} s, "
-        f"feed-forward {feedforward})",
+        f"feed-forward {st.feedforward})",
     )
     rep = simulate_kick(
         str(robot.urdf_path),
@@ -338,28 +247,28 @@ def simulate_solution(
         kp=kp,
         kd=kd,
         tau_ff=tau_ff,
-        control_dt=control_dt,
+        control_dt=st.control_dt,
         timestep=timestep,
         coarse_timestep=coarse,
-        t_after=t_after,
+        t_after=st.t_after,
         contact=contact,
         gravity=gravity,
         armature=dict(zip(plan["joint_names"], robot.armature)),
         sole_ball_contact=sole_ball,
-        floor_solref=floor_solref,
-        floor_solimp=floor_solimp,
+        floor_solref=st.floor_solref,
+        floor_solimp=st.floor_solimp,
         stop_at_landing=False,
-        impact_switch=impact_switch,
-        noslip_iterations=noslip_iterations,
-        floor_torsion=floor_torsion,
-        flight_timestep=flight_timestep,
-        impratio=impratio,
+        impact_switch=st.impact_switch,
+        noslip_iterations=st.noslip_iterations,
+        floor_torsion=st.floor_torsion,
+        flight_timestep=st.flight_timestep,
+        impratio=st.impratio,
         ball_robot_solreffriction=ball_robot_solreffriction,
-        ball_robot_condim=ball_robot_condim,
-        fine_distance=fine_distance,
+        ball_robot_condim=st.ball_robot_condim,
+        fine_distance=st.fine_distance,
         digital_servo=digital_servo,
-        switch_after_contact=switch_after_contact,
-        foot_calibration=foot_calibration,
+        switch_after_contact=st.switch_after_contact,
+        foot_calibration=st.foot_calibration,
         floor_friction=mu_floor,
         servo_delay_ticks=pert.servo_delay_ticks,
         body_mass_scale=pert.body_mass_scale,
@@ -371,11 +280,10 @@ def simulate_solution(
     rep["problem_name"] = sol.get("problem_name", problem.get("name"))
     rep["solution_source"] = src
     rep["plan_success"] = bool((sol.get("status") or {}).get("success", False))
-    rep["replanned"] = replanned
     rep["kp"], rep["kd"] = kp, kd
-    rep["feedforward"] = bool(feedforward)
+    rep["feedforward"] = bool(st.feedforward)
     rep["digital_servo"] = bool(digital_servo)
-    rep["settle"] = float(settle)
+    rep["settle"] = float(st.settle)
     rep["floor_friction"] = mu_floor
     rep["perturbation"] = pert if perturbation is not None else None
     rep["planned_impact_point"] = np.asarray(imp.get("point", [np.nan] * 3), float)
@@ -402,31 +310,6 @@ def simulate_solution(
     rep["paper_figures"] = dict(PAPER_FIGURES)
     rep["verdict"] = verdict(rep, tolerance)
     rep["success"], rep["reasons"] = rep["verdict"]["success"], rep["verdict"]["reasons"]
-    opts = dict(
-        kp=kp,
-        kd=kd,
-        timestep=timestep,
-        feedforward=feedforward,
-        coarse_timestep=coarse_timestep,
-        control_dt=control_dt,
-        contact_time=contact_time,
-        floor_solref=floor_solref,
-        floor_solimp=floor_solimp,
-        impact_switch=impact_switch,
-        kicking_foot_floor=kicking_foot_floor,
-        noslip_iterations=noslip_iterations,
-        floor_torsion=floor_torsion,
-        flight_timestep=flight_timestep,
-        t_after=t_after,
-        settle=settle,
-        impratio=impratio,
-        ball_robot_solreffriction=ball_robot_solreffriction,
-        ball_robot_condim=ball_robot_condim,
-        fine_distance=fine_distance,
-        digital_servo=digital_servo,
-        switch_after_contact=switch_after_contact,
-        foot_calibration=foot_calibration,
-    )
     if trials:
         if perturbation is not None:
             raise ValueError("trials start from the nominal physics: do not pass a perturbation with trials")
@@ -440,7 +323,7 @@ def simulate_solution(
             progress=progress,
             nominal=rep,
             _prepared=(sol, src, robot, plan, problem),
-            **opts,
+            settings=st,
         )
     files = []
     if outdir is not None:
@@ -487,6 +370,7 @@ def run_trials(
     tolerance: float = 1.0,
     progress: bool = False,
     nominal: dict | None = None,
+    settings: SimSettings | None = None,
     _prepared=None,
     **options,
 ) -> dict:
@@ -495,7 +379,8 @@ def run_trials(
     Each trial draws a :class:`Perturbation` from ``spread`` (e, mu_s, floor friction, ball
     mass, every robot body's mass and inertia, every joint's servo gains, a servo delay)
     and runs :func:`simulate_solution` with it; the plan, its feed-forward torques and the
-    servo reference stay nominal, as on a real robot whose model is off. ``options`` go to
+    servo reference stay nominal, as on a real robot whose model is off. ``settings`` and
+    ``options`` (fields of :class:`~pedi_opt.sim.settings.SimSettings` to replace) are those of
     :func:`simulate_solution`.
 
     Returns:
@@ -526,7 +411,7 @@ def run_trials(
             len(plan["joint_names"]),
         )
         rep = simulate_solution(
-            sol, None, plots=False, tolerance=tolerance, perturbation=pert, _prepared=_prepared, **options
+            sol, None, settings, plots=False, tolerance=tolerance, perturbation=pert, _prepared=_prepared, **options
         )
         row = {
             "restitution": pert.restitution,
