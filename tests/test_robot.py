@@ -218,6 +218,9 @@ BAD = [
     ("bad armature", _set("armature", {"knee": 1e-4}), ["armature.knee", "unknown joint"]),
     ("bad extra frame", _set("extra_frames", [{"name": "x", "parent_frame": "nope"}]), ["extra_frames[0]", "nope"]),
     ("sole outside", _set("sole", {"x_min": 0.01, "x_max": 0.03, "y_min": -0.01, "y_max": 0.01}), ["sole", "inside"]),
+    ("simulation unknown key", _set("simulation", {"kp": 30.0}), ["simulation.kp", "unknown key"]),
+    ("simulation negative gain", _set("simulation", {"servo_kd": -1.0}), ["simulation.servo_kd", "> 0"]),
+    ("simulation servo kind", _set("simulation", {"digital_servo": "yes"}), ["simulation.digital_servo", "true or false"]),
 ]
 
 
@@ -236,6 +239,18 @@ def test_bad_description(tmp_path, case, modify, expected):
         assert word in msg, msg
     if case == "toe frame missing":
         assert isinstance(exc.value, FrameNotFound)
+
+
+def test_simulation_facts_come_from_the_robot_yaml():
+    """The servo gains of the simulation are robot facts: GR-001's weak digital servos (30 N m/rad,
+    0.1 N m s/rad, docs/simulation.md), Talos' the paper's 8000 / 500, and the paper's for a
+    description without a ``simulation:`` block (G1)."""
+    gr = RobotDescription.from_yaml(default_models_dir() / "robots" / "gr001.yaml").simulation
+    assert (gr.servo_kp, gr.servo_kd, gr.coarse_timestep, gr.digital_servo, gr.sole_thickness) == \
+        (30.0, 0.1, 2e-4, True, 0.004)
+    for name in ("talos", "talos_legs", "g1"):
+        sim = RobotDescription.from_yaml(default_models_dir() / "robots" / f"{name}.yaml").simulation
+        assert (sim.servo_kp, sim.servo_kd, sim.coarse_timestep, sim.digital_servo) == (8000.0, 500.0, 5e-4, False)
 
 
 def test_unknown_robot_name():

@@ -306,3 +306,12 @@ def test_sole_boxes_lie_on_the_sole_rectangles(name):
         centre = o.act(np.array([0.5 * (rect.x_min + rect.x_max), 0.5 * (rect.y_min + rect.y_max), 0.0]))
         np.testing.assert_allclose(bottom, centre, atol=1e-9)
         np.testing.assert_allclose(rot[:, 2], o.rotation[:, 2], atol=1e-9)
+
+
+def test_an_unknown_simulator_option_is_named():
+    """Options are the fields of SimSettings; a misspelt one fails before anything is simulated."""
+    from pedi_opt.sim.settings import SimSettings
+
+    with pytest.raises(TypeError, match="'kp_gain'"):
+        simulate_solution(_tiny_solution(), kp_gain=3.0)
+    assert SimSettings.of(None, kp=3.0).kp == 3.0 and SimSettings.of(SimSettings(kd=2.0), kp=3.0).kd == 2.0
