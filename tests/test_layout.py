@@ -1,0 +1,104 @@
+"""The package's imports follow the data flow: no module imports from a later stage.
+
+Stages, in the order of the data flow (docs/architecture.md): the error family; the ball side;
+the robot; the problem schema (it checks robot names against the robot descriptions); the
+kick motion and its NLP; the solution; the dense re-check; the pipeline that runs them in
+order; the figures; the simulator; the sweeps; the entry points. Every import, at the top of a
+file or inside a function, is read off the source with ``ast``.
+"""
+
+import ast
+from pathlib import Path
+
+import pytest
+
+PACKAGE = Path(__file__).resolve().parents[1] / "pedi_opt"
+
+STAGES = ("exceptions", "ball", "robot", "problem", "kick", "solution", "check", "pipeline", "plots", "sim", "sweep",
+          "api", "cli")
+#: Stages that must not import an earlier one although the order allows it: the re-check is
+#: independent of the planner it checks, and the simulator and the figures read a solution,
+#: never the planner or the re-check (the judge does not re-plan).
+INDEPENDENT = {("check", "kick"), ("sim", "kick.nlp"), ("sim", "pipeline"), ("sim", "check"), ("plots", "pipeline"),
+               ("plots", "kick.nlp")}
+#: Top-level modules that belong to a stage other than their own name.
+TOP_LEVEL = {"ipopt_options": "problem", "__init__": "api"}
+
+
+def module_name(path: Path) -> str:
+    parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def stage(module: str) -> str:
+    """The stage of a ``pedi_opt...`` module name."""
+    parts = module.split(".")
+    if len(parts) == 1:
+        return "api"
+    top = parts[1]
+    return TOP_LEVEL.get(top, top)
+
+
+def imports(source: str, module: str, is_package: bool) -> list[tuple[int, str]]:
+    """(line, imported pedi_opt module) of every import in ``source``, resolved to absolute names."""
+    here = module.split(".") if is_package else module.split(".")[:-1]
+    out = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            out += [(node.lineno, a.name) for a in node.names if a.name.split(".")[0] == "pedi_opt"]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = here[: len(here) - node.level + 1]
+                target = ".".join(base + ([node.module] if node.module else []))
+            else:
+                target = node.module or ""
+            if target.split(".")[0] != "pedi_opt":
+                continue
+            if node.module is None or target == "pedi_opt":  # from . import x: x may be a module
+                out += [(node.lineno, f"{target}.{a.name}") for a in node.names]
+            else:
+                out.append((node.lineno, target))
+    return out
+
+
+def violations(source: str, module: str, is_package: bool = False) -> list[str]:
+    """The imports of ``source`` (the text of ``module``) that reach a later stage."""
+    own = STAGES.index(stage(module))
+    bad = []
+    for line, target in imports(source, module, is_package):
+        if target.startswith("pedi_opt.") and target.split(".")[1] == "__version__":
+            continue
+        if STAGES.index(stage(target)) > own:
+            bad.append(f"{module}:{line} imports {target} ({stage(module)} -> later stage {stage(target)})")
+        for src, dst in INDEPENDENT:
+            if stage(module) == src and (target == f"pedi_opt.{dst}" or target.startswith(f"pedi_opt.{dst}.")):
+                bad.append(f"{module}:{line} imports {target} ({src} is independent of {dst})")
+    return bad
+
+
+def all_modules():
+    return sorted(PACKAGE.rglob("*.py"))
+
+
+def test_every_module_has_a_stage():
+    for path in all_modules():
+        assert stage(module_name(path)) in STAGES, path
+
+
+@pytest.mark.parametrize("path", all_modules(), ids=lambda p: str(p.relative_to(PACKAGE)))
+def test_no_module_imports_a_later_stage(path):
+    assert violations(path.read_text(), module_name(path), path.name == "__init__.py") == []
+
+
+def test_the_check_catches_an_import_against_the_flow():
+    """The check itself: a robot module importing the simulator, the NLP importing the re-check,
+    the simulator importing the pipeline (a re-plan) and the re-check importing the planner are
+    flagged; imports down the flow are not."""
+    assert violations("from ..sim.kick import simulate_kick\n", "pedi_opt.robot.model")
+    assert violations("def f():\n    from ..check.validation import evaluate_trajectory\n", "pedi_opt.kick.nlp")
+    assert violations("import pedi_opt.pipeline.solve\n", "pedi_opt.sim.judge")
+    assert violations("from ..solution import KickSolution\n", "pedi_opt.ball.launch")
+    assert violations("from ..kick.splines import BSplineBasis\n", "pedi_opt.check.validation")
+    assert not violations("from ..robot.model import RobotModel\n", "pedi_opt.sim.judge")
+    assert not violations("from .nlp import KickNLP\n", "pedi_opt.kick.sampling")
+    assert not violations("from . import __version__\n", "pedi_opt.solution")
