@@ -12,9 +12,13 @@ Public API (see :mod:`pedi_opt.api`)::
     sol.to_json("solution.json"); pedi_opt.KickSolution.from_json("solution.json")
     nlp = pedi_opt.build_kick_nlp("problems/gr001_paper.yaml")   # the KickNLP, to extend and solve
 
-Each stage is also importable on its own: ``pedi_opt.ball.ballistics``, ``ball_contact``,
-``impact_point``, ``robot``, ``rbd``, ``impact_pose``, ``robot_impact``, ``nlp`` (``KickNLP``,
-the whole kick as a CasADi Opti to extend), ``sequential``, ``validation``, ``simulation``.
+The subpackages follow the data flow (docs/architecture.md), each stage importable on its
+own: :mod:`pedi_opt.ball` (launch, contact model, impact point), :mod:`pedi_opt.robot`
+(descriptions, models, rigid-body algorithms, impact pose and impact law), :mod:`pedi_opt.kick`
+(splines, :class:`~pedi_opt.kick.nlp.KickNLP`: the whole kick as a CasADi Opti to extend),
+:mod:`pedi_opt.check` (the dense re-check), :mod:`pedi_opt.pipeline` (the stages in order),
+:mod:`pedi_opt.plots`, :mod:`pedi_opt.sim` (MuJoCo) and :mod:`pedi_opt.sweep`.
+``pedi_opt.KickNLP`` and ``pedi_opt.NLPResult`` are loaded on first use (CasADi, Pinocchio).
 """
 
 __version__ = "0.1.0"
@@ -26,11 +30,13 @@ from .problem import KickProblem, problem_from_dict  # noqa: E402
 from .solution import KickSolution, KickStatus, MotionSplines, SolveStatus  # noqa: E402
 
 __all__ = [
+    "KickNLP",
     "KickPlanner",
     "KickProblem",
     "KickSolution",
     "KickStatus",
     "MotionSplines",
+    "NLPResult",
     "PediOptError",
     "ProblemFileError",
     "RobotModelError",
@@ -43,3 +49,12 @@ __all__ = [
     "solve_ball_side",
     "solve_kick",
 ]
+
+
+def __getattr__(name: str):
+    """``pedi_opt.KickNLP`` and ``pedi_opt.NLPResult``, imported on first use (they load CasADi and Pinocchio)."""
+    if name in ("KickNLP", "NLPResult"):
+        from .kick import nlp
+
+        return getattr(nlp, name)
+    raise AttributeError(f"module 'pedi_opt' has no attribute {name!r}")

@@ -16,7 +16,7 @@
     nlp.opti.subject_to(nlp.var["T_kick"] <= 0.2)          # your own constraint
     result = nlp.solve()
 
-:func:`solve` runs the code path of the command line (``solve_kick`` in ``pedi_opt/solve.py``), so
+:func:`solve` runs the code path of the command line (:func:`pedi_opt.pipeline.solve.solve_kick`), so
 a program and ``pedi-opt solve`` give the same plan for the same problem.
 """
 

@@ -267,8 +267,8 @@ def test_planner_replans_a_moved_goal_with_the_built_nlp():
 def test_a_reused_nlp_solves_exactly_as_a_new_one(monkeypatch):
     """NLPCache: a built NLP set up for another goal gives the plan a new NLP gives, to the last bit,
     warm from a state and cold (what makes a sweep's table independent of its workers)."""
-    from pedi_opt.robot_side import NLPCache
-    from pedi_opt.solve import solve_kick
+    from pedi_opt.pipeline.robot_side import NLPCache
+    from pedi_opt.pipeline.solve import solve_kick
 
     monkeypatch.setenv("PEDI_OPT_THREADS", "1")  # one summation order, as sweep workers run
     a_problem = pedi_opt.load_problem(PAPER)
@@ -282,3 +282,14 @@ def test_a_reused_nlp_solves_exactly_as_a_new_one(monkeypatch):
         assert reused.status.extra["nlp_reused"] is True and fresh.status.extra["nlp_reused"] is False
         assert reused.status.iterations == fresh.status.iterations
         np.testing.assert_array_equal(reused.nlp_state["x"], fresh.nlp_state["x"])
+
+
+def test_public_api_from_the_package_root():
+    """Everything pedi_opt.__all__ names is there after ``import pedi_opt`` (KickNLP on first use)."""
+    from pedi_opt.kick.nlp import KickNLP
+
+    for name in pedi_opt.__all__:
+        assert getattr(pedi_opt, name) is not None, name
+    assert pedi_opt.KickNLP is KickNLP
+    with pytest.raises(AttributeError, match="no_such_name"):
+        pedi_opt.no_such_name  # noqa: B018
