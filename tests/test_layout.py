@@ -102,3 +102,23 @@ def test_the_check_catches_an_import_against_the_flow():
     assert not violations("from ..robot.model import RobotModel\n", "pedi_opt.sim.judge")
     assert not violations("from .nlp import KickNLP\n", "pedi_opt.kick.sampling")
     assert not violations("from . import __version__\n", "pedi_opt.solution")
+
+
+def stage_graph() -> dict[str, set[str]]:
+    """Stage -> the other stages it imports from, read off the code."""
+    edges: dict[str, set[str]] = {}
+    for path in all_modules():
+        module = module_name(path)
+        for _, target in imports(path.read_text(), module, path.name == "__init__.py"):
+            a, b = stage(module), stage(target)
+            if a != b and not target.endswith(".__version__"):
+                edges.setdefault(a, set()).add(b)
+    return edges
+
+
+if __name__ == "__main__":  # the mermaid graph of docs/architecture.md
+    print("flowchart TD")
+    for a, targets in sorted(stage_graph().items(), key=lambda kv: STAGES.index(kv[0])):
+        shown = [b for b in sorted(targets, key=STAGES.index) if b != "exceptions"]
+        if shown:
+            print(f"  {a} --> {' & '.join(shown)}")
