@@ -85,11 +85,11 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=20, help="factorisations per solver (median reported)")
     ap.add_argument("--plugins", nargs="+", default=["mumps", "ldl", "qr"], help="CasADi Linsol plugins")
     args = ap.parse_args()
-    from pedi_opt import build_kick_nlp  # noqa: PLC0415
+    from pedi_opt import build_kick_nlp
 
     K, info = kkt_matrix(build_kick_nlp(args.problem))
     print(f"{Path(args.problem).name}: {info}; KKT {K.shape[0]} x {K.shape[1]}, {K.nnz} nonzeros")
-    from scipy.sparse.linalg import splu  # noqa: PLC0415
+    from scipy.sparse.linalg import splu
 
     for order in ("COLAMD", "MMD_AT_PLUS_A"):
         lu = splu(K.tocsc(), permc_spec=order, options={"SymmetricMode": order != "COLAMD"})

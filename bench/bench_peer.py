@@ -127,7 +127,7 @@ def child_pedi(problem_path: str, method: str | None) -> dict:
     from pedi_opt.problem import load_problem
     from pedi_opt.pipeline.solve import solve_kick
 
-    import pedi_opt.pipeline.robot_side  # noqa: F401, PLC0415  (Pinocchio and CasADi imports, outside the clock)
+    import pedi_opt.pipeline.robot_side  # noqa: F401  (Pinocchio and CasADi imports, outside the clock)
 
     t_import = time.perf_counter() - t_start
     nlp_solves: list = []
@@ -166,7 +166,7 @@ def _cpu_model() -> str:
 
 def code_root() -> Path:
     """The checkout whose ``pedi_opt`` this Python imports (``PYTHONPATH`` may point at another one)."""
-    import pedi_opt  # noqa: PLC0415
+    import pedi_opt
 
     return Path(pedi_opt.__file__).resolve().parents[1]
 
@@ -400,13 +400,13 @@ def main() -> int:
             ap.error("--compare peer needs --peer-python (or env CROC_PYTHON): the Python of the peer's venv")
         if not (Path(args.peer_dir) / "kick_talos.py").is_file():
             ap.error(f"--peer-dir {args.peer_dir}: no kick_talos.py there")
-    import casadi  # noqa: PLC0415
-    import pinocchio  # noqa: PLC0415
+    import casadi
+    import pinocchio
 
     args.problem = args.problem or str(code_root() / "problems" / "talos_free_kick.yaml")
     args.gr001_problem = args.gr001_problem or str(code_root() / "problems" / "gr001_paper.yaml")
 
-    import pedi_opt  # noqa: PLC0415
+    import pedi_opt
 
     print(f"machine: {_cpu_model()}, {os.cpu_count()} CPUs, {platform.platform()}; "
           f"python {platform.python_version()}, pedi_opt {getattr(pedi_opt, '__version__', '?')}, casadi "

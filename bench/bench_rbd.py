@@ -129,7 +129,7 @@ def bench_robot(name: str, model: pin.Model, calls: int = 2000) -> list[tuple]:
             t0 = time.perf_counter()
             fun = build(robot)
             build_times.append(time.perf_counter() - t0)
-        t_call = median_time(lambda: fun(*args), calls // 4)
+        t_call = median_time(lambda fun=fun, args=args: fun(*args), calls // 4)
         t_vm = median_time(vm_caller(fun, args), calls)
         t_pin = median_time(pin_call, calls)
         rows.append((name, f"{model.nv}", label, statistics.median(build_times) * 1e3,

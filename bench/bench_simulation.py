@@ -104,13 +104,15 @@ def sole_yaw_capacity():
         ((length / 2 - 0.003, width / 2 - 0.003), "CoP 3 mm from front and outer edges"),
     ):
         print(
-            f"-- {label}; Coulomb corner bound at the centre mu N r_c = {0.7 * weight * np.hypot(length / 2, width / 2):.4f} N m"
+            f"-- {label}; Coulomb corner bound at the centre mu N r_c = "
+            f"{0.7 * weight * np.hypot(length / 2, width / 2):.4f} N m"
         )
         sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
         from test_simulation import _coulomb_yaw_bound  # the LP bound of the test (independent of MuJoCo)
 
         print(
-            f"   Coulomb bound of four corner contacts (LP): {_coulomb_yaw_bound(0.7, weight, cop, length, width):.4f} N m"
+            f"   Coulomb bound of four corner contacts (LP): "
+            f"{_coulomb_yaw_bound(0.7, weight, cop, length, width):.4f} N m"
         )
         for name, (fr, condim, noslip) in rows:
             tau = _spin_onset(fr, condim, noslip, cop)

@@ -115,7 +115,7 @@ def _drop_sample_hessian() -> None:
     to measure what the cheap Hessian does to the iterations. An experiment: the plan is still
     re-checked, the Hessian is no longer exact.
     """
-    import casadi as ca  # noqa: PLC0415
+    import casadi as ca
 
     from pedi_opt.kick.nlp import SampledDerivatives
 
@@ -135,7 +135,7 @@ def profile(problem_path: str, ipopt: dict, method: str | None = None, raw: dict
     from pedi_opt.problem import load_problem
     from pedi_opt.pipeline.solve import solve_kick
 
-    import pedi_opt.pipeline.robot_side  # noqa: F401, PLC0415
+    import pedi_opt.pipeline.robot_side  # noqa: F401
 
     record: list = []
     if raw:

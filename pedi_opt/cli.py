@@ -176,7 +176,7 @@ def _parser() -> argparse.ArgumentParser:
 def _summary(sol) -> str:
     d = sol.to_dict()
     b, i, st = d["ball"], d["impact"], d["status"]
-    fmt = lambda v: "[" + ", ".join(f"{x:.5g}" for x in v) + "]"  # noqa: E731
+    fmt = lambda v: "[" + ", ".join(f"{x:.5g}" for x in v) + "]"
     lines = [
         f"problem       {d['problem_name']}",
         f"status        {'success' if st['success'] else 'NOT successful'} ({st['code']}): {st['message']}",
@@ -271,7 +271,7 @@ def _finite_arg(name: str, value, positive: bool = True, upper: float | None = N
 
 
 def _read_warm_start(path: str, problem) -> dict:
-    import numpy as np  # noqa: PLC0415
+    import numpy as np
 
     from .solution import read_solution_json
 
@@ -386,7 +386,7 @@ def _cmd_sweep(args) -> int:
     check_output_dir(outdir, ("sweep.json", "results.jsonl", "sweep.lock"))
     if (outdir / "states").exists() and not (outdir / "states").is_dir():
         raise PediOptError(f"{outdir / 'states'}: exists and is not a directory; choose another OUTDIR")
-    import signal  # noqa: PLC0415
+    import signal
 
     def _terminate(signum, frame):  # SIGTERM: stop like Ctrl-C, so that the workers are stopped too
         raise KeyboardInterrupt
@@ -500,7 +500,7 @@ def _cmd_simulate(args) -> int:
 
 def _check_solution_robot(path: Path) -> None:
     """A solution's robot names must be robots of ``models/robots/`` (a name is never read as a path)."""
-    import re  # noqa: PLC0415
+    import re
 
     from .robot.description import known_robots
     from .solution import read_solution_json
@@ -558,10 +558,10 @@ def main(argv: list[str] | None = None) -> int:
         where = f"{err.filename}: " if err.filename else ""
         print(f"pedi-opt: error: {where}{err.strerror or _one_line(err)}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except Exception as err:  # noqa: BLE001 - a bug: one line, the traceback on request
+    except Exception as err:  # - a bug: one line, the traceback on request
         if os.environ.get("PEDI_OPT_TRACEBACK"):
             raise
-        import traceback  # noqa: PLC0415
+        import traceback
 
         tb = traceback.extract_tb(err.__traceback__)
         at = f" (at {Path(tb[-1].filename).name}:{tb[-1].lineno})" if tb else ""

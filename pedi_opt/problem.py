@@ -193,7 +193,8 @@ class MotionSpec(_Strict):
         0.35, description="largest waist yaw relative to the support foot over the motion [rad]")
     landing_robustness: Annotated[Num, Field(ge=0, le=1e6)] = Field(
         0.0, description="weight [-] in the cost of the expected squared landing spread (first-order, default "
-        "model errors of pedi_opt.robot.sensitivity) over the squared kick distance; 0 plans for the nominal model only")
+        "model errors of pedi_opt.robot.sensitivity) over the squared kick distance; 0 plans for the nominal model "
+        "only")
 
 
 class SolverSpec(_Strict):
@@ -484,7 +485,7 @@ def read_yaml(path: str | Path, kind: str = "problem") -> Any:
     except (OSError, ValueError) as err:
         raise ProblemFileError(f"{path}: cannot be read: {' '.join(str(err).split())}") from None
     try:
-        return yaml.load(text, Loader=_BoundedLoader)  # noqa: S506 - a SafeLoader subclass
+        return yaml.load(text, Loader=_BoundedLoader)  # - a SafeLoader subclass
     except _YAMLLimit as err:
         where = f" at line {err.mark.line + 1}" if err.mark is not None else ""
         raise ProblemFileError(f"{path}: refused{where}: {err}") from None

@@ -37,7 +37,7 @@ def test_solution_fields(ball_solution):
 
 def test_paper_eqs_39_40_and_impact_coordinates(ball_solution):
     _, d = ball_solution
-    sig4 = lambda x: float(f"{x:.4g}")  # noqa: E731
+    sig4 = lambda x: float(f"{x:.4g}")
     assert [sig4(x) for x in d["ball"]["v0"]] == [1.909, 0.1909, 0.514]  # eq (39) to 4 s.f.
     assert [sig4(x) for x in d["impact"]["impulse"]] == [0.01909, 0.001909, 0.00514]  # eq (40)
     np.testing.assert_allclose(d["ball"]["v0"], [1.9087, 0.19087, 0.51397], rtol=1e-4)

@@ -32,7 +32,7 @@ def _load(name: str):
 
 def _landing(p0, v0, z_goal, g):
     """Where the ball centre comes down to z_goal, by numerical integration of the flight."""
-    hit = lambda t, y: y[2] - z_goal if t > 1e-4 else 1.0  # noqa: E731
+    hit = lambda t, y: y[2] - z_goal if t > 1e-4 else 1.0
     hit.terminal, hit.direction = True, -1
     out = solve_ivp(lambda t, y: np.r_[y[3:], 0, 0, -g], (0, 5), np.r_[p0, v0], events=hit, rtol=1e-12, atol=1e-14)
     return out.y_events[0][0][:3]

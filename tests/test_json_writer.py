@@ -18,8 +18,9 @@ def _strict(text):
 
 def test_numpy_and_non_finite_values_become_strict_json(tmp_path):
     path = tmp_path / "x.json"
-    write_json_atomic(path, {"a": float("nan"), "b": [float("inf"), 1.5], "c": np.float64(2.0), "d": np.array([1.0, np.nan]),
-                             "e": np.int64(3), "f": np.bool_(True), 4: -np.inf, "g": np.arange(3)})
+    write_json_atomic(path, {"a": float("nan"), "b": [float("inf"), 1.5], "c": np.float64(2.0),
+                             "d": np.array([1.0, np.nan]), "e": np.int64(3), "f": np.bool_(True), 4: -np.inf,
+                             "g": np.arange(3)})
     assert _strict(path.read_text()) == {"a": None, "b": [None, 1.5], "c": 2.0, "d": [1.0, None], "e": 3, "f": True,
                                           "4": None, "g": [0, 1, 2]}
 

@@ -95,7 +95,7 @@ def test_zmp_inside_support_sole(paper, robot):
 def test_ball_lands_on_goal(paper):
     _, d = paper
     v0, p0 = np.array(d["ball"]["v0"]), np.array(PAPER.ball.position)
-    hit = lambda t, y: y[2] - PAPER.goal.position[2] if t > 1e-3 else 1.0  # noqa: E731
+    hit = lambda t, y: y[2] - PAPER.goal.position[2] if t > 1e-3 else 1.0
     hit.terminal, hit.direction = True, -1
     out = solve_ivp(lambda t, y: np.r_[y[3:], 0, 0, -PAPER.gravity], (0, 2), np.r_[p0, v0], events=hit,
                     rtol=1e-12, atol=1e-14)

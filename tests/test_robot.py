@@ -220,7 +220,8 @@ BAD = [
     ("sole outside", _set("sole", {"x_min": 0.01, "x_max": 0.03, "y_min": -0.01, "y_max": 0.01}), ["sole", "inside"]),
     ("simulation unknown key", _set("simulation", {"kp": 30.0}), ["simulation.kp", "unknown key"]),
     ("simulation negative gain", _set("simulation", {"servo_kd": -1.0}), ["simulation.servo_kd", "> 0"]),
-    ("simulation servo kind", _set("simulation", {"digital_servo": "yes"}), ["simulation.digital_servo", "true or false"]),
+    ("simulation servo kind", _set("simulation", {"digital_servo": "yes"}),
+     ["simulation.digital_servo", "true or false"]),
 ]
 
 

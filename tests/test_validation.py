@@ -72,7 +72,8 @@ def still_trajectory(robot, q, n=40, duration=0.5):
 
 def test_rectangle_signed_distance(robot):
     rect = robot.description.sole
-    assert rectangle_signed_distance(0.0, 0.0, rect) == pytest.approx(min(rect.x_max, -rect.x_min, rect.y_max, -rect.y_min))
+    inside = min(rect.x_max, -rect.x_min, rect.y_max, -rect.y_min)
+    assert rectangle_signed_distance(0.0, 0.0, rect) == pytest.approx(inside)
     assert rectangle_signed_distance(rect.x_max - 0.001, 0.0, rect) == pytest.approx(0.001)
     assert rectangle_signed_distance(rect.x_max + 0.003, 0.0, rect) == pytest.approx(-0.003)
     assert rectangle_signed_distance(rect.x_max + 0.003, rect.y_max + 0.004, rect) == pytest.approx(-0.005)

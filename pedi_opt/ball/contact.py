@@ -94,7 +94,10 @@ def point_jacobian(q_B, radius):
 
 
 def impact_normal(phi, theta):
-    r"""Eq (23): unit normal from :math:`P_P` to the ball's centre, :math:`[c_\phi c_\theta, s_\phi c_\theta, -s_\theta]`."""
+    r"""Eq (23): unit normal from :math:`P_P` to the ball's centre.
+
+    :math:`[c_\phi c_\theta, s_\phi c_\theta, -s_\theta]`.
+    """
     return ca.vertcat(ca.cos(phi) * ca.cos(theta), ca.sin(phi) * ca.cos(theta), -ca.sin(theta))
 
 

@@ -241,7 +241,8 @@ def solve_impact_point(
             y = y + step
             if np.linalg.norm(step) < 1e-15:
                 break
-        if np.max(np.abs(np.array(residual_fn(y, p)[0]).ravel())) <= np.max(np.abs(np.array(residual_fn(x[0:2], p)[0]).ravel())):
+        r_new = np.max(np.abs(np.array(residual_fn(y, p)[0]).ravel()))
+        if r_new <= np.max(np.abs(np.array(residual_fn(x[0:2], p)[0]).ravel())):
             x[0:2] = y
     phi0, theta0 = float(np.arctan2(np.sin(x[0]), np.cos(x[0]))), float(x[1])
     residuals = np.array(residual_fn([phi0, theta0], p)[0]).ravel()

@@ -221,7 +221,7 @@ def fly_ball(p0, v0, goal_height: float, gravity: float, t_max: float = 30.0) ->
         dict with ``landing_point`` (3,) [m] or ``None`` (never comes down through it),
         ``flight_time`` [s] or ``None``, ``apex_height`` [m].
     """
-    from scipy.integrate import solve_ivp  # noqa: PLC0415
+    from scipy.integrate import solve_ivp
 
     def rhs(_t, y):
         return np.r_[y[3:], 0.0, 0.0, -gravity]
@@ -269,7 +269,7 @@ def wrench_cone_lp(wrench_world, R_ws, sole, mu: float, margin: float = 0.0) -> 
         when no corner forces give the force and roll/pitch moment) and ``yaw_ratio``:
         ``tau_z / tau_z_max`` or ``tau_z / tau_z_min`` (<= 1 inside), ``inf`` if infeasible.
     """
-    from scipy.optimize import linprog  # noqa: PLC0415
+    from scipy.optimize import linprog
 
     R = np.asarray(R_ws, float)
     w = np.asarray(wrench_world, float)

@@ -6,7 +6,8 @@ joint angles, rates and accelerations are the spline and its derivatives (paper 
 VII-A, :mod:`pedi_opt.kick.splines`); the locked joints stay in the standing posture; the floating
 base follows from the support foot held still (:class:`~pedi_opt.kick.nlp.BaseFromSupport`, exact
 derivatives). The toe and the ZMP then follow from the robot's kinematics and inverse
-dynamics (:class:`~pedi_opt.robot.rbd.CasadiRobot`; ZMP from the base wrench, :func:`~pedi_opt.robot.rbd.zmp_from_wrench`),
+dynamics (:class:`~pedi_opt.robot.rbd.CasadiRobot`; ZMP from the base wrench,
+:func:`~pedi_opt.robot.rbd.zmp_from_wrench`),
 and the ball rests until the impact at ``t = kick_duration`` and then flies by eq (1).
 
 Use it through :meth:`pedi_opt.KickSolution.sample`.

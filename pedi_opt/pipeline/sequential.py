@@ -261,7 +261,7 @@ class _Setup:
     waist_offset: pin.SE3 = field(default_factory=pin.SE3.Identity)
 
     def base_of_waist(self, q: np.ndarray, waist: np.ndarray) -> np.ndarray:
-        """q with the free-flyer base placed so that the waist frame is at ``waist`` (R_C)."""
+        """Q with the free-flyer base placed so that the waist frame is at ``waist`` (R_C)."""
         q = np.array(q, float)
         q[:7] = pin.SE3ToXYZQUAT(pin.SE3(self.R_C, np.asarray(waist, float)) * self.waist_offset.inverse())
         return q
@@ -403,7 +403,7 @@ def _resample(values: np.ndarray, old: _Grid, new: _Grid) -> np.ndarray:
 
 
 def _waist_com_ratio(st: _Setup, q: np.ndarray, waist: np.ndarray, toe: np.ndarray, delta: float = 1e-3) -> np.ndarray:
-    """d CoM / d waist (x, y) with both feet fixed, by central differences [-]."""
+    """D CoM / d waist (x, y) with both feet fixed, by central differences [-]."""
     model = st.robot.model
     data = model.createData()
     ratio = np.ones(2)

@@ -377,12 +377,12 @@ class GeometryTrack:
 
 def _meshcat_shape(geom) -> tuple[object, np.ndarray] | None:
     """The meshcat geometry and fixed transform for a Pinocchio GeometryObject (None if unsupported)."""
-    import meshcat.geometry as mg  # noqa: PLC0415
+    import meshcat.geometry as mg
 
     try:
-        import coal  # noqa: PLC0415
+        import coal
     except ImportError:  # older Pinocchio builds: hpp-fcl
-        import hppfcl as coal  # noqa: PLC0415
+        import hppfcl as coal
     g = geom.geometry
     eye = np.eye(4)
     along_z = np.array([[1.0, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]])
@@ -415,7 +415,7 @@ def geometry_tracks(robot, q: np.ndarray, geometry: str = "visual") -> list[Geom
     Returns:
         One track per geometry the viewer can draw.
     """
-    import pinocchio as pin  # noqa: PLC0415
+    import pinocchio as pin
 
     models = {"visual": robot.visual_model, "collision": robot.collision_model}
     gmodel = models[geometry] or models["collision" if geometry == "visual" else "visual"]
@@ -456,7 +456,7 @@ def _safe(name: str) -> str:
 
 def _quat_xyzw(R: np.ndarray) -> list[float]:
     """Rotation matrix to a unit quaternion [x, y, z, w] (three.js order)."""
-    import pinocchio as pin  # noqa: PLC0415
+    import pinocchio as pin
 
     c = pin.Quaternion(np.asarray(R, float)).coeffs()  # x, y, z, w
     return [float(x) for x in c]
@@ -470,7 +470,7 @@ def _translation(p) -> np.ndarray:
 
 def _segment_cylinder(a, b, radius: float):
     """A meshcat cylinder from point a to b [m] and its world transform."""
-    import meshcat.geometry as mg  # noqa: PLC0415
+    import meshcat.geometry as mg
 
     a, b = np.asarray(a, float), np.asarray(b, float)
     d = b - a
@@ -504,10 +504,10 @@ def scene_commands(replay: Replay, tracks: list[GeometryTrack]) -> list[dict]:
     ``/pedi/goal/{point,left_post,right_post,crossbar}``, ``/pedi/planned_path``,
     ``/pedi/simulated_path``, ``/pedi/ground``.  Animation times are the plan's [s].
     """
-    import meshcat.geometry as mg  # noqa: PLC0415
-    from meshcat.animation import Animation  # noqa: PLC0415
-    from meshcat.commands import SetAnimation, SetObject, SetTransform  # noqa: PLC0415
-    from meshcat.path import Path as MPath  # noqa: PLC0415
+    import meshcat.geometry as mg
+    from meshcat.animation import Animation
+    from meshcat.commands import SetAnimation, SetObject, SetTransform
+    from meshcat.path import Path as MPath
 
     def path(*names):
         return MPath(("pedi", *names))
@@ -516,7 +516,7 @@ def scene_commands(replay: Replay, tracks: list[GeometryTrack]) -> list[dict]:
     anim = Animation(default_framerate=1)  # fps 1: key "frames" are seconds
 
     def track(p, times, positions, quats=None):
-        from meshcat.animation import AnimationClip  # noqa: PLC0415
+        from meshcat.animation import AnimationClip
 
         clip = anim.clips.setdefault(p, AnimationClip(fps=1))
         for k, tk in enumerate(times):
@@ -714,8 +714,8 @@ def replay_html(replay: Replay, tracks: list[GeometryTrack], start_time: float |
         (``meshcat/viewer/dist/main.min.js`` of the installed meshcat package) and the
         msgpack-encoded scene commands are inline.
     """
-    import meshcat  # noqa: PLC0415
-    import umsgpack  # noqa: PLC0415
+    import meshcat
+    import umsgpack
 
     js = (Path(meshcat.viewer_assets_path()) / "dist" / "main.min.js").read_text()
     js = js.replace("</script", "<\\/script")
@@ -796,11 +796,11 @@ def write_replay_gif(replay: Replay, robot, path: str | Path, fps: float = 12.0,
     Returns:
         The written path.
     """
-    import matplotlib  # noqa: PLC0415
+    import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # noqa: PLC0415
-    from matplotlib.animation import FuncAnimation, PillowWriter  # noqa: PLC0415
+    import matplotlib.pyplot as plt
+    from matplotlib.animation import FuncAnimation, PillowWriter
 
     from .kick import skeleton
 

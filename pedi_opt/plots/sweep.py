@@ -27,10 +27,10 @@ def _by_angle(records):
 
 def _panels(n, records=()):
     """One panel per approach angle, sized to the goals' extent (equal axes) so a narrow map is no strip."""
-    import matplotlib  # noqa: PLC0415
+    import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # noqa: PLC0415
+    import matplotlib.pyplot as plt
 
     height = 5.0
     pts = np.array([r[k][:2] for r in records for k in ("goal", "ball")], float) if records else np.zeros((0, 2))
@@ -182,10 +182,10 @@ def _contours(records, key, label, path, title):
 
 
 def _frontier(records, path, title):
-    import matplotlib  # noqa: PLC0415
+    import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # noqa: PLC0415
+    import matplotlib.pyplot as plt
 
     rows = reachable_frontier(records)
     fig, ax = plt.subplots(figsize=(6.4, 4.4))

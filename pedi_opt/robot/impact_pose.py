@@ -558,7 +558,8 @@ def impact_configuration(problem, robot, impact_point):
     """The robot's configuration at the impact (eq 26): support foot, waist and kicking toe targets.
 
     Args:
-        problem: A :class:`~pedi_opt.problem.KickProblem` (its ``robot`` stance: support foot and yaw, waist pose, kicking foot rpy).
+        problem: A :class:`~pedi_opt.problem.KickProblem` (its ``robot`` stance: support foot and yaw,
+            waist pose, kicking foot rpy).
         robot: From :func:`pedi_opt.robot.model.load_problem_robot`.
         impact_point: P_P, the toe's point of contact with the ball [m], world frame.
 

@@ -459,7 +459,8 @@ def load_robot(name_or_path: str | os.PathLike, models_dir: str | os.PathLike | 
 
 
 def load_problem_robot(problem):
-    """The robot a :class:`~pedi_opt.problem.KickProblem` names: ``models/robots/NAME.yaml`` or its ``robot.description_file``.
+    """The robot a :class:`~pedi_opt.problem.KickProblem` names: ``models/robots/NAME.yaml`` or its
+    ``robot.description_file``.
 
     Raises:
         RobotModelError: the description or its model cannot be loaded (one line naming the file and field).

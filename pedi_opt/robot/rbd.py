@@ -618,12 +618,12 @@ class CasadiRobot:
                     force = _inertia_apply(comp[i], col)
                     for j in self._support(i):
                         jv = self.model.joints[j].idx_v
-                        for l, col_j in enumerate(kin["S"][j]):
-                            if jv + l > iv + k:
+                        for m, col_j in enumerate(kin["S"][j]):
+                            if jv + m > iv + k:
                                 continue
                             val = _dot_mf(col_j, force)
-                            mat[jv + l, iv + k] = val
-                            mat[iv + k, jv + l] = val
+                            mat[jv + m, iv + k] = val
+                            mat[iv + k, jv + m] = val
             for d in range(self.nv):
                 if self.armature[d] != 0.0:
                     mat[d, d] = mat[d, d] + self.armature[d]

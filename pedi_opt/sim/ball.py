@@ -19,6 +19,16 @@ import numpy as np
 from ..exceptions import SimulationError
 from .engine import GRAVITY, checked_vector, load_mujoco, world_angular_velocity
 
+__all__ = [
+    "ContactParams",
+    "DropTestResult",
+    "SimBall",
+    "ball_contact_solref",
+    "drop_test",
+    "linear_damping_ratio",
+    "simulate_ball_flight",
+]
+
 
 # --------------------------------------------------------------------------- ball
 @dataclass(frozen=True)
@@ -222,6 +232,7 @@ def _ball_geom_xml(ball: SimBall, contact: ContactParams, name="ball") -> str:
 
 
 def ball_body_xml(ball: SimBall, contact: ContactParams, pos) -> str:
+    """The MJCF body of the free ball at ``pos`` [m] with its contact parameters."""
     inertia = ball.inertia
     return (
         f'<body name="ball" pos="{float(pos[0])!r} {float(pos[1])!r} {float(pos[2])!r}"><freejoint name="ball"/>'

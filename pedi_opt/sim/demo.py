@@ -10,6 +10,11 @@ from ..exceptions import SimulationError
 from .ball import ContactParams, SimBall, ball_body_xml, ball_contact_solref
 from .engine import GRAVITY, load_mujoco, quat_wxyz_to_matrix
 
+__all__ = [
+    "demo_swing_plan",
+    "measure_toe_ball_contact",
+]
+
 
 # --------------------------------------------------------------------------- demo plan
 def _smooth(s):
@@ -53,7 +58,7 @@ def demo_swing_plan(
         Dict with ``t`` (N,), ``q`` (N, nq), ``v`` (N, nv), ``joint_names``, ``toe``
         (N, 3) planned toe positions and ``toe_velocity`` (N, 3).
     """
-    import pinocchio as pin  # noqa: PLC0415
+    import pinocchio as pin
 
     data = model.createData()
     q0 = np.asarray(q0, float).copy()
@@ -158,8 +163,10 @@ def measure_toe_ball_contact(
     xml = (
         f'<mujoco><option timestep="{timestep!r}" integrator="implicitfast" cone="elliptic"/><worldbody>'
         '<geom name="floor" type="plane" size="1 1 .1" contype="1" conaffinity="1"/>'
-        f'<body name="toe" pos="{" ".join(repr(float(x)) for x in start)}" quat="{" ".join(repr(float(x)) for x in quat)}">'
-        f'<joint name="slide" type="slide" axis="1 0 0"/><inertial pos="0 0 0" mass="{toe_mass!r}" diaginertia="1e-3 1e-3 1e-3"/>'
+        f'<body name="toe" pos="{" ".join(repr(float(x)) for x in start)}" '
+        f'quat="{" ".join(repr(float(x)) for x in quat)}">'
+        f'<joint name="slide" type="slide" axis="1 0 0"/>'
+        f'<inertial pos="0 0 0" mass="{toe_mass!r}" diaginertia="1e-3 1e-3 1e-3"/>'
         '<geom name="plate" type="box" size="0.002 0.015 0.006" contype="2" conaffinity="0"/></body>'
         f"{ball_body_xml(ball, contact, (0.0, 0.0, z_ball))}</worldbody></mujoco>"
     )

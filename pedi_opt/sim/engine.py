@@ -6,12 +6,18 @@ import numpy as np
 
 from ..exceptions import PlanShapeError, SimulationError
 
+__all__ = [
+    "GRAVITY",
+    "load_mujoco",
+]
+
 GRAVITY = 9.81
 
 
 def load_mujoco():
+    """The ``mujoco`` module (raises SimulationError when it is not installed)."""
     try:
-        import mujoco  # noqa: PLC0415
+        import mujoco
     except ImportError as exc:  # pragma: no cover - depends on the environment
         raise SimulationError("the MuJoCo validation needs the 'mujoco' package (pip install mujoco)") from exc
     return mujoco
@@ -26,6 +32,7 @@ def world_angular_velocity(d, qvel_adr):
 
 
 def quat_wxyz_to_matrix(qw):
+    """Rotation matrix of a quaternion [w, x, y, z] (normalised first)."""
     w, x, y, z = np.asarray(qw, float) / np.linalg.norm(qw)
     return np.array(
         [
@@ -37,6 +44,7 @@ def quat_wxyz_to_matrix(qw):
 
 
 def checked_vector(x, n, name):
+    """``x`` as a float vector of ``n`` finite values (raises PlanShapeError naming ``name``)."""
     a = np.asarray(x, float).reshape(-1)
     if a.shape != (n,) or not np.all(np.isfinite(a)):
         raise PlanShapeError(f"{name} must be a finite vector of length {n} (got shape {np.shape(x)})")

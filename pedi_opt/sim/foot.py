@@ -14,6 +14,12 @@ from ..exceptions import SimulationError
 from .engine import load_mujoco
 from .model import KickModel
 
+__all__ = [
+    "FootDropResult",
+    "calibrate_foot_contact",
+    "foot_drop_test",
+]
+
 
 @dataclass(frozen=True)
 class FootDropResult:

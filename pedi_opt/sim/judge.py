@@ -58,7 +58,7 @@ def _settle_and_resample(plan, robot, control_dt, settle, feedforward):
 
     ``settle`` seconds of the plan's first (resting) state are prepended.
     """
-    import pinocchio as pin  # noqa: PLC0415
+    import pinocchio as pin
 
     t_r, q_r, v_r, a_r = resample_plan(plan, control_dt)
     tau_ff = solution_feedforward(robot, q_r, v_r, a_r) if feedforward else None
@@ -169,7 +169,8 @@ def simulate_solution(
     else:
         sol, src = load_solution(solution_path_or_dict)
         robot, plan, problem = plan_from_solution(sol, src)
-    _say(progress, f"{src}: robot {robot.name}, {len(plan['t'])} samples, impact at {format_number(plan['impact_time'], 6)} s")
+    _say(progress, f"{src}: robot {robot.name}, {len(plan['t'])} samples, "
+                   f"impact at {format_number(plan['impact_time'], 6)} s")
     if robot.urdf_path is None:
         raise ProblemFileError(f"robot '{robot.name}' has no URDF file to simulate")
     pert = perturbation or Perturbation()
@@ -434,7 +435,8 @@ def run_trials(
         _say(
             progress,
             f"trial {i + 1}/{n_trials}: e {pert.restitution:.3f}, delay {pert.servo_delay_ticks}: landing "
-            f"{format_vector(rep['landing_point'], 1e3, 1)} mm, " + ("pass" if row["success"] else "; ".join(row["reasons"])),
+            f"{format_vector(rep['landing_point'], 1e3, 1)} mm, "
+            + ("pass" if row["success"] else "; ".join(row["reasons"])),
         )
     landed = [r["landing_point"] for r in trials if r["landed"]]
     out = {

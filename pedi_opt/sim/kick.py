@@ -102,7 +102,7 @@ def _sole_corners(km, d):
 
 def _support_margin(points_xy, cop):
     """Signed distance of ``cop`` to the convex hull of ``points_xy`` (positive inside) [m]."""
-    from scipy.spatial import ConvexHull  # noqa: PLC0415
+    from scipy.spatial import ConvexHull
 
     hull = ConvexHull(points_xy)
     # equations: n . x + c <= 0 inside, n unit
@@ -265,7 +265,7 @@ def simulate_kick(
         Report dict (see :func:`format_report` and ``docs/simulation.md``); arrays of
         the run under ``"ball"``, ``"toe"`` and ``"robot"``.
     """
-    import time as _time  # noqa: PLC0415
+    import time as _time
 
     mujoco = load_mujoco()
     wall0 = _time.perf_counter()

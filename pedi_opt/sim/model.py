@@ -12,6 +12,12 @@ from ..exceptions import PlanShapeError, UnknownJointError, UrdfLoadError
 from .ball import ContactParams, SimBall, ball_contact_solref
 from .engine import GRAVITY, load_mujoco
 
+__all__ = [
+    "KickModel",
+    "SoleSpec",
+    "build_kick_model",
+]
+
 
 # --------------------------------------------------------------------------- robot model
 @dataclass(frozen=True)

@@ -10,6 +10,12 @@ import numpy as np
 from ..exceptions import PediOptError
 from ..solution import plain_json, write_json_atomic
 
+__all__ = [
+    "PAPER_FIGURES",
+    "format_simulation_report",
+    "simulation_json",
+]
+
 #: The paper's OpenHRP3 figures (Section X), for the report.
 PAPER_FIGURES = {"landing_error_pct": 0.52, "apex_ratio": 0.888, "toe_velocity_error_pct": 1.17}
 
@@ -45,7 +51,7 @@ def simulation_json(rep: dict, max_samples: int = 1500) -> dict:
 
 
 def write_outputs(rep, outdir, planned_toe, ball_sol, start, goal, gravity, plots, plot_ball, plot_toe):
-
+    """Write the comparison plots and ``simulation.json`` into ``outdir``; return the files written."""
     outdir = Path(outdir)
     if outdir.exists() and not outdir.is_dir():
         raise PediOptError(f"{outdir}: output path exists and is not a directory")
@@ -118,7 +124,8 @@ def _limits_comments(rep: dict) -> list[str]:
     if yaw is not None and yaw > 0.2:
         out.append(
             f"support sole spun {yaw:.2f} deg on the floor before the hit (the plan holds it fixed): the yaw "
-            f"moment on it exceeded what Coulomb friction mu = {format_number(rep.get('floor_friction'))} gives at its corners"
+            f"moment on it exceeded what Coulomb friction mu = {format_number(rep.get('floor_friction'))} gives at its "
+            "corners"
         )
     slip = rep.get("support_sole_slip_before_impact")
     if slip is not None and slip > 1e-3:
@@ -140,8 +147,8 @@ def _limits_comments(rep: dict) -> list[str]:
     if off is not None and off > 2e-3:
         out.append(
             f"the foot met the ball {off * 1e3:.1f} mm from the planned point (normal "
-            f"{format_number(rep.get('hit_normal_angle_deg'), 2)} deg off): the foot was not where the plan puts it, or its "
-            "collision geometry is not where the plan's toe is"
+            f"{format_number(rep.get('hit_normal_angle_deg'), 2)} deg off): the foot was not where the plan puts it, "
+            "or its collision geometry is not where the plan's toe is"
         )
     wedge = rep.get("wedging_ratio")
     if wedge is not None and math.isfinite(wedge) and wedge > 0.05:
@@ -161,7 +168,8 @@ def format_simulation_report(report: dict) -> str:
     settle = float(r.get("settle", 0.0) or 0.0)
     dist = r.get("planned_distance")
     kp, kd = np.asarray(r.get("kp", np.nan), float), np.asarray(r.get("kd", np.nan), float)
-    gains = f"kp {format_number(kp.mean())} N m/rad, kd {format_number(kd.mean())} N m s/rad" + (" (mean)" if kp.ndim else "")
+    gains = (f"kp {format_number(kp.mean())} N m/rad, kd {format_number(kd.mean())} N m s/rad"
+             + (" (mean)" if kp.ndim else ""))
     servos = "digital" if r.get("digital_servo") else "analogue"
     e_target = format_number(_attr(r.get("contact_params"), "target_e"))
     e_foot = format_number(_attr(r.get("foot_drop_test"), "e"), 4)
@@ -181,8 +189,8 @@ def format_simulation_report(report: dict) -> str:
             "landing point [mm]",
             format_vector(r.get("goal"), 1e3, 1),
             format_vector(r.get("landing_point"), 1e3, 1),
-            f"{format_number(land_err * 1e3 if land_err is not None else None, 4)} mm = {format_number(r.get('landing_error_pct'))} % "
-            f"of {(dist or float('nan')) * 1e3:.0f} mm",
+            f"{format_number(land_err * 1e3 if land_err is not None else None, 4)} mm = "
+            f"{format_number(r.get('landing_error_pct'))} % of {(dist or float('nan')) * 1e3:.0f} mm",
         ),
         (
             "apex above the start [mm]",
@@ -190,8 +198,10 @@ def format_simulation_report(report: dict) -> str:
             format_number(1e3 * r.get("apex_height", float("nan"))),
             f"{format_number(100 * r.get('apex_ratio', float('nan')))} % of plan",
         ),
-        ("launch velocity v0 [m/s]", format_vector(r.get("planned_v0")), format_vector(r.get("launch_v0")), f"{format_number(r.get('v0_error_pct'))} %"),
-        ("launch spin [rad/s]", format_vector(r.get("planned_omega0"), digits=2), format_vector(r.get("launch_omega0"), digits=2), ""),
+        ("launch velocity v0 [m/s]", format_vector(r.get("planned_v0")), format_vector(r.get("launch_v0")),
+         f"{format_number(r.get('v0_error_pct'))} %"),
+        ("launch spin [rad/s]", format_vector(r.get("planned_omega0"), digits=2),
+         format_vector(r.get("launch_omega0"), digits=2), ""),
         (
             "toe velocity at contact [m/s]",
             format_vector(r.get("planned_toe_velocity")),
@@ -231,7 +241,8 @@ def format_simulation_report(report: dict) -> str:
             "upright" if r.get("upright") else "FELL",
         ),
         ("min ZMP margin [mm]", "", f"{1e3 * r.get('min_zmp_margin', float('nan')):.1f}", ""),
-        ("peak joint speed [rad/s]", "", f"{format_number(r.get('peak_joint_speed'))} ({r.get('peak_joint_speed_joint')})", ""),
+        ("peak joint speed [rad/s]", "",
+         f"{format_number(r.get('peak_joint_speed'))} ({r.get('peak_joint_speed_joint')})", ""),
         ("peak torque [N m]", "", f"{format_number(r.get('peak_torque'))} ({r.get('peak_torque_joint')})", ""),
     ]
     w = [max(len(str(row[i])) for row in rows) for i in range(4)]

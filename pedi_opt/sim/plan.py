@@ -19,9 +19,17 @@ import numpy as np
 from ..exceptions import ProblemFileError
 from ..kick.hermite import cubic_hermite
 
+__all__ = [
+    "load_solution",
+    "plan_from_solution",
+    "resample_plan",
+    "solution_feedforward",
+]
+
 
 # --------------------------------------------------------------------------- loading
 def load_solution(solution) -> tuple[dict, str]:
+    """The solution dict and a name for messages, from a path, a folder, a dict or a KickSolution."""
     from ..solution import read_solution_json
 
     if isinstance(solution, dict):
@@ -176,7 +184,7 @@ def solution_feedforward(robot, q, v, a) -> np.ndarray:
         v: Velocities. Shape (N, nv).
         a: Accelerations. Shape (N, nv).
     """
-    import pinocchio as pin  # noqa: PLC0415
+    import pinocchio as pin
 
     model = robot.model
     data = model.createData()
@@ -212,7 +220,8 @@ def body_and_offset(robot, frame_name, body_names):
 
 
 def urdf_links_and_collisions(urdf_path):
-    import xml.etree.ElementTree as ET  # noqa: PLC0415
+    """The URDF's link names and its number of collision elements."""
+    import xml.etree.ElementTree as ET
 
     root = ET.parse(str(urdf_path)).getroot()
     links = {ln.get("name") for ln in root.findall("link")}
@@ -221,6 +230,7 @@ def urdf_links_and_collisions(urdf_path):
 
 
 def sole_spec(robot, frame, rect, links, thickness):
+    """The simulated sole plate of ``frame``: its body, the rectangle ``rect`` and ``thickness`` [m]."""
     from .model import SoleSpec
 
     body, pl = body_and_offset(robot, frame, links)

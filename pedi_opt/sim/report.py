@@ -8,6 +8,12 @@ import numpy as np
 
 from .ball import drop_test
 
+__all__ = [
+    "format_report",
+    "plot_ball_comparison",
+    "plot_toe_comparison",
+]
+
 
 def _pct(err, ref):
     ref = float(np.linalg.norm(ref))
@@ -42,6 +48,7 @@ def kick_report(
     sole_height,
     pen_before,
 ):
+    """The figures of a simulated kick (landing, apex, launch, contact, toe, robot) against the plan."""
     nan3 = np.full(3, np.nan)
     rep = {}
     # ---- ball landing and apex
@@ -228,10 +235,11 @@ def format_report(report: dict) -> str:
 
 # --------------------------------------------------------------------------- plots
 def pyplot():
-    import matplotlib  # noqa: PLC0415
+    """``matplotlib.pyplot`` on the non-interactive Agg backend."""
+    import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # noqa: PLC0415
+    import matplotlib.pyplot as plt
 
     return plt
 

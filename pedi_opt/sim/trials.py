@@ -7,6 +7,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+__all__ = [
+    "Perturbation",
+    "TrialSpread",
+    "landing_ellipse",
+    "plot_landing_spread",
+]
+
 
 # --------------------------------------------------------------------------- perturbations
 @dataclass(frozen=True)
@@ -59,7 +66,7 @@ class TrialSpread:
 
     def draw(self, rng, e, mu_s, mu_floor, ball_mass, n_bodies, n_joints) -> Perturbation:
         """One random :class:`Perturbation` around the nominal values."""
-        lognormal = lambda sigma, n=None: np.exp(rng.normal(0.0, sigma, n))  # noqa: E731
+        lognormal = lambda sigma, n=None: np.exp(rng.normal(0.0, sigma, n))
         return Perturbation(
             restitution=float(np.clip(e + rng.normal(0.0, self.sigma_e), 0.05, 0.98)),
             ball_friction=float(mu_s * lognormal(self.sigma_mu)),
@@ -98,7 +105,7 @@ def landing_ellipse(points, level: float = CHI2_2DOF_95) -> dict:
 
 def plot_landing_spread(trials: dict, start, path) -> str:
     """Landing points of the trials, their mean and 95 % ellipse, the goal (plan view)."""
-    from matplotlib.patches import Ellipse  # noqa: PLC0415
+    from matplotlib.patches import Ellipse
 
     from .report import pyplot
 

@@ -12,6 +12,11 @@ from .cases import solve_warm
 from .spec import AxisSpec, field_value
 from .store import SweepStore
 
+__all__ = [
+    "atlas_lookup",
+    "atlas_solve",
+]
+
 
 # -- atlas: warm starts from a stored sweep ------------------------------------------------------------------
 def atlas_lookup(outdir: str | Path, problem: KickProblem) -> tuple[Optional[dict], Optional[dict]]:

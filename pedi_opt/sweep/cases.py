@@ -18,6 +18,14 @@ import numpy as np
 from ..exceptions import PediOptError, UnreachableTarget
 from ..problem import KickProblem, problem_from_dict
 
+__all__ = [
+    "AT_LIMIT",
+    "CORE_FIELDS",
+    "INFEASIBLE_CODES",
+    "NEIGHBOUR_WARM_IPOPT",
+    "solve_case",
+]
+
 CORE_FIELDS = ("index", "inputs", "goal", "ball", "approach_angle", "status", "code", "reason", "warm_start_from",
                "warm_started", "retried_cold", "limiting_constraint", "at_limit", "sim_error")
 INFEASIBLE_CODES = ("infeasible", "goal_unreachable", "spin_unattainable", "impact_unreachable")
@@ -46,7 +54,7 @@ def solve_case(payload: dict) -> tuple[dict, Optional[dict]]:
     Returns:
         (record, nlp_state or None). See :data:`METRICS` for the record's figures.
     """
-    import os  # noqa: PLC0415
+    import os
 
     t0 = time.perf_counter()
     rec: dict[str, Any] = {"index": payload["index"], "warm_start_from": payload.get("warm_start_from"),
@@ -80,7 +88,7 @@ def solve_case(payload: dict) -> tuple[dict, Optional[dict]]:
                        limiting_constraint="ballistics")
         else:
             rec.update(status="failed", code="error", reason=f"{type(err).__name__}: {one_line(err)}")
-    except Exception as err:  # noqa: BLE001 - a sweep records every error and goes on
+    except Exception as err:  # - a sweep records every error and goes on
         tb = traceback.extract_tb(err.__traceback__)
         where = f" (at {Path(tb[-1].filename).name}:{tb[-1].lineno})" if tb else ""
         rec.update(status="failed", code="error", reason=f"{type(err).__name__}: {one_line(err)}{where}")
@@ -93,10 +101,12 @@ def _rank(status: str) -> int:
 
 
 def one_line(err: BaseException) -> str:
+    """An exception's message on one line (its type's name when empty)."""
     return " ".join(str(err).split()) or type(err).__name__
 
 
 def solve_warm(problem: KickProblem, warm: Optional[dict], progress: bool = False):
+    """Solve ``problem`` warm-started from the solution dict ``warm`` (or cold)."""
     from ..pipeline.solve import solve_kick
 
     if warm:  # the problem's own IPOPT options win
@@ -106,7 +116,7 @@ def solve_warm(problem: KickProblem, warm: Optional[dict], progress: bool = Fals
 
 
 def _status_of(sol) -> str:
-    """success / infeasible / failed of a solve (see :data:`INFEASIBLE_CODES`)."""
+    """Success / infeasible / failed of a solve (see :data:`INFEASIBLE_CODES`)."""
     if sol.status.success:
         return "success"
     return "infeasible" if sol.status.code.value in INFEASIBLE_CODES else "failed"
@@ -171,7 +181,7 @@ def _simulate(sol) -> dict:
 
     try:
         rep = simulate_solution(sol, None, plots=False)
-    except Exception as err:  # noqa: BLE001 - the plan stands; the simulation's failure is recorded
+    except Exception as err:  # - the plan stands; the simulation's failure is recorded
         return {"sim_error": f"{type(err).__name__}: {one_line(err)}"}
     def num(key, scale=1.0):
         v = rep.get(key)

@@ -8,6 +8,13 @@ from typing import Optional
 from ..exceptions import PediOptError
 from .cases import solve_case
 
+__all__ = [
+    "DaskExecutor",
+    "LocalExecutor",
+    "WORKER_ENV",
+    "make_executor",
+]
+
 WORKER_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "PEDI_OPT_THREADS": "1"}
 """One thread per worker process, as Dask's nanny sets by default: besides avoiding
 oversubscription, multithreaded BLAS sums in another order and changes the last digits of
@@ -18,9 +25,9 @@ class LocalExecutor:
     """A process pool on this machine (``spawn``: workers start clean, one case at a time each)."""
 
     def __init__(self, workers: int):
-        import concurrent.futures as cf  # noqa: PLC0415
-        import multiprocessing as mp  # noqa: PLC0415
-        import os  # noqa: PLC0415
+        import concurrent.futures as cf
+        import multiprocessing as mp
+        import os
 
         # workers are spawned on demand and inherit the environment then: keep it set while the pool lives
         self._saved_env = {k: os.environ.get(k) for k in WORKER_ENV}
@@ -30,26 +37,29 @@ class LocalExecutor:
         self._pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"))
 
     def submit(self, payload):
+        """Start :func:`~pedi_opt.sweep.cases.solve_case` on ``payload``; its future."""
         return self._pool.submit(solve_case, payload)
 
     def wait_any(self, futures):
+        """The futures of ``futures`` that have finished, once at least one has."""
         done, _ = self._cf.wait(list(futures), return_when=self._cf.FIRST_COMPLETED)
         return done
 
     def restart_if_broken(self) -> None:
         """A worker that died (segfault, OOM killer) breaks the whole pool: start a new one."""
-        import multiprocessing as mp  # noqa: PLC0415
+        import multiprocessing as mp
 
         if getattr(self._pool, "_broken", False):
             self._pool.shutdown(wait=False, cancel_futures=True)
             self._pool = self._cf.ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"))
 
     def describe(self) -> str:
+        """One line for the progress output."""
         return f"local process pool, {self.workers} worker(s)"
 
     def close(self, kill: bool = False):
         """Shut the pool down; ``kill``: terminate the workers now (an interrupted sweep)."""
-        import os  # noqa: PLC0415
+        import os
 
         if kill:
             for proc in list(getattr(self._pool, "_processes", {}).values()):
@@ -67,7 +77,7 @@ class DaskExecutor:
 
     def __init__(self, scheduler: Optional[str], workers: int):
         try:
-            from distributed import Client, LocalCluster  # noqa: PLC0415
+            from distributed import Client, LocalCluster
         except ImportError:  # pragma: no cover - dask is a dependency
             raise PediOptError("--executor dask needs the 'distributed' package (pip install "
                                "'dask[distributed]')") from None
@@ -86,13 +96,15 @@ class DaskExecutor:
         self._futures: set = set()
 
     def submit(self, payload):
+        """Start :func:`~pedi_opt.sweep.cases.solve_case` on ``payload`` on the cluster; its future."""
         fut = self.client.submit(solve_case, payload, pure=False,
                                  key=f"pedi-opt-case-{payload['index']}-{time.monotonic_ns()}")
         self._futures.add(fut)
         return fut
 
     def wait_any(self, futures):
-        from distributed import wait  # noqa: PLC0415
+        """The futures of ``futures`` that have finished, once at least one has."""
+        from distributed import wait
 
         return wait(list(futures), return_when="FIRST_COMPLETED").done
 
@@ -100,6 +112,7 @@ class DaskExecutor:
         """Dask reschedules the cases of a lost worker itself."""
 
     def describe(self) -> str:
+        """One line for the progress output."""
         n = len(self.client.scheduler_info().get("workers", {}))
         return f"Dask cluster at {self.scheduler}, {n} worker(s)"
 
@@ -114,7 +127,7 @@ class DaskExecutor:
 
 def make_executor(kind: str, workers: Optional[int] = None, scheduler: Optional[str] = None):
     """``"local"`` (process pool) or ``"dask"``; ``workers`` defaults to every core."""
-    import os  # noqa: PLC0415
+    import os
 
     n = workers or os.cpu_count() or 1
     if kind == "local":

@@ -115,7 +115,7 @@ def run_sweep(sweep: LoadedSweep, outdir: str | Path, executor=None, resume: boo
                 getattr(executor, "_futures", set()).discard(fut)
                 try:
                     rec, state = fut.result()
-                except Exception as err:  # noqa: BLE001 - a dead worker (segfault, OOM) must not end the sweep
+                except Exception as err:  # - a dead worker (segfault, OOM) must not end the sweep
                     executor.restart_if_broken()
                     crashes[idx] = crashes.get(idx, 0) + 1
                     if crashes[idx] < 2:  # a pool breaks for every case in flight: give each a second try
@@ -180,7 +180,7 @@ class _LineProgress:
         self.postfix = text
 
     def update(self, k: int) -> None:
-        import sys  # noqa: PLC0415
+        import sys
 
         self.n += k
         now = time.perf_counter()
@@ -197,12 +197,12 @@ class _LineProgress:
 
 
 def _progress_bar(total: int, done: list[dict], enabled: bool):
-    import sys  # noqa: PLC0415
+    import sys
 
     if not enabled:
         return None
     if sys.stderr.isatty():
-        from tqdm import tqdm  # noqa: PLC0415
+        from tqdm import tqdm
 
         bar = tqdm(total=total, initial=len(done), unit="case", dynamic_ncols=True, desc="sweep",
                    bar_format="{desc}: {n_fmt}/{total_fmt} |{bar}| {rate_fmt} ETA {remaining} {postfix}")

@@ -36,6 +36,19 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from ..exceptions import ProblemFileError
 from ..problem import KickProblem, check_plain_data, format_validation_error, load_problem, problem_from_dict, read_yaml
 
+__all__ = [
+    "METRICS",
+    "Case",
+    "LoadedSweep",
+    "SweepSpec",
+    "apply_inputs",
+    "expand_cases",
+    "field_value",
+    "load_sweep",
+    "manifest",
+    "warm_start_parents",
+]
+
 METRICS = (
     "gamma", "landing_error", "landing_error_ratio", "peak_joint_speed", "peak_speed_ratio", "peak_speed_joint",
     "min_zmp_margin", "max_torque_ratio", "toe_speed", "toe_velocity", "effective_mass", "impact_time",
@@ -112,7 +125,7 @@ class SweepSpec(_Strict):
     simulate: bool = False
 
     @model_validator(mode="after")
-    def plan_from_solution(self):
+    def _check(self):
         names = [a.field for a in self.axes]
         dup = {n for n in names if names.count(n) > 1}
         if dup:
@@ -152,6 +165,8 @@ class Case:
 
 @dataclass
 class LoadedSweep:
+    """A sweep file read: its spec, its base problem, where it came from and its cases."""
+
     spec: SweepSpec
     base: KickProblem
     source: Path
@@ -349,9 +364,11 @@ def manifest(sweep: LoadedSweep) -> dict:
 
 
 def case_problem(sweep: LoadedSweep, case: Case) -> dict:
+    """The problem dict of one case: the base problem with the case's inputs applied."""
     return apply_inputs(sweep.base.model_dump(), case.inputs)
 
 def inputs_str(r: dict) -> str:
+    """A record's or case's inputs as ``name=value, ...``."""
     return ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in r.get("inputs", {}).items())
 
 
