@@ -8,13 +8,7 @@ torques from inverse dynamics, and measures the kick as the paper's OpenHRP3 val
 does (Section X): landing point, apex, launch velocity, toe velocity at the first contact.
 It writes ``OUTDIR/simulation.json`` and two comparison plots. See ``docs/simulation.md``.
 
-Feed-forward torques. For each plan sample, :math:`\\tau = \\mathrm{RNEA}(q, v, a)` (the
-Pinocchio model, with the robot's armature) is the generalised force of the whole
-motion, base rows included. Only the support sole touches the floor, so the base rows
-are produced by the support contact wrench alone, :math:`\\tau_b = J_{c,b}^T\\lambda`
-(:math:`J_c` the 6D ``LOCAL_WORLD_ALIGNED`` Jacobian of the support sole frame); solving
-for :math:`\\lambda` and removing it gives the joint torques
-:math:`\\tau_j = \\tau_{j,\\mathrm{RNEA}} - J_{c,j}^T \\lambda`.
+The plan's feed-forward torques are described in :mod:`pedi_opt.sim.plan`.
 """
 
 from __future__ import annotations

@@ -1,28 +1,9 @@
-"""Feasibility maps: solve many kick problems that differ in a few fields, and store every case.
+"""Run a sweep: every case solved by an executor, stored as it finishes, with progress and a summary.
 
-A sweep file (YAML) names a base problem and the axes to vary::
-
-    name: gr001_goal_map
-    base_problem: ../gr001_paper.yaml      # relative to the sweep file
-    axes:
-      - {field: goal.approach_angle, values: [-0.5236, -0.2618, -0.0873]}
-      - {field: goal.ahead, range: {start: 0.05, stop: 0.5, num: 10}}
-      - {field: goal.side, range: {start: -0.2, stop: 0.2, num: 7}}
-    combine: grid            # grid: every combination; zip: the i-th value of every axis
-    set: {}                  # fixed overrides of the base problem, by dotted path
-    metrics: [...]           # record fields to keep (default: all of METRICS)
-    warm_start: true         # warm-start every case from its nearest solved neighbour
-    retry_cold: false        # re-solve cold a warm-started case that did not succeed
-
-Axis fields are dotted paths into the problem (``ball.mass``, ``motion.zmp_margin``,
-``robot.name``, ``goal.position[2]``) or goal shorthands relative to the ball:
-``goal.ahead`` / ``goal.side`` (offset along world x / y [m]), ``goal.distance`` (horizontal
-distance [m]) and ``goal.direction`` (heading [rad]); ``goal.x/y/z`` are ``goal.position[i]``.
-
-Determinism: every case's warm start comes from a fixed *parent* chosen from the case
-grid alone (:func:`warm_start_parents`), and a case is only started once its parent has
-finished, so a case's result does not depend on the number of workers, on the order in
-which cases finish, or on a kill and ``--resume``.
+:func:`run_sweep` starts each case once its warm-start parent has finished
+(:mod:`pedi_opt.sweep.cases`), appends its record to the store (:mod:`pedi_opt.sweep.store`)
+and resumes a killed run with ``resume``; :func:`format_summary` prints the cases per status
+and the slowest ones. The sweep file is described in :mod:`pedi_opt.sweep.spec`.
 """
 
 from __future__ import annotations
