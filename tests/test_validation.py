@@ -12,14 +12,8 @@ from pedi_opt.robot.impact_law import impact_data, required_toe_velocity
 from pedi_opt.robot.impact_pose import FrameTarget, solve_ik, solve_impact_configuration
 from pedi_opt.problem import load_problem
 from pedi_opt.robot.model import load_robot
-from pedi_opt.check.validation import (
-    evaluate_trajectory,
-    finite_differences,
-    format_status,
-    landing_error,
-    rectangle_signed_distance,
-    zmp_trajectory,
-)
+from pedi_opt.check.validation import evaluate_trajectory, format_status, landing_error
+from pedi_opt.robot.zmp import finite_differences, rectangle_signed_distance, zmp_trajectory
 
 ROOT = Path(__file__).resolve().parents[1]
 
