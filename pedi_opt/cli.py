@@ -140,6 +140,9 @@ def _parser() -> argparse.ArgumentParser:
                    help="also check every successful plan in MuJoCo and record its landing error")
     w.add_argument("--limit", type=int, default=None, metavar="N",
                    help="stop after N new cases (a trial run; --resume finishes the rest)")
+    w.add_argument("--case-timeout", type=float, default=None, metavar="S",
+                   help="wall-clock limit of each case's solve [s] (its solver.time_limit): a case that runs "
+                   "over is recorded as failed with code time_limit and the sweep goes on")
     w.add_argument("--no-plots", action="store_true", help="write the table only, no PNG plots")
     w.add_argument("-q", "--quiet", action="store_true",
                    help="no progress (for logs): only the summary at the end. Without -q and with stderr not a "
@@ -379,6 +382,8 @@ def _cmd_sweep(args) -> int:
         raise PediOptError(f"--limit: must be >= 1 (got {args.limit})")
     if args.scheduler and args.executor != "dask":
         raise PediOptError("--scheduler needs --executor dask")
+    if args.case_timeout is not None and not (math.isfinite(args.case_timeout) and args.case_timeout > 0):
+        raise PediOptError(f"--case-timeout: must be a number of seconds > 0 (got {args.case_timeout})")
     sweep = load_sweep(args.sweep)
     from .problem import safe_folder_name
 
@@ -411,7 +416,7 @@ def _cmd_sweep(args) -> int:
             print(f"sweep {sweep.spec.name}: {len(sweep.cases)} cases -> {outdir} ({executor.describe()})",
                   file=sys.stderr)
         res = run_sweep(sweep, outdir, executor, resume=args.resume, progress=not args.quiet,
-                        simulate=args.simulate or None, limit=args.limit)
+                        simulate=args.simulate or None, limit=args.limit, case_timeout=args.case_timeout)
     except KeyboardInterrupt:
         print(f"pedi-opt: sweep interrupted; finished cases are kept in {outdir / 'results.jsonl'} "
               "(--resume finishes the rest)", file=sys.stderr)

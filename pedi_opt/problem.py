@@ -206,6 +206,9 @@ class SolverSpec(_Strict):
     ipopt: dict[str, Any] = Field(default_factory=dict, description="IPOPT options, e.g. {max_iter: 500, tol: 1e-8}")
     sequential_tolerance: PositiveFloat = Field(1e-4, description="waist convergence of the sequential loop [m]")
     sequential_max_iterations: Annotated[Int, Field(ge=1, le=100)] = 10
+    time_limit: Optional[PositiveFloat] = Field(
+        None, description="wall-clock limit of the solve [s]: each IPOPT solve stops after it (its max_wall_time, "
+        "unless solver.ipopt sets one) and a solve that took longer ends with status code time_limit; none by default")
 
     @field_validator("ipopt")
     @classmethod

@@ -36,6 +36,7 @@ class KickStatus(str, enum.Enum):
     MAX_ITER = "max_iter"
     RECHECK_FAILED = "recheck_failed"          # converged, goals attained, but the dense re-check found a violation
     SOLVER_FAILED = "failed"                   # IPOPT stopped on an error (restoration failure, bad numbers ...)
+    TIME_LIMIT = "time_limit"                  # the solve ran over solver.time_limit
 
 
 @dataclass

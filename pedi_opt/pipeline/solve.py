@@ -53,14 +53,34 @@ def solve_kick(problem: KickProblem, warm_start: dict | None = None, ball_only: 
 
     Returns:
         A KickSolution; ``status.success`` False with a reason when a goal or a
-        constraint cannot be met (never an exception for an infeasible kick).
+        constraint cannot be met (never an exception for an infeasible kick), or with code
+        ``time_limit`` when the solve took longer than ``problem.solver.time_limit``.
     """
+    t0 = time.perf_counter()
+    limit = problem.solver.time_limit
+    if limit is not None and "max_wall_time" not in problem.solver.ipopt:
+        problem = problem.with_updates({"solver.ipopt": {**problem.solver.ipopt, "max_wall_time": float(limit)}})
     sol = solve_ball_side(problem)
-    if ball_only or problem.robot is None:
-        return sol
-    from .robot_side import solve_robot_side  # robot stack loads Pinocchio
+    if not (ball_only or problem.robot is None):
+        from .robot_side import solve_robot_side  # robot stack loads Pinocchio
 
-    return solve_robot_side(problem, sol, warm_start=warm_start, progress=progress, cache=cache)
+        sol = solve_robot_side(problem, sol, warm_start=warm_start, progress=progress, cache=cache)
+    return _within_time_limit(sol, limit, time.perf_counter() - t0)
+
+
+def _within_time_limit(sol: KickSolution, limit: float | None, elapsed: float) -> KickSolution:
+    """``sol``, marked ``time_limit`` (not a success) when the solve took longer than ``limit`` [s]."""
+    stopped = sol.status.extra.get("ipopt_status") == "Maximum_WallTime_Exceeded"
+    if limit is None or (elapsed <= limit and not stopped):
+        return sol
+    st = sol.status
+    st.extra["time_limit_s"] = float(limit)
+    st.extra["code_within_limit"] = st.code.value
+    sol.status = SolveStatus(success=False, code=KickStatus.TIME_LIMIT,
+                             message=f"time_limit: the solve took {elapsed:.3g} s, over solver.time_limit = "
+                             f"{limit:g} s (before the limit: {st.code.value}: {st.message})",
+                             method=st.method, iterations=st.iterations, solve_time_s=st.solve_time_s, extra=st.extra)
+    return sol
 
 
 

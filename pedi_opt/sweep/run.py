@@ -52,7 +52,8 @@ def _keep(rec: dict, metrics: Optional[list[str]]) -> dict:
 
 
 def run_sweep(sweep: LoadedSweep, outdir: str | Path, executor=None, resume: bool = False, progress: bool = True,
-              simulate: Optional[bool] = None, limit: Optional[int] = None) -> SweepResult:
+              simulate: Optional[bool] = None, limit: Optional[int] = None,
+              case_timeout: Optional[float] = None) -> SweepResult:
     """Solve every case of a sweep (or the unfinished ones, ``resume``) and store each as it ends.
 
     Args:
@@ -63,6 +64,8 @@ def run_sweep(sweep: LoadedSweep, outdir: str | Path, executor=None, resume: boo
         progress: A progress bar with rate and ETA on stderr.
         simulate: Also simulate every successful plan in MuJoCo (default: the sweep file's ``simulate``).
         limit: Stop after this many new cases (tests, trial runs); the rest stays for ``--resume``.
+        case_timeout: Wall-clock limit of each case's solve [s] (its ``solver.time_limit``): a case that
+            runs over is recorded ``failed`` with code ``time_limit`` and the sweep goes on.
 
     On an interrupt (KeyboardInterrupt, also raised by the CLI on SIGTERM) the executor is
     stopped at once, its running cases killed, and the exception re-raised; finished cases are kept.
@@ -88,7 +91,7 @@ def run_sweep(sweep: LoadedSweep, outdir: str | Path, executor=None, resume: boo
             capacity = max(1, getattr(executor, "workers", 1)) + 1 - len(in_flight)
             for c in [c for c in waiting if c.parent is None or c.parent in done][:max(capacity, 0)]:
                 waiting.remove(c)
-                in_flight[executor.submit(_payload(sweep, c, done, by_index, store, simulate))] = c.index
+                in_flight[executor.submit(_payload(sweep, c, done, by_index, store, simulate, case_timeout))] = c.index
             if not in_flight:  # parents outside ``limit``: nothing more can start
                 break
             for fut in sorted(executor.wait_any(in_flight), key=lambda f: in_flight[f]):
@@ -132,9 +135,12 @@ def _annotate(rec: dict, case: Case, sweep: LoadedSweep) -> dict:
     return rec
 
 
-def _payload(sweep: LoadedSweep, case: Case, done: dict, by_index: dict, store: SweepStore, simulate: bool) -> dict:
+def _payload(sweep: LoadedSweep, case: Case, done: dict, by_index: dict, store: SweepStore, simulate: bool,
+             case_timeout: Optional[float] = None) -> dict:
     warm, source = None, None
     problem = case_problem(sweep, case)
+    if case_timeout is not None:
+        problem["solver"]["time_limit"] = float(case_timeout)
     mesh = (problem["motion"]["samples_per_phase"], problem["motion"]["control_points"])
     p = case.parent
     while p is not None:  # the nearest successful ancestor solved on this case's mesh
