@@ -48,6 +48,7 @@ import pinocchio as pin  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.patches import Circle, Polygon  # noqa: E402
 
+from ..exceptions import PlotInputError  # noqa: E402
 from ..kick.hermite import cubic_hermite  # noqa: E402
 from ..robot.model import RobotModel, load_robot  # noqa: E402
 from ..robot.zmp import rectangle_signed_distance, zmp_trajectory  # noqa: E402
@@ -154,7 +155,7 @@ def _get(d: Any, *keys, default=None):
 def _robot_name(solution: Mapping) -> str:
     name = _get(solution, "robot", "name") or _get(solution, "problem", "robot", "name")
     if not name:
-        raise ValueError("solution names no robot (neither solution['robot']['name'] nor problem['robot']['name'])")
+        raise PlotInputError("solution names no robot (neither solution['robot']['name'] nor problem['robot']['name'])")
     return str(name)
 
 
@@ -173,11 +174,12 @@ def _reorder(x: np.ndarray, names, robot: RobotModel, offset: int) -> np.ndarray
 
 
 def _trajectory_dict(solution: Mapping) -> Mapping:
-    """``solution["trajectory"]``, or ValueError when there is none to plot."""
+    """``solution["trajectory"]``, or PlotInputError when there is none to plot."""
     traj = solution.get("trajectory") if isinstance(solution, Mapping) else None
     if not isinstance(traj, Mapping) or traj.get("q") is None or traj.get("t") is None:
         status = _get(solution, "status", "message") or _get(solution, "status", "code") or "unknown"
-        raise ValueError(f"solution has no trajectory to plot (needs trajectory.t and trajectory.q; status: {status})")
+        raise PlotInputError(f"solution has no trajectory to plot (needs trajectory.t and trajectory.q; "
+                             f"status: {status})")
     return traj
 
 
@@ -195,26 +197,26 @@ def kick_trajectory(solution: Mapping, robot: RobotModel) -> KickTrajectory:
         pre-impact velocity, missing ``active_joints`` as every joint.
 
     Raises:
-        ValueError: If the solution has no trajectory or its arrays have wrong shapes.
+        PlotInputError: (a ValueError) If the solution has no trajectory or its arrays have wrong shapes.
     """
     traj = _trajectory_dict(solution)
     t = np.asarray(traj["t"], float).ravel()
     q = np.atleast_2d(np.asarray(traj["q"], float))
     n = len(t)
     if n < 2 or q.shape != (n, robot.nq):
-        raise ValueError(f"trajectory.q has shape {q.shape}, expected ({n}, {robot.nq}) for robot '{robot.name}' "
+        raise PlotInputError(f"trajectory.q has shape {q.shape}, expected ({n}, {robot.nq}) for robot '{robot.name}' "
                          f"and {n} times (at least 2)")
     v = np.atleast_2d(np.asarray(traj["v"], float)) if traj.get("v") is not None else None
     if v is None or v.shape != (n, robot.nv):
-        raise ValueError(f"trajectory.v is missing or not of shape ({n}, {robot.nv})")
+        raise PlotInputError(f"trajectory.v is missing or not of shape ({n}, {robot.nv})")
     a = np.asarray(traj["a"], float) if traj.get("a") is not None else np.zeros_like(v)
     if a.shape != v.shape:
-        raise ValueError(f"trajectory.a has shape {a.shape}, expected {v.shape}")
+        raise PlotInputError(f"trajectory.a has shape {a.shape}, expected {v.shape}")
     names = traj.get("joint_names")
     q, v, a = _reorder(q, names, robot, 7), _reorder(v, names, robot, 6), _reorder(a, names, robot, 6)
     k = int(traj.get("impact_index", n - 1))
     if not 0 <= k < n:
-        raise ValueError(f"trajectory.impact_index {k} outside [0, {n})")
+        raise PlotInputError(f"trajectory.impact_index {k} outside [0, {n})")
     vp = traj.get("v_post_impact")
     v_post = v[k].copy() if vp is None else _reorder(np.asarray(vp, float)[None], names, robot, 6)[0]
     active = tuple(traj.get("active_joints") or robot.joint_names)
@@ -784,7 +786,7 @@ def plot_landing_ellipse(solution: Mapping, path: str | Path) -> Path:
     """
     sens = _get(solution, "impact", "landing_sensitivity")
     if not sens:
-        raise ValueError("the solution has no impact.landing_sensitivity")
+        raise PlotInputError("the solution has no impact.landing_sensitivity")
     goal = np.asarray(_get(solution, "problem", "goal", "position"), float)
     start = np.asarray(_get(solution, "problem", "ball", "position"), float)
     ell = sens["ellipse_95"]
@@ -840,7 +842,7 @@ def plot_kick(solution: Mapping, outdir: str | Path, robot: RobotModel | None = 
         ``kick_frames.png`` and, with landing sensitivities, ``landing_ellipse.png``.
 
     Raises:
-        ValueError: If the solution has no (valid) trajectory.
+        PlotInputError: (a ValueError) If the solution has no (valid) trajectory.
     """
     _trajectory_dict(solution)  # fail before loading the robot or writing anything
     robot = _resolve_robot(solution, robot)

@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..exceptions import PediOptError, ShowInputError
+from ..exceptions import PediOptError, PlotInputError, ShowInputError
 
 __all__ = [
     "ball_positions",
@@ -184,15 +184,15 @@ def simulated_ball_path(simulation: Mapping, impact_time: float) -> tuple[np.nda
         foot contact and the landing (the whole trace after the contact when it did not land).
 
     Raises:
-        ValueError: If the trace is missing or its arrays disagree in length.
+        PlotInputError: (a ValueError) If the trace is missing or its arrays disagree in length.
     """
     ball = ((simulation.get("traces") or {}).get("ball")) or {}
     if ball.get("t") is None or ball.get("p") is None:
-        raise ValueError("traces.ball: no simulated ball trace (needs traces.ball.t and traces.ball.p)")
+        raise PlotInputError("traces.ball: no simulated ball trace (needs traces.ball.t and traces.ball.p)")
     t = np.asarray(ball["t"], float).ravel()
     p = np.asarray(ball["p"], float)
     if p.shape != (len(t), 3) or len(t) < 2:
-        raise ValueError(f"traces.ball.p: shape {p.shape}, expected ({len(t)}, 3) with at least 2 samples")
+        raise PlotInputError(f"traces.ball.p: shape {p.shape}, expected ({len(t)}, 3) with at least 2 samples")
     planned = simulation.get("planned_impact_time")
     shift = impact_time - float(planned) if planned is not None else 0.0
     keep = np.ones(len(t), bool)
