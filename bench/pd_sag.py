@@ -23,7 +23,7 @@ import sys
 import numpy as np
 import pinocchio as pin
 
-from pedi_opt.simulate_solution import DEFAULT_GAINS, PAPER_GAINS, _check, _load_solution
+from pedi_opt.sim.plan import load_solution, plan_from_solution
 
 
 def support_cop(model, data, fid, q, v, a):
@@ -67,10 +67,10 @@ def sagged(model, data, fid, q, v, a, kp, iterations=50):
 
 
 def main(path, kp=None):
-    sol, src = _load_solution(path)
-    robot, plan, _problem = _check(sol, src)
+    sol, src = load_solution(path)
+    robot, plan, _problem = plan_from_solution(sol, src)
     model, data = robot.model, robot.model.createData()
-    kp = float(kp if kp is not None else DEFAULT_GAINS.get(robot.name, PAPER_GAINS)[0])
+    kp = float(kp if kp is not None else robot.description.simulation.servo_kp)
     fid, kfid = robot.support_foot_frame_id, robot.kicking_foot_frame_id
     rect, krect = robot.description.sole, robot.description.kicking_sole
     t, q, v, a, k_imp = plan["t"], plan["q"], plan["v"], plan["a"], plan["impact_index"]

@@ -152,7 +152,7 @@ class KickPlanner:
     """
 
     def __init__(self, problem: ProblemLike):
-        from .robot_side import NLPCache
+        from .pipeline.robot_side import NLPCache
 
         self.problem = load_problem(problem)
         if self.problem.robot is None:
@@ -172,7 +172,7 @@ class KickPlanner:
                 solve it cold, as :func:`solve` does).
             progress: Show IPOPT's iterations on stderr.
         """
-        from .solve import solve_kick
+        from .pipeline.solve import solve_kick
 
         updates = {k: v for k, v in (("goal.position", goal), ("goal.approach_angle", approach_angle),
                                      ("goal.angular_velocity", angular_velocity)) if v is not None}

@@ -145,7 +145,7 @@ def test_closed_form_wrench_cone_equals_the_corner_force_lp():
 def test_batched_yaw_lp_equals_one_lp_per_wrench():
     """The re-check's yaw ratios of a whole plan come from one pair of block LPs; they equal the
     per-wrench LPs, also when one wrench leaves the shrunk sole (the batch then falls back)."""
-    from pedi_opt.validation import _yaw_ratio, _yaw_ratios
+    from pedi_opt.check.validation import _yaw_ratio, _yaw_ratios
 
     sole = SoleRectangle(-0.03, 0.05, -0.02, 0.025)
     rng = np.random.default_rng(5)

@@ -11,7 +11,7 @@ import pytest
 
 pin = pytest.importorskip("pinocchio")
 
-from pedi_opt.robot import load_robot  # noqa: E402
+from pedi_opt.robot.model import load_robot  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 _spec = importlib.util.spec_from_file_location("pd_sag", ROOT / "bench" / "pd_sag.py")

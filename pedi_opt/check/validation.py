@@ -328,8 +328,8 @@ def _yaw_ratios(wrenches_world, rotations, sole, mu: float, margin: float) -> np
     wrench. When the joint LP is infeasible (some wrench leaves the shrunk sole or its friction
     pyramids), each wrench gets its own LPs, as :func:`_yaw_ratio` handles those cases.
     """
-    import scipy.sparse as sp  # noqa: PLC0415
-    from scipy.optimize import linprog  # noqa: PLC0415
+    import scipy.sparse as sp
+    from scipy.optimize import linprog
 
     W = np.atleast_2d(np.asarray(wrenches_world, float))
     Rs = [np.asarray(R, float) for R in rotations]

@@ -31,7 +31,7 @@ class NLPCache:
     """Built whole-kick NLPs kept for re-planning, one per problem structure.
 
     Two problems share a structure when they differ only in their goal (position, approach
-    angle, spin) and name: the goal is a parameter of :class:`~pedi_opt.nlp.KickNLP`, so a
+    angle, spin) and name: the goal is a parameter of :class:`~pedi_opt.kick.nlp.KickNLP`, so a
     re-plan for a moved goal sets it and re-solves the built NLP warm (no rebuild, no new
     derivatives). The NLP keeps the cost scales of its first build (the motion cost's
     normalisation, and the kick distance that normalises ``motion.landing_robustness``).

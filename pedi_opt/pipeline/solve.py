@@ -48,7 +48,7 @@ def solve_kick(problem: KickProblem, warm_start: dict | None = None, ball_only: 
         warm_start: A previous solution.json as a dict, to start the NLP from.
         ball_only: Stop after the ball side even if the problem names a robot.
         progress: Show the NLP's iterations on stderr.
-        cache: A :class:`pedi_opt.robot_side.NLPCache`: re-solve an NLP built for a problem that
+        cache: A :class:`pedi_opt.pipeline.robot_side.NLPCache`: re-solve an NLP built for a problem that
             differs only in its goal instead of building one (see :class:`pedi_opt.KickPlanner`).
 
     Returns:
