@@ -105,13 +105,26 @@ def one_line(err: BaseException) -> str:
     return " ".join(str(err).split()) or type(err).__name__
 
 
+_WORKER_NLPS = None  # this process's built NLPs (pedi_opt.pipeline.robot_side.NLPCache), made on first use
+
+
 def solve_warm(problem: KickProblem, warm: Optional[dict], progress: bool = False):
-    """Solve ``problem`` warm-started from the solution dict ``warm`` (or cold)."""
+    """Solve ``problem`` warm-started from the solution dict ``warm`` (or cold).
+
+    With the NLPs this worker has built: cases of one structure (the same problem but the goal)
+    re-solve one built NLP, set up exactly as a new one would be (``KickNLP.restart``), so the
+    table does not depend on which worker solved what, or in which order.
+    """
+    global _WORKER_NLPS  # noqa: PLW0603
+    from ..pipeline.robot_side import NLPCache
     from ..pipeline.solve import solve_kick
 
+    if _WORKER_NLPS is None:
+        _WORKER_NLPS = NLPCache(size=2)
     if warm:  # the problem's own IPOPT options win
         problem = problem.with_updates({"solver.ipopt": {**NEIGHBOUR_WARM_IPOPT, **problem.solver.ipopt}})
-    sol = solve_kick(problem, warm_start={"nlp_state": warm} if warm else None, progress=progress)
+    sol = solve_kick(problem, warm_start={"nlp_state": warm} if warm else None, progress=progress,
+                     cache=_WORKER_NLPS)
     return sol, bool(warm) and bool(sol.status.extra.get("warm_start_fit"))
 
 
