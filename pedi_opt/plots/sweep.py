@@ -138,10 +138,11 @@ def _feasibility_map(records, path, title):
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("goal y [m]")
     fig.tight_layout(rect=(0, 0.12, 1, 0.95))
-    fig.legend(list(handles.values()), list(handles.keys()), loc="lower center", bbox_to_anchor=(0.5, 0.0),
-               ncol=min(3, len(handles)), fontsize=8, frameon=False)
+    # one legend column per panel, at most three; the saved image grows to hold the whole legend
+    fig.legend(list(handles.values()), list(handles.keys()), loc="upper center", bbox_to_anchor=(0.5, 0.1),
+               ncol=max(1, min(3, len(handles), len(axes))), fontsize=8, frameon=False)
     fig.suptitle(f"{title} feasibility map (white circle: ball)".strip())
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
     return path
 
