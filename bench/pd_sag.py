@@ -82,7 +82,8 @@ def main(path, kp=None):
     com = data.oMf[fid].actInv(pin.centerOfMass(model, data, q[0]))
     assert np.allclose(p_rest, com[:2], atol=1e-9), (p_rest, com)
 
-    print(f"{robot.name}: kp {kp:g} N m/rad; support sole x [{rect.x_min}, {rect.x_max}] y [{rect.y_min}, {rect.y_max}] m")
+    print(f"{robot.name}: kp {kp:g} N m/rad; "
+          f"support sole x [{rect.x_min}, {rect.x_max}] y [{rect.y_min}, {rect.y_max}] m")
     print("first state at rest: the most loaded joints, tau and the sag tau/kp")
     for j in np.argsort(-np.abs(tau0))[:6]:
         print(f"  {names[j]:22s} {tau0[j]:+9.4f} N m  {np.degrees(tau0[j] / kp):+7.3f} deg")
@@ -114,7 +115,8 @@ def main(path, kp=None):
             continue
         ip, isg = np.argmin(np.where(sel, m_plan, np.inf)), np.argmin(np.where(sel, m_sag, np.inf))
         print(f"{label}: CoP edge margin, plan min {m_plan[ip] * 1e3:.2f} mm (t = {t[ip]:.3f} s), sagged min "
-              f"{m_sag[isg] * 1e3:.2f} mm (t = {t[isg]:.3f} s); the sag moves the CoP by up to {shift[sel].max() * 1e3:.2f} mm")
+              f"{m_sag[isg] * 1e3:.2f} mm (t = {t[isg]:.3f} s); "
+              f"the sag moves the CoP by up to {shift[sel].max() * 1e3:.2f} mm")
 
 
 if __name__ == "__main__":

@@ -57,7 +57,7 @@ def test_support_cop_at_rest_is_the_weight_under_the_centre_of_mass(gr001_leanin
 
 @pytest.mark.parametrize("kp", [30.0, 300.0])
 def test_quasi_static_sag_is_the_servo_equilibrium(gr001_leaning, kp):
-    """kp (q_ref - q) = tau(q) at the sagged posture, with tau from the weight alone; the support
+    """The servo law kp (q_ref - q) = tau(q) at the sagged posture, with tau from the weight alone; the support
     sole stays where it is; the sag shrinks as 1 / kp."""
     robot, q = gr001_leaning
     model, data = robot.model, robot.model.createData()

@@ -297,7 +297,8 @@ def test_sole_boxes_lie_on_the_sole_rectangles(name):
     mujoco.mj_kinematics(m, d)
     data = robot.model.createData()
     pin.framesForwardKinematics(robot.model, data, q)
-    for spec, frame, rect in zip(soles, (desc.support_foot_frame, desc.kicking_foot_frame), (desc.sole, desc.kicking_sole),
+    frames, rects = (desc.support_foot_frame, desc.kicking_foot_frame), (desc.sole, desc.kicking_sole)
+    for spec, frame, rect in zip(soles, frames, rects,
                                  strict=True):
         g = km.sole_geoms[spec.body]
         rot = d.geom_xmat[g].reshape(3, 3)

@@ -219,7 +219,8 @@ def _spins(torque, friction, condim, solref, solimp, cop, length, width, mass, d
     xml = (
         f'<mujoco><option timestep="{dt}" integrator="implicitfast" cone="elliptic"/><worldbody>'
         f'<geom type="plane" size="1 1 .1" friction="{fr}" condim="{condim}" solref="{sr}" solimp="{si}" priority="1"/>'
-        f'<body pos="0 0 0.002"><freejoint/><inertial pos="{cop[0]} {cop[1]} 0.05" mass="{mass}" diaginertia="1e-3 1e-3 1e-3"/>'
+        f'<body pos="0 0 0.002"><freejoint/>'
+        f'<inertial pos="{cop[0]} {cop[1]} 0.05" mass="{mass}" diaginertia="1e-3 1e-3 1e-3"/>'
         f'<geom type="box" size="{length / 2} {width / 2} 0.002" condim="{condim}" solref="{sr}" solimp="{si}"/>'
         "</body></worldbody></mujoco>"
     )
@@ -292,7 +293,8 @@ def test_sole_floor_contact_is_coulomb_at_the_problems_friction():
     sole = km.sole_geoms["l_sole"]
     d.qpos[2] -= float(d.geom_xpos[sole][2] - 0.002) + 1e-4
     mujoco.mj_forward(m, d)
-    cons = [d.contact[i] for i in range(d.ncon) if {int(d.contact[i].geom1), int(d.contact[i].geom2)} == {sole, km.floor_geom}]
+    cons = [d.contact[i] for i in range(d.ncon)
+            if {int(d.contact[i].geom1), int(d.contact[i].geom2)} == {sole, km.floor_geom}]
     assert len(cons) == 4  # one contact a corner
     for con in cons:
         assert con.dim == 3
@@ -339,7 +341,8 @@ def test_foot_drop_test_calibrates_the_toe_ball_pairs():
         '<geom name="foot" type="box" size="0.03 0.017 0.002"/>'
         '<body pos="0.0543 0 0"><freejoint/><inertial pos="0 0 0" mass="0.01" diaginertia="2.4e-6 2.4e-6 2.4e-6"/>'
         '<geom name="b" type="sphere" size="0.0243" contype="0" conaffinity="0"/></body></worldbody>'
-        f'<contact><pair geom1="foot" geom2="b" condim="3" friction="0.5 0.5 0 0 0" solref="{float(sr[0])!r} {float(sr[1])!r}" '
+        f'<contact><pair geom1="foot" geom2="b" condim="3" friction="0.5 0.5 0 0 0" '
+        f'solref="{float(sr[0])!r} {float(sr[1])!r}" '
         f'solimp="{si}" solreffriction="-0 -1e5"/></contact></mujoco>'
     )
     mm = mujoco.MjModel.from_xml_string(xml)

@@ -60,6 +60,8 @@ from ..robot.impact import kkt_inverse_inertia
 from .splines import BSplineBasis, constraint_grid
 
 __all__ = [
+    "IPOPT_OPTIONS",
+    "IPOPT_WARM_OPTIONS",
     "BaseFromSupport",
     "KickNLP",
     "NLPResult",
@@ -72,6 +74,23 @@ MIN_NORMAL_FORCE_RATIO = 0.1
 """Support normal force must stay above this fraction of the robot's weight [-]."""
 GAMMA_COST = 1e4
 """Weight of the goal slacks (sum of weighted goal errors) in the cost; the motion cost is normalised to O(1)."""
+IPOPT_OPTIONS = {
+    "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.max_iter": 500,
+    "ipopt.tol": 1e-8, "ipopt.constr_viol_tol": 1e-9,
+    # "acceptable" = dual infeasibility small, primal feasibility as strict as the optimum: the plan
+    # is then re-checked with Pinocchio anyway
+    "ipopt.acceptable_tol": 1e-5, "ipopt.acceptable_constr_viol_tol": 1e-8, "ipopt.acceptable_iter": 10,
+    "ipopt.mu_strategy": "adaptive", "ipopt.linear_solver": "mumps",
+    "ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-6,
+    "ipopt.warm_start_mult_bound_push": 1e-6,
+}
+"""The NLP's IPOPT options (nlpsol keys); ``solver.ipopt`` of a problem, or the ``ipopt_options``
+of :meth:`KickNLP.solve`, override any of them."""
+IPOPT_WARM_OPTIONS = {f"ipopt.{k}": 1e-9 for k in ("mu_init", "warm_start_bound_push", "warm_start_mult_bound_push",
+                                                    "warm_start_slack_bound_push", "warm_start_bound_frac",
+                                                    "warm_start_slack_bound_frac")}
+"""Added to :data:`IPOPT_OPTIONS` for a solve started from a primal-dual point (a warm start, a
+tightening re-solve, a re-plan): start at the end of the central path, barely off the bounds."""
 GAMMA_SUCCESS = 1e-6
 TANGENT_TOLERANCE = 1e-9
 """How far [m] a point of the kicking foot's geometry may come ahead of the ball's tangent plane at
@@ -300,7 +319,7 @@ class KickNLP:
             add(nm, foot_fn(qe) - foot_ref, "==0")
         add("continuity", Cr[0, :] - Ck[n - 1, :], "==0")
         # joint position and velocity limits everywhere (convex hull of the control polygon)
-        for C, T, ph in ((Ck, T1, "kick"), (Cr, T2, "rec")):
+        for C, T in ((Ck, T1), (Cr, T2)):
             add("position_limits", ca.DM(np.tile(lb, (n, 1))) - C)
             add("position_limits", C - ca.DM(np.tile(ub, (n, 1))))
             # Every velocity control point, the recovery's first one included: it is the post-impact
@@ -681,22 +700,9 @@ class KickNLP:
             ipopt_options: IPOPT options (``max_iter``, ``tol``, ``print_level`` ...).
             progress: Print the iteration count on stderr as IPOPT runs.
         """
-        opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.max_iter": 500,
-                "ipopt.tol": 1e-8, "ipopt.constr_viol_tol": 1e-9,
-                # "acceptable" = dual infeasibility small, primal feasibility as strict as the optimum:
-                # the plan is then re-checked with Pinocchio anyway
-                "ipopt.acceptable_tol": 1e-5, "ipopt.acceptable_constr_viol_tol": 1e-8,
-                "ipopt.acceptable_iter": 10, "ipopt.mu_strategy": "adaptive",
-                "ipopt.linear_solver": "mumps", "expand": self.expand,
-                "ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-6,
-                "ipopt.warm_start_mult_bound_push": 1e-6}
-        # Warm starts set the primal (and dual) initial point only: the IPOPT options stay the
-        # same so the built solver, the expensive part, is reused across re-solves.
+        opts = {**IPOPT_OPTIONS, "expand": self.expand}
         if getattr(self, "_warm", False):
-            # built for a warm start: start at the end of the central path, barely pushed off the bounds
-            opts.update({f"ipopt.{k}": 1e-9 for k in ("mu_init", "warm_start_bound_push", "warm_start_mult_bound_push",
-                                                      "warm_start_slack_bound_push", "warm_start_bound_frac",
-                                                      "warm_start_slack_bound_frac")})
+            opts.update(IPOPT_WARM_OPTIONS)
         for k, v in (ipopt_options or {}).items():
             opts[k if "." in k or k in ("print_time", "expand") else f"ipopt.{k}"] = v
         key = repr(sorted(opts.items())) + repr(self._problem_signature())

@@ -61,6 +61,7 @@ class NLPCache:
         return None
 
     def put(self, problem: KickProblem, nlp: KickNLP) -> None:
+        """Keep ``nlp`` as the NLP of this problem's structure."""
         self._items[self.key(problem)] = nlp
         self._items.move_to_end(self.key(problem))
         while len(self._items) > self.size:
@@ -341,7 +342,8 @@ def _nlp(problem, sol, robot, q_ik, warm_start, t0, progress: bool = False,
     out.status.extra["samples_per_phase"] = problem.motion.samples_per_phase
     if tightenings:
         out.status.message += (f" (after {len(tightenings)} tightening(s) of the balance constraints at the samples: "
-                               f"ZMP margin +{1000 * backoff['zmp']:.3g} mm, support friction -{100 * backoff['friction']:.3g} %)")
+                               f"ZMP margin +{1000 * backoff['zmp']:.3g} mm, "
+                               f"support friction -{100 * backoff['friction']:.3g} %)")
     if refinements:
         out.status.message += (f" (after {len(refinements)} mesh refinement(s): "
                                + "; ".join(f"{r['samples_per_phase']} samples per phase violated "
