@@ -21,7 +21,10 @@ sources: >-
   waist yaw; the URDF's 88 N m, 32 rad/s), 7520-22 (hip roll, knee; 139 N m, 20 rad/s), 5020
   (shoulders, elbows, wrist roll; 25 N m, 37 rad/s) and 4010 (wrist pitch, yaw; 5 N m,
   22 rad/s); the ankles and the waist's pitch and roll are driven by two 5020 through a
-  linkage, taken as 1:1 (twice a 5020).
+  linkage, taken as 1:1 (twice a 5020).  Servo gains for the simulation: the hip gains of
+  Unitree's G1 deployment configuration (unitree_rl_gym deploy g1.yaml: kp 100 N m/rad and
+  kd 2 N m s/rad at the hips, 150 / 4 at the knees, 40 / 2 at the ankles), one pair for every
+  joint as the simulator takes.
 waist_frame: pelvis
 support_foot_frame: l_sole
 kicking_foot_frame: r_sole
@@ -40,6 +43,7 @@ standing_posture:
   right_hip_pitch_joint: -0.1
   right_knee_joint: 0.3
   right_ankle_pitch_joint: -0.2
+simulation: {servo_kp: 100.0, servo_kd: 2.0, coarse_timestep: 5.0e-4, digital_servo: false}
 # reflected rotor inertia [kg m^2] (see sources)
 armature:
   left_hip_pitch_joint: 0.0101775
