@@ -242,16 +242,24 @@ def test_bad_description(tmp_path, case, modify, expected):
         assert isinstance(exc.value, FrameNotFound)
 
 
-def test_simulation_facts_come_from_the_robot_yaml():
+def test_simulation_facts_come_from_the_robot_yaml(tmp_path):
     """The servo gains of the simulation are robot facts: GR-001's weak digital servos (30 N m/rad,
-    0.1 N m s/rad, docs/simulation.md), Talos' the paper's 8000 / 500, and the paper's for a
-    description without a ``simulation:`` block (G1)."""
-    gr = RobotDescription.from_yaml(default_models_dir() / "robots" / "gr001.yaml").simulation
+    0.1 N m s/rad, docs/simulation.md), Talos' the paper's 8000 / 500, G1's Unitree deployment gains
+    (100 / 2), and the paper's for a description without a ``simulation:`` block."""
+    robots = default_models_dir() / "robots"
+    gr = RobotDescription.from_yaml(robots / "gr001.yaml").simulation
     assert (gr.servo_kp, gr.servo_kd, gr.coarse_timestep, gr.digital_servo, gr.sole_thickness) == \
         (30.0, 0.1, 2e-4, True, 0.004)
-    for name in ("talos", "talos_legs", "g1"):
-        sim = RobotDescription.from_yaml(default_models_dir() / "robots" / f"{name}.yaml").simulation
+    for name in ("talos", "talos_legs"):
+        sim = RobotDescription.from_yaml(robots / f"{name}.yaml").simulation
         assert (sim.servo_kp, sim.servo_kd, sim.coarse_timestep, sim.digital_servo) == (8000.0, 500.0, 5e-4, False)
+    g1 = RobotDescription.from_yaml(robots / "g1.yaml").simulation
+    assert (g1.servo_kp, g1.servo_kd, g1.coarse_timestep, g1.digital_servo) == (100.0, 2.0, 5e-4, False)
+    text = (robots / "g1.yaml").read_text()
+    bare = tmp_path / "g1.yaml"
+    bare.write_text("\n".join(line for line in text.splitlines() if not line.startswith("simulation:")) + "\n")
+    sim = RobotDescription.from_yaml(bare).simulation
+    assert (sim.servo_kp, sim.servo_kd, sim.coarse_timestep, sim.digital_servo) == (8000.0, 500.0, 5e-4, False)
 
 
 def test_unknown_robot_name():

@@ -64,8 +64,10 @@ __all__ = [
 
 #: Thresholds of the OK / VIOLATED flags (override with ``evaluate_trajectory(tolerances=)``).
 DEFAULT_TOLERANCES: dict[str, float] = {
-    "velocity_ratio": 1.0,  # |v| / limit <= 1
-    "torque_ratio": 1.0,  # |tau| / limit <= 1
+    # |v| / limit and |tau| / limit <= 1, to the NLP's constraint tolerance (IPOPT's constr_viol_tol
+    # is 1e-9 on the rows D1 C <= vmax T and tau <= tau_max)
+    "velocity_ratio": 1.0 + 1e-9,
+    "torque_ratio": 1.0 + 1e-9,
     "zmp_margin": 0.0,  # m, ZMP inside the support sole
     "normal_force": 0.0,  # N, support sole pushes (> 0)
     "ground_friction": 0.7,  # support friction coefficient (the problem's motion.ground_friction if set)
