@@ -674,7 +674,7 @@ class KickNLP:
                 warm_start: dict | None = None, q_rest_guess: np.ndarray | None = None,
                 backoff: dict | None = None) -> None:
         """Set the built NLP up for another problem of the same structure (see
-        :class:`pedi_opt.robot_side.NLPCache`): its goal, the back-off, and the initial point of a
+        :class:`pedi_opt.pipeline.robot_side.NLPCache`): its goal, the back-off, and the initial point of a
         new NLP for it (``warm_start`` when it fits, else the initial guess from ``launch``,
         ``impact`` and the impact configuration). The next :meth:`solve` is then the solve a new
         ``KickNLP(problem, ...)`` would make, without building or deriving anything."""
