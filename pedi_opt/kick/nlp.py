@@ -7,23 +7,24 @@ is here one NLP:
   phase and for the recovery phase (``C_kick``, ``C_rec``, shape (n_ctrl, nj)), the
   phase durations ``T_kick``, ``T_rec`` [s] (free within the problem's bounds), the
   launch velocity ``v0`` [m/s], the impact coordinates ``phi0``, ``theta0`` [rad], the
-  goal-attain slack ``gamma`` [-], and the impact's KKT unknowns ``Y`` (nv of the full model, 3) and
+  elastic goal slacks ``goal_over``, ``goal_under`` [-], and the impact's KKT unknowns ``Y``
+  (nv of the full model, 3) and
   ``Lam`` (6, 3) that give :math:`N_R = J_{RP} Y` without a symbolic matrix inverse;
 * the floating base is *not* a decision variable: the support foot is held exactly at
   its pose, so the base pose is the support leg's forward kinematics inverted, and the
   base twist and acceleration follow by exact differentiation (``BaseFromSupport``);
 * constraints: toe at :math:`P_P` (eq 26) with velocity :math:`v_{RP}` (eqs 29-33) at the
-  impact, with :math:`N_R(q(t_{impact}))` symbolic; the ball-side spin equations (20)
-  and friction cone (22); landing error and approach-angle error relaxed by the
-  goal-attain slack; joint position and velocity limits everywhere through the B-spline
-  convex hull (every velocity control point, the post-impact one included); torque limits,
-  multibody ZMP inside the support sole with a margin (RNEA base wrench), the support
-  sole's contact wrench cone (:mod:`pedi_opt.robot.contact_wrench`), positive normal force and
-  support friction at every sample; the support impulse of the impact in the same cone; no
-  ground penetration of the kicking sole; the kicking foot's collision geometry out of the
-  ball before the impact and behind its tangent plane at the toe
-  (:mod:`pedi_opt.robot.foot_geometry`); rest in the standing posture at both ends; the recovery
-  starts from the post-impact velocity (eq 28).
+  impact, with :math:`N_R(q(t_{impact}))` symbolic; the friction cone (22); the goals
+  (landing, approach angle, the spin equations (20)) in elastic form, each weighted error
+  the difference of two non-negative penalised slacks; joint position and velocity limits
+  everywhere through the B-spline convex hull (every velocity control point, the post-impact
+  one included); torque limits, the support wrench (RNEA base rows) in the support sole's
+  contact wrench cone (:mod:`pedi_opt.robot.contact_wrench`: the multibody ZMP inside the sole
+  with a margin, friction, yaw moment) and a positive normal force at every sample; the
+  support impulse of the impact in the same cone; no ground penetration of the kicking sole;
+  the kicking foot's collision geometry out of the ball before the impact and behind its
+  tangent plane at the toe (:mod:`pedi_opt.robot.foot_geometry`); rest in the standing posture
+  at both ends; the recovery starts from the post-impact velocity (eq 28).
 
 Why joint-space splines (not foot and waist splines tied to the joints by IK
 constraints): joint position and speed limits, the paper's binding constraints, become
@@ -67,7 +68,6 @@ __all__ = [
     "NLPResult",
     "SampledDerivatives",
     "ball_goal_errors",
-    "zmp_constraints",
 ]
 
 MIN_NORMAL_FORCE_RATIO = 0.1
@@ -142,20 +142,6 @@ class BaseFromSupport:
         self.nj = nj
         self.function = ca.Function("base_from_support", [qj, dqj, ddqj], [q, v, a],
                                     ["qj", "dqj", "ddqj"], ["q", "v", "a"])
-
-
-def zmp_constraints(zmp_xy, R_ws, p_ws, sole, margin: float):
-    r"""ZMP inside the support sole rectangle shrunk by ``margin`` [m], as ``g <= 0``. Shape (4,).
-
-    Args:
-        zmp_xy: ZMP on the ground plane, world frame [m]. Shape (2,).
-        R_ws, p_ws: Support foot pose in the world.
-        sole: Rectangle with ``x_min, x_max, y_min, y_max`` in the support foot frame [m].
-        margin: Required distance from every edge [m].
-    """
-    local = ca.DM(R_ws).T @ (ca.vertcat(zmp_xy[0], zmp_xy[1], p_ws[2]) - ca.DM(p_ws))
-    return ca.vertcat(sole.x_min + margin - local[0], local[0] - sole.x_max + margin,
-                      sole.y_min + margin - local[1], local[1] - sole.y_max + margin)
 
 
 def ball_goal_errors(v0, p_ball, p_goal, approach_angle: float, gravity: float):
@@ -370,17 +356,18 @@ class KickNLP:
         # contact wrench cone of the support sole (the same rows as the support wrench at every sample).
         support_impulse = var["Lam"] @ f  # [N s; N m s] on the robot at the support sole origin, world axes
         add("post_impact_velocity", (_sp(basis.D1[0:1, :]) @ Cr).T / T2 - (dqj_imp + dv[6:]), "==0")
-        # ball side: spin (20), friction cone (22), landing and approach angle relaxed by gamma
+        # ball side: friction cone (22); the goals (landing, approach angle, spin (20)) below
         wts = ca.DM(problem.impact.weights)
         # the goal is a parameter: re-solving for a moved goal reuses the built solver (warm start)
         # the motion cost's normalisation and the squared kick distance are parameters too, so that
         # a re-used NLP is the same function of its inputs as a freshly built one
         self.par = {"goal": opti.parameter(3), "approach_angle": opti.parameter(), "omega_f": opti.parameter(3),
                     "zmp_backoff": opti.parameter(), "friction_backoff": opti.parameter(),
-                    "cost_scale": opti.parameter(), "travel2": opti.parameter()}
+                    "cost_scale": opti.parameter(), "travel2": opti.parameter(), "impulse_scale": opti.parameter()}
         self._ball_xy = np.asarray(b.position[:2], float)
         self.set_goal(problem.goal.position, problem.goal.approach_angle, problem.goal.angular_velocity)
         self.set_backoff(**self.backoff)
+        self._set_impulse_scale(launch)
         res = spin_residuals(phi, theta, f, self.par["omega_f"], b.mass, b.radius, b.rho)
         add("friction_cone", friction_cone(phi, theta, f, b.friction))
         land, ang_err, flight_T = ball_goal_errors(v0, b.position, self.par["goal"], self.par["approach_angle"], g)
@@ -405,6 +392,7 @@ class KickNLP:
         self._sample_calls: list = []  # (inputs, outputs) of each mapped sample call, for SampledDerivatives
         cost_terms = []
         self._lifts = []
+        mu_cone = inscribed_pyramid_friction(mo.ground_friction) * (1.0 - self.par["friction_backoff"])
         for C, T, ph in ((Ck, T1, "kick"), (Cr, T2, "rec")):
             gb = grids[ph]
             # Lifted samples: the nonlinear constraints see only their own sample's (q, dq, ddq),
@@ -426,8 +414,7 @@ class KickNLP:
             # on the sole shrunk by the ZMP margin and its back-off, with the friction backed off
             for k in range(N):
                 w_c, X, Y = sole_wrench(L[:, k], self.R_ws, d.sole, mo.zmp_margin + self.par["zmp_backoff"])
-                mu = inscribed_pyramid_friction(mo.ground_friction) * (1.0 - self.par["friction_backoff"])
-                add("support_wrench_cone", contact_wrench_cone(w_c, X, Y, mu) / (mass_total * g))
+                add("support_wrench_cone", contact_wrench_cone(w_c, X, Y, mu_cone) / (mass_total * g))
             add("waist_attitude", np.cos(mo.max_waist_tilt) - attitude[0, :])
             add("waist_attitude", attitude[1, :] ** 2 - np.sin(mo.max_waist_yaw) ** 2)
             # The wrench cone's centre-of-pressure rows are the ZMP inside the sole shrunk by the margin,
@@ -462,8 +449,6 @@ class KickNLP:
         total = support_impulse + b.contact_time * var["lam_kick"][:, N - 1]
         w_imp, X_imp, Y_imp = sole_wrench(total, self.R_ws, d.sole, 0.0)
         # in units of the ball's launch momentum (a parameter, set with the launch: see restart)
-        self.par["impulse_scale"] = opti.parameter()
-        self._set_impulse_scale(launch)
         add("support_impulse_cone", self.par["impulse_scale"] * contact_wrench_cone(
             w_imp, X_imp, Y_imp, inscribed_pyramid_friction(mo.ground_friction)))
 
@@ -680,7 +665,7 @@ class KickNLP:
         ``KickNLP(problem, ...)`` would make, without building or deriving anything."""
         self.problem = problem
         self.set_goal(problem.goal.position, problem.goal.approach_angle, problem.goal.angular_velocity)
-        self.set_backoff(**{"zmp": 0.0, "friction": 0.0, **(backoff or {})})
+        self.set_backoff(**(backoff or {}))
         self._warm, self._warm_cost_scale, self._last = False, None, None
         self._set_impulse_scale(launch)
         self.opti.set_initial(self.opti.lam_g, np.zeros(self.opti.ng))

@@ -32,9 +32,9 @@ class NLPCache:
 
     Two problems share a structure when they differ only in their goal (position, approach
     angle, spin) and name: the goal is a parameter of :class:`~pedi_opt.kick.nlp.KickNLP`, so a
-    re-plan for a moved goal sets it and re-solves the built NLP warm (no rebuild, no new
-    derivatives). The NLP keeps the cost scales of its first build (the motion cost's
-    normalisation, and the kick distance that normalises ``motion.landing_robustness``).
+    re-plan for a moved goal sets it up with :meth:`~pedi_opt.kick.nlp.KickNLP.restart` (goal,
+    scales and initial point as a new NLP would have them) and re-solves it: no rebuild, no new
+    derivatives, the same plan as a new NLP.
 
     Args:
         size: How many structures to keep (least recently used dropped first).
@@ -62,13 +62,11 @@ class NLPCache:
 
     def put(self, problem: KickProblem, nlp: KickNLP) -> None:
         """Keep ``nlp`` as the NLP of this problem's structure."""
-        self._items[self.key(problem)] = nlp
-        self._items.move_to_end(self.key(problem))
+        k = self.key(problem)
+        self._items[k] = nlp
+        self._items.move_to_end(k)
         while len(self._items) > self.size:
             self._items.popitem(last=False)
-
-    def __len__(self) -> int:
-        return len(self._items)
 
 
 def impact_state(robot: RobotModel, q: np.ndarray, problem: KickProblem, impact, form: str | None = None) -> dict:
