@@ -292,3 +292,40 @@ def test_planner_foot_points_lie_on_the_collision_geometry(name):
     pts = foot_hull_points(robot, frame)
     d = [ball_foot_distance(robot, frame, pin.SE3.Identity(), p, 1e-6)["distance"] for p in pts[::2]]
     assert max(abs(x + 1e-6) for x in d) < 1e-6
+
+
+def test_snap_moves_a_point_onto_the_nearest_edge_of_a_box():
+    """A point 1e-8 m off an edge of a box (its hull given by 8 corners plus face points) goes onto
+    the edge's line, a point 1e-8 m inside a face onto the face, and a far point stays."""
+    from pedi_opt.robot.foot_geometry import snap_to_surface
+
+    rng = np.random.default_rng(3)
+    h = np.array([0.05, 0.03, 0.01])
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * h
+    face = np.column_stack([np.full(20, h[0]), rng.uniform(-h[1], h[1], 20), rng.uniform(-h[2], h[2], 20)])
+    pts = np.vstack([corners, face])
+    on_edge = np.array([h[0], 0.012, h[2]])  # the front top edge, x = hx, z = hz
+    moved = snap_to_surface(pts, on_edge + [-4e-9, 0.0, -9e-9])
+    np.testing.assert_allclose(moved[[0, 2]], [h[0], h[2]], rtol=0, atol=1e-16)
+    assert abs(moved[1] - 0.012) < 1e-15
+    moved = snap_to_surface(pts, [h[0] - 1e-8, 0.001, 0.002])
+    np.testing.assert_allclose(moved, [h[0], 0.001, 0.002], rtol=0, atol=1e-16)
+    far = np.array([h[0] - 1e-3, 0.0, 0.0])
+    assert np.array_equal(snap_to_surface(pts, far), far)
+
+
+@pytest.mark.parametrize("name", ["gr001", "talos", "g1"])
+def test_toe_lies_on_the_collision_geometry(name):
+    """The loaded toe frame is a point of the kicking foot's collision geometry as coal sees it:
+    a ball of radius 1 um centred on the toe overlaps the foot by its radius to 1e-12 m (Talos' file
+    gives its toe 6.8e-9 m off the mesh edge)."""
+    from pedi_opt.robot.foot_geometry import ball_foot_distance
+
+    robot = load_robot(name)
+    d = robot.description
+    model = robot.model
+    M = model.frames[model.getFrameId(d.kicking_foot_frame)].placement.inverse() \
+        * model.frames[model.getFrameId(d.toe_frame)].placement
+    r = 1e-6
+    out = ball_foot_distance(robot, d.kicking_foot_frame, pin.SE3.Identity(), M.translation, r)
+    assert abs(out["distance"] + r) < 1e-12

@@ -128,7 +128,7 @@ def test_goal_too_far_is_not_success():
 @pytest.mark.parametrize("name", ["talos_free_kick", "g1_kick"])
 def test_full_size_robot_problem_solves(name):
     """Full-size humanoids (Talos: 0.43 kg ball, 2.5 m; G1: 0.3 kg ball, 1 m): IPOPT converges
-    within 100 iterations (all solves), the goal is attained to 1e-7 m (Talos: 3e-7 m, below) with the
+    within 100 iterations (all solves), the goal is attained to 1e-7 m with the
     collision resolved forward and the flight integrated, and the margins hold on the dense grid.
     About 30-60 s each."""
     p = load_problem(f"problems/{name}.yaml")
@@ -138,9 +138,7 @@ def test_full_size_robot_problem_solves(name):
     assert st["success"], st["message"]
     assert st["optimal"], st["ipopt_status"]
     assert st["iterations"] <= 100
-    # Talos' foot mesh has single-precision vertices: its flat front face is flat to 7e-9 m, so the
-    # re-check's contact point (coal) lies 7e-9 m from the planned toe and the landing 2.8e-7 m off
-    assert st["landing_error"] <= (3e-7 if name == "talos_free_kick" else 1e-7)
+    assert st["landing_error"] <= 1e-7
     assert st["ball_v0_error"] <= 1e-6
     assert st["max_velocity_ratio"] <= 1.0 + 1e-9
     assert st["min_zmp_margin"] >= p.motion.zmp_margin

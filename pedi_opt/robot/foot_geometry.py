@@ -8,6 +8,8 @@ ball first, elsewhere and with another normal. This module gives
 * :func:`foot_hull_points`: points whose convex hull is the foot's collision geometry,
   expressed in the kicking sole frame (box corners, mesh hull vertices, points on spheres);
 * :func:`tangent_plane_points`: the subset the NLP constrains at the impact (the foot's front);
+* :func:`snap_to_surface`: a point moved onto the hull's surface (the toe frame, whose
+  coordinates in a robot file are rounded, onto the mesh edge it stands for);
 * :func:`ball_foot_distance`: the signed distance between the ball and the foot's collision
   geometry (coal's GJK/EPA on the convex hulls), for the re-check.
 
@@ -19,8 +21,13 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-__all__ = ["ball_foot_distance", "foot_collision_objects", "foot_hull_points", "foot_spheres", "split_edges",
-           "tangent_plane_points"]
+__all__ = ["ball_foot_distance", "foot_collision_objects", "foot_hull_points", "foot_spheres", "snap_to_surface",
+           "split_edges", "tangent_plane_points"]
+
+#: A toe frame this close to the foot's collision geometry [m] is moved onto it (a robot file's
+#: coordinates are rounded: Talos' toe, 0.018 m above the sole, is 6.8e-9 m off the mesh edge at
+#: the float32 height 0.01800001, enough to turn the forward-resolved launch by 4e-8 rad).
+SNAP_TOLERANCE = 1e-6
 
 
 def foot_collision_objects(robot, frame: str) -> list:
@@ -121,6 +128,56 @@ def tangent_plane_points(points: np.ndarray, toe: np.ndarray, depth: float = np.
         chosen.append(k)
         d = np.minimum(d, np.linalg.norm(keep - keep[k], axis=1))
     return keep[chosen]
+
+
+def _closest_on_segments(p, a, b):
+    """Closest points to ``p`` on the segments ``a[i] b[i]``. Shapes (3,), (T, 3), (T, 3) -> (T, 3)."""
+    ab = b - a
+    t = np.clip(np.einsum("ij,ij->i", p - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300), 0.0, 1.0)
+    return a + t[:, None] * ab
+
+
+def snap_to_surface(points: np.ndarray, p, tol: float = SNAP_TOLERANCE) -> np.ndarray:
+    """``p`` moved onto the convex hull's surface when it is within ``tol`` [m] of it, else ``p``.
+
+    The lowest-dimensional feature within ``tol`` wins: a hull vertex, else the nearest point of
+    a hull edge, else of a face. Exact in double precision on the hull's triangles, so that a
+    point meant to lie on an edge of a mesh lies on the line through the edge's vertices (the
+    planner's tangency rows then hold the ball's tangent plane on that very edge).
+
+    Args:
+        points: Points whose convex hull is the body [m]. Shape (M, 3).
+        p: The point [m]. Shape (3,).
+        tol: Largest move [m].
+
+    Returns:
+        The snapped point [m]. Shape (3,).
+    """
+    from scipy.spatial import ConvexHull  # noqa: PLC0415
+
+    p = np.asarray(p, float)
+    points = np.asarray(points, float)
+    if len(points) < 4:
+        return p
+    hull = ConvexHull(points)
+    tri = points[hull.simplices]  # (T, 3, 3)
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    n = np.cross(b - a, c - a)
+    n /= np.maximum(np.linalg.norm(n, axis=1), 1e-300)[:, None]
+    x = p - np.einsum("ij,ij->i", p - a, n)[:, None] * n  # projections onto the triangles' planes
+    inside = np.ones(len(tri), bool)
+    for u, v in ((a, b), (b, c), (c, a)):  # on the triangle's side of each of its edges
+        inside &= np.einsum("ij,ij->i", np.cross(v - u, x - u), n) >= 0.0
+    features = (points[hull.vertices],
+                np.concatenate([_closest_on_segments(p, u, v) for u, v in ((a, b), (b, c), (c, a))]),
+                x[inside])
+    for cand in features:
+        if len(cand):
+            dist = np.linalg.norm(cand - p, axis=1)
+            k = int(np.argmin(dist))
+            if dist[k] <= tol:
+                return cand[k].copy()
+    return p
 
 
 def split_edges(points: np.ndarray, toe: np.ndarray, tol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:

@@ -444,6 +444,8 @@ def load_robot(name_or_path: str | os.PathLike, models_dir: str | os.PathLike | 
         urdf_path=urdf_path,
     )
 
+    _snap_toe(robot)
+
     # standing posture: both soles flat on the ground plane
     q = robot.standing_configuration()
     kick = robot.frame_placement(q, desc.kicking_foot_frame)
@@ -456,6 +458,33 @@ def load_robot(name_or_path: str | os.PathLike, models_dir: str | os.PathLike | 
             f"(height {height:.3g} m, tilt {tilt:.3g} rad)",
         )
     return robot
+
+
+def _snap_toe(robot: RobotModel) -> None:
+    """Move the toe frame onto the kicking foot's collision geometry (hull or sphere) when it is within
+    :data:`~pedi_opt.robot.foot_geometry.SNAP_TOLERANCE` of it (the file's coordinates are rounded):
+    the point the plan kicks with is then exactly a point of the surface that meets the ball."""
+    from .foot_geometry import SNAP_TOLERANCE, foot_hull_points, foot_spheres, snap_to_surface  # noqa: PLC0415
+
+    d, model = robot.description, robot.model
+    if robot.collision_model is None:
+        return
+    fk, ft = model.getFrameId(d.kicking_foot_frame), model.getFrameId(d.toe_frame)
+    if model.frames[fk].parentJoint != model.frames[ft].parentJoint:
+        return
+    hull = foot_hull_points(robot, d.kicking_foot_frame, spheres=False)
+    M_fk = model.frames[fk].placement
+    toe = (M_fk.inverse() * model.frames[ft].placement).translation
+    snapped = snap_to_surface(hull, toe)
+    for *c, r in foot_spheres(robot, d.kicking_foot_frame):  # a toe on a collision sphere: onto the sphere
+        u = toe - np.asarray(c)
+        if abs(np.linalg.norm(u) - r) <= SNAP_TOLERANCE:
+            snapped = np.asarray(c) + r * u / np.linalg.norm(u)
+    if np.array_equal(snapped, toe):
+        return
+    frame = model.frames[ft]
+    frame.placement = pin.SE3(frame.placement.rotation, M_fk.act(snapped))
+    model.frames[ft] = frame
 
 
 def load_problem_robot(problem):
