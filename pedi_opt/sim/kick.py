@@ -46,7 +46,7 @@ from .ball import ContactParams, SimBall, ball_contact_solref, goal_crossing
 from .engine import GRAVITY, load_mujoco, quat_wxyz_to_matrix
 from .foot import calibrate_foot_contact
 from .model import build_kick_model
-from .report import kick_report
+from .report import KickRecord, PlannedKick, kick_report
 
 __all__ = [
     "simulate_kick",
@@ -586,34 +586,12 @@ def simulate_kick(
     ball_arr = {k: np.array(val) for k, val in rec_ball.items()}
     toe_arr = {k: np.array(val) for k, val in rec_toe.items()}
     rob_arr = {k: np.array(val) for k, val in rec_rob.items()}
-    report = kick_report(
-        km,
-        ball,
-        contact,
-        t,
-        q,
-        ball_p_init,
-        goal,
-        planned_v0,
-        planned_omega0,
-        impact_time,
-        planned_toe,
-        planned_toe_velocity,
-        episodes,
-        impulse,
-        floor_impulse_kick,
-        launch,
-        landed,
-        first_toe,
-        ball_arr,
-        toe_arr,
-        rob_arr,
-        max_tilt_deg,
-        z_goal,
-        gravity,
-        sole_height,
-        ball_max_pen_before,
-    )
+    plan_claim = PlannedKick(t=t, q=q, ball_start=ball_p_init, goal=goal, v0=planned_v0, omega0=planned_omega0,
+                             impact_time=impact_time, toe_velocity=planned_toe_velocity, gravity=gravity)
+    record = KickRecord(episodes=episodes, impulse=impulse, floor_impulse=floor_impulse_kick, launch=launch,
+                        landed=landed, first_toe=first_toe, ball=ball_arr, robot=rob_arr, sole_height=sole_height,
+                        max_penetration_before=ball_max_pen_before)
+    report = kick_report(km, ball, contact, plan_claim, record, max_tilt_deg)
     report.update(
         timestep=timestep,
         coarse_timestep=coarse_timestep,

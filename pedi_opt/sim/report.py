@@ -4,11 +4,15 @@ and the comparison plots of the planned and simulated ball and toe paths.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from .ball import drop_test
 
 __all__ = [
+    "KickRecord",
+    "PlannedKick",
     "format_report",
     "plot_ball_comparison",
     "plot_toe_comparison",
@@ -20,42 +24,78 @@ def _pct(err, ref):
     return float(100.0 * np.linalg.norm(err) / ref) if ref > 0 else float("nan")
 
 
-def kick_report(
-    km,
-    ball,
-    contact,
-    t,
-    q,
-    ball_p_init,
-    goal,
-    planned_v0,
-    planned_omega0,
-    impact_time,
-    planned_toe,
-    planned_toe_velocity,
-    episodes,
-    impulse,
-    floor_impulse,
-    launch,
-    landed,
-    first_toe,
-    ball_arr,
-    toe_arr,
-    rob_arr,
-    max_tilt_deg,
-    z_goal,
-    gravity,
-    sole_height,
-    pen_before,
-):
+@dataclass(frozen=True)
+class PlannedKick:
+    """What the plan claims, for the comparison (plan's clock: ``t`` starts at ``t[0]``).
+
+    Attributes:
+        t: Sample times of the plan [s]. Shape (n,).
+        q: Planned configurations (Pinocchio layout, base first). Shape (n, nq).
+        ball_start: Ball centre at rest before the kick [m]. Shape (3,).
+        goal: The goal [m] (``None``: no goal to compare with).
+        v0: Planned launch velocity [m/s] (``None``: not given).
+        omega0: Planned launch spin [rad/s] (``None``: not given).
+        impact_time: Planned impact time on the plan's clock [s] (``None``: not given).
+        toe_velocity: Planned toe velocity at the impact, v_RP [m/s] (``None``: not given).
+        gravity: Gravity [m/s^2].
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    ball_start: np.ndarray
+    goal: np.ndarray | None
+    v0: np.ndarray | None
+    omega0: np.ndarray | None
+    impact_time: float | None
+    toe_velocity: np.ndarray | None
+    gravity: float
+
+
+@dataclass(frozen=True)
+class KickRecord:
+    """What the simulation recorded (simulation clock, 0 at the start of the run).
+
+    Attributes:
+        episodes: Foot-ball contact intervals ``[start, end]`` [s].
+        impulse: Impulse of the robot on the ball over the first episode [N s]. Shape (3,).
+        floor_impulse: Impulse of the floor on the ball over it [N s]. Shape (3,).
+        launch: Ball state when the kick ends (``time``, ``p``, ``v``, ``omega``), or ``None``.
+        landed: Where and when the ball crosses the goal height (``time``, ``p``), or ``None``.
+        first_toe: Toe position [m] and velocity [m/s] at the first contact, or ``None``.
+        ball: Ball samples (``t``, ``p``, ``v``, ``omega``).
+        robot: Robot samples (``t``, ``dq``, ``tau``, ``zmp_margin``, ``tilt``, ``base_pos``,
+            optionally ``support_sole``).
+        sole_height: Initial height of the kicking sole above the floor [m].
+        max_penetration_before: Largest ball-floor or ball-robot penetration before the kick [m].
+    """
+
+    episodes: list
+    impulse: np.ndarray
+    floor_impulse: np.ndarray
+    launch: dict | None
+    landed: dict | None
+    first_toe: tuple | None
+    ball: dict
+    robot: dict
+    sole_height: float
+    max_penetration_before: float
+
+
+def kick_report(km, ball, contact, plan: PlannedKick, rec: KickRecord, max_tilt_deg: float) -> dict:
     """The figures of a simulated kick (landing, apex, launch, contact, toe, robot) against the plan."""
     nan3 = np.full(3, np.nan)
+    t, q, gravity = plan.t, plan.q, plan.gravity
+    goal, planned_v0, planned_omega0 = plan.goal, plan.v0, plan.omega0
+    impact_time, planned_toe_velocity = plan.impact_time, plan.toe_velocity
+    episodes, impulse, floor_impulse = rec.episodes, rec.impulse, rec.floor_impulse
+    launch, landed, first_toe = rec.launch, rec.landed, rec.first_toe
+    ball_arr, rob_arr = rec.ball, rec.robot
     rep = {}
     # ---- ball landing and apex
-    p_start = ball_p_init
+    p_start = plan.ball_start
     rep["ball_start"] = p_start
     rep["ball_initial_penetration"] = float(ball.radius - p_start[2])
-    rep["ball_max_penetration_before_kick"] = float(pen_before)
+    rep["ball_max_penetration_before_kick"] = float(rec.max_penetration_before)
     t0_contact = episodes[0][0] if episodes else None
     if t0_contact is not None:
         k = int(np.searchsorted(ball_arr["t"], t0_contact))
@@ -152,7 +192,7 @@ def kick_report(
     rep["base_drift_max"] = float(np.linalg.norm(drift[:, :2], axis=1).max()) if drift.size else float("nan")
     rep["base_drift_final"] = float(np.linalg.norm(drift[-1])) if drift.size else float("nan")
     rep["base_height_change"] = float(drift[-1, 2]) if drift.size else float("nan")
-    rep["initial_sole_height"] = sole_height
+    rep["initial_sole_height"] = rec.sole_height
     sole = rob_arr.get("support_sole")
     if sole is not None and sole.size:
         # slip and spin of the support sole on the floor, from the plan's t = 0 to the first contact
