@@ -180,12 +180,18 @@ class MotionSpec(_Strict):
     samples_per_phase: Annotated[Int, Field(ge=4, le=1000)] = Field(12, description="constraint samples per phase")
     zmp_margin: Annotated[Num, Field(ge=0, le=1)] = Field(0.002, description="ZMP margin inside the support sole [m]")
     velocity_limit_scale: Annotated[Num, Field(gt=0, le=1)] = Field(1.0, description="fraction of joint speed limits")
+    torque_limit_scale: Annotated[Num, Field(gt=0, le=1)] = Field(
+        1.0, description="fraction of joint torque limits the plan may use (the rest is headroom for the servos' "
+        "feedback) [-]")
     ball_clearance: Annotated[Num, Field(ge=0, le=1)] = Field(
         0.0, description="toe clearance from the ball before impact [m]")
     ground_clearance: Annotated[Num, Field(ge=0, le=1)] = Field(
         0.002, description="kicking sole height above the floor mid-phase, ramping to 0 as s^3 at the phase ends [m]")
     ground_friction: Annotated[Num, Field(gt=0)] = Field(
         0.7, description="friction coefficient support foot - floor [-]")
+    friction_margin: Annotated[Num, Field(ge=0, lt=1)] = Field(
+        0.0, description="fraction of ground_friction held in reserve at the support sole: its tangential force "
+        "and its yaw moment use (1 - friction_margin) ground_friction [-]")
     goal_weights: GoalWeights = GoalWeights()
     max_waist_tilt: Annotated[Num, Field(gt=0, lt=1.5)] = Field(
         0.2, description="largest tilt of the waist from the vertical over the motion [rad]")

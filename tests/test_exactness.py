@@ -142,6 +142,30 @@ def test_closed_form_wrench_cone_equals_the_corner_force_lp():
     assert seen[True] > 20 and seen[False] > 20  # both sides of the cone were tried
 
 
+def test_cone_with_a_cop_margin_is_the_whole_soles_cone_and_the_cop_in_the_shrunk_sole():
+    """With a centre-of-pressure margin, the closed-form rows admit exactly the wrenches the whole
+    sole's four corners can transmit (LP) whose centre of pressure, -tau_y / f_z and tau_x / f_z,
+    lies at least the margin inside the sole: the yaw capacity is the whole sole's."""
+    sole = SoleRectangle(-0.03, 0.05, -0.02, 0.025)
+    rng = np.random.default_rng(11)
+    R = pin.rpy.rpyToMatrix(0.0, 0.0, -0.2)
+    mu, margin = 0.7, 0.006
+    seen = {"in": 0, "cop": 0, "yaw": 0}
+    for _ in range(400):
+        f = np.r_[rng.normal(0, 2.0, 2), rng.uniform(1.0, 20.0)]
+        tau = np.r_[rng.normal(0, 0.2, 2), rng.normal(0, 0.15)]
+        w = np.r_[R @ f, R @ tau]
+        wc, X, Y = sole_wrench(w, R, sole, 0.0)
+        closed = bool(np.max(contact_wrench_cone(wc, X, Y, inscribed_pyramid_friction(mu), cop_margin=margin))
+                      <= 1e-10)
+        lp = wrench_cone_lp(w, R, sole, mu, 0.0)["feasible"]
+        x, y = -tau[1] / f[2], tau[0] / f[2]
+        cop_ok = min(x - sole.x_min, sole.x_max - x, y - sole.y_min, sole.y_max - y) >= margin - 1e-12
+        assert closed == (lp and cop_ok)
+        seen["in" if closed else ("cop" if lp else "yaw")] += 1
+    assert min(seen.values()) > 10, seen  # admitted, refused for the CoP only, refused by the LP
+
+
 def test_batched_yaw_lp_equals_one_lp_per_wrench():
     """The re-check's yaw ratios of a whole plan come from one pair of block LPs; they equal the
     per-wrench LPs, also when one wrench leaves the shrunk sole (the batch then falls back)."""
@@ -329,3 +353,37 @@ def test_toe_lies_on_the_collision_geometry(name):
     r = 1e-6
     out = ball_foot_distance(robot, d.kicking_foot_frame, pin.SE3.Identity(), M.translation, r)
     assert abs(out["distance"] + r) < 1e-12
+
+
+@pytest.mark.slow
+def test_torque_and_friction_reserves_hold_on_the_dense_grid(paper_plan):
+    """``motion.torque_limit_scale`` 0.4 and ``motion.friction_margin`` 0.3 on the paper problem (whose
+    plan uses 49 % of a joint's torque and 86 % of the sole's yaw capacity at mu 0.7): the plan's
+    torques, from RNEA with the support wrench solved from the base rows, stay within 40 % of the
+    limits, and its support wrenches within the whole sole's cone at mu 0.49 (corner-force LP)."""
+    problem, nominal = paper_plan
+    data = problem.model_dump()
+    data["motion"].update(torque_limit_scale=0.4, friction_margin=0.3)
+    from pedi_opt.problem import problem_from_dict
+
+    p = problem_from_dict(data)
+    sol = solve_robot_side(p, solve_ball_side(p))
+    assert sol.status.success, sol.status.message
+    robot = load_robot("gr001")
+    model = robot.model
+    d = model.createData()
+    fid = model.getFrameId(robot.description.support_foot_frame)
+    tr = _traj(sol)
+    torque, yaw = [], []
+    for q, v, a in zip(tr["q"], tr["v"], tr["a"], strict=True):
+        tau = pin.rnea(model, d, q, v, a)
+        J = pin.computeFrameJacobian(model, d, q, fid, pin.LOCAL_WORLD_ALIGNED)
+        lam = np.linalg.solve(J[:, :6].T, tau[:6])
+        torque.append(np.max(np.abs(tau[6:] - J[:, 6:].T @ lam) / model.effortLimit[6:]))
+        yaw.append(wrench_cone_lp(lam, d.oMf[fid].rotation, robot.description.sole, 0.7 * 0.7)["yaw_ratio"])
+    assert max(torque) <= 0.4 * (1 + 1e-7)
+    assert max(yaw) <= 1.0 + 1e-5
+    # the reserves changed the plan: the nominal one uses more of both
+    st = nominal.to_dict()["status"]
+    assert st["max_joint_torque_ratio"] > 0.45
+    assert st["max_support_yaw_ratio"] > 0.8

@@ -394,9 +394,11 @@ def evaluate_trajectory(
 ) -> dict:
     """Re-check a kick trajectory with Pinocchio numerics, sharing nothing with the planner.
 
-    The dynamics use the problem's gravity; the joint speed limit is the model's times the
-    problem's ``motion.velocity_limit_scale``; the ZMP margin is the problem's
-    ``motion.zmp_margin``. At the impact the collision is resolved forward from the
+    The dynamics use the problem's gravity; the joint speed and torque limits are the model's
+    times the problem's ``motion.velocity_limit_scale`` and ``motion.torque_limit_scale``; the
+    ZMP margin is the problem's ``motion.zmp_margin`` (on the centre of pressure); the support
+    friction is ``motion.ground_friction`` less its ``motion.friction_margin`` (tangential force
+    and yaw moment, on the whole sole). At the impact the collision is resolved forward from the
     trajectory's pre-impact state (:func:`resolve_impact_forward`) and the ball's flight
     integrated (:func:`fly_ball`); the support wrench and the support impulse are checked
     against the sole's contact wrench cone by linear programming (:func:`wrench_cone_lp`).
@@ -422,8 +424,8 @@ def evaluate_trajectory(
 
     tol = dict(DEFAULT_TOLERANCES)
     motion = getattr(problem, "motion", None)
-    if getattr(motion, "ground_friction", None) is not None:  # the problem's floor friction
-        tol["ground_friction"] = float(motion.ground_friction)
+    if getattr(motion, "ground_friction", None) is not None:  # the problem's floor friction, less its reserve
+        tol["ground_friction"] = float(motion.ground_friction) * (1.0 - float(getattr(motion, "friction_margin", 0.0)))
     tol["ball_friction"] = float(problem.ball.friction)
     if getattr(motion, "zmp_margin", None) is not None:  # the margin the problem asks for
         tol["zmp_margin"] = float(motion.zmp_margin)
@@ -459,7 +461,7 @@ def evaluate_trajectory(
 
     scale = float(getattr(motion, "velocity_limit_scale", 1.0) or 1.0)
     vlim = np.array(model.velocityLimit[6:]) * scale
-    tlim = np.array(model.effortLimit[6:])
+    tlim = np.array(model.effortLimit[6:]) * float(getattr(motion, "torque_limit_scale", 1.0) or 1.0)
     lo, hi = np.array(model.lowerPositionLimit[7:]), np.array(model.upperPositionLimit[7:])
     fid_s = model.getFrameId(d.support_foot_frame)
     fid_k = model.getFrameId(d.kicking_foot_frame)
@@ -526,8 +528,9 @@ def evaluate_trajectory(
             if k == imp_idx:
                 contact = near["foot_point"]
 
-    # the support wrench's yaw moment against what the sole's corner forces can produce (LPs)
-    yaw = _yaw_ratios(lams, rots, d.sole, tol["ground_friction"], tol["zmp_margin"])
+    # the support wrench's yaw moment against what the whole sole's corner forces can produce (LPs); the
+    # ZMP margin is the centre of pressure's (its own row), the friction's reserve is in ground_friction
+    yaw = _yaw_ratios(lams, rots, d.sole, tol["ground_friction"], 0.0)
 
     # the impact, resolved forward from the pre-impact state; the flight, integrated
     fwd = None
@@ -721,8 +724,8 @@ def _constraints(rep, vlim, tlim, names, tol, tau_j) -> list[dict]:
     rows.append(_row("support normal force", rep["min_normal_force"], "N", tol["normal_force"], ">"))
     rows.append(_row("support friction ratio", rep["max_support_friction_ratio"], "-", tol["ground_friction"], "<="))
     rows.append(_row("support yaw moment", rep["max_support_yaw_ratio"], "-", tol["cone_ratio"], "<=",
-                     f"of the contact wrench cone's bound (LP, mu {tol['ground_friction']:.3g}, margin "
-                     f"{tol['zmp_margin']:.3g} m), at t = {rep['max_support_yaw_ratio_time']:.3f} s"))
+                     f"of the whole sole's contact wrench cone bound (LP, mu {tol['ground_friction']:.3g}), "
+                     f"at t = {rep['max_support_yaw_ratio_time']:.3f} s"))
     for name, key, unit, lim in (("support foot drift", "support_foot_drift", "m", "support_drift"),
                                  ("support foot rotation drift", "support_foot_drift_angle", "rad",
                                   "support_drift_angle"),

@@ -197,10 +197,11 @@ class KickNLP:
                  warm_start: dict | None = None, q_rest_guess: np.ndarray | None = None, expand: bool = False,
                  derivatives: str = "sampled", backoff: dict | None = None):
         t_build = time.perf_counter()
-        # Back-off of the sampled balance constraints, so that they hold between samples too:
-        # ``zmp`` [m] added to the ZMP margin, ``friction`` [-] the fraction taken off the support
-        # sole's friction coefficient in its wrench cone (see robot_side's tightening loop).
-        self.backoff = {"zmp": 0.0, "friction": 0.0, **(backoff or {})}
+        # Back-off of the sampled constraints, so that they hold between samples too: ``zmp`` [m]
+        # added to the ZMP margin, ``friction`` [-] the fraction taken off the support sole's friction
+        # coefficient in its wrench cone, ``torque`` [-] the fraction taken off the joint torque
+        # limits (see robot_side's tightening loop).
+        self.backoff = {"zmp": 0.0, "friction": 0.0, "torque": 0.0, **(backoff or {})}
         self.problem, self.robot = problem, robot
         self._last: NLPResult | None = None
         self._warm_cost_scale: float | None = None
@@ -239,7 +240,7 @@ class KickNLP:
         lb = self.model.lowerPositionLimit[7:]
         ub = self.model.upperPositionLimit[7:]
         vmax = self.model.velocityLimit[6:] * mo.velocity_limit_scale
-        tau_max = self.model.effortLimit[6:]
+        tau_max = self.model.effortLimit[6:] * mo.torque_limit_scale
         self.R_ws = rpy_matrix([0.0, 0.0, rs.support_foot_yaw])
         self.p_ws = np.asarray(rs.support_foot, float)
         mass_total = sum(i.mass for i in self.model.inertias)
@@ -363,6 +364,7 @@ class KickNLP:
         # a re-used NLP is the same function of its inputs as a freshly built one
         self.par = {"goal": opti.parameter(3), "approach_angle": opti.parameter(), "omega_f": opti.parameter(3),
                     "zmp_backoff": opti.parameter(), "friction_backoff": opti.parameter(),
+                    "torque_backoff": opti.parameter(),
                     "cost_scale": opti.parameter(), "travel2": opti.parameter(), "impulse_scale": opti.parameter()}
         self._ball_xy = np.asarray(b.position[:2], float)
         self.set_goal(problem.goal.position, problem.goal.approach_angle, problem.goal.angular_velocity)
@@ -392,7 +394,8 @@ class KickNLP:
         self._sample_calls: list = []  # (inputs, outputs) of each mapped sample call, for SampledDerivatives
         cost_terms = []
         self._lifts = []
-        mu_cone = inscribed_pyramid_friction(mo.ground_friction) * (1.0 - self.par["friction_backoff"])
+        mu_sole = mo.ground_friction * (1.0 - mo.friction_margin)  # the floor's friction less the reserve
+        mu_cone = inscribed_pyramid_friction(mu_sole) * (1.0 - self.par["friction_backoff"])
         for C, T, ph in ((Ck, T1, "kick"), (Cr, T2, "rec")):
             gb = grids[ph]
             # Lifted samples: the nonlinear constraints see only their own sample's (q, dq, ddq),
@@ -410,19 +413,22 @@ class KickNLP:
             self._sample_calls.append(((Q, dQ, ddQ, L), out))
             tau, sole_z, toe_s, front, attitude, balance = out
             add("base_balance", balance, "==0")
-            # the whole contact wrench cone of the support sole (Caron et al. 2015), in units of the weight,
-            # on the sole shrunk by the ZMP margin and its back-off, with the friction backed off
+            # the whole contact wrench cone of the support sole (Caron et al. 2015), in units of the weight:
+            # the centre of pressure inside the sole shrunk by the ZMP margin and its back-off, the
+            # tangential force and the yaw moment what the whole sole transmits with the friction backed off
             for k in range(N):
-                w_c, X, Y = sole_wrench(L[:, k], self.R_ws, d.sole, mo.zmp_margin + self.par["zmp_backoff"])
-                add("support_wrench_cone", contact_wrench_cone(w_c, X, Y, mu_cone) / (mass_total * g))
+                w_c, X, Y = sole_wrench(L[:, k], self.R_ws, d.sole, 0.0)
+                add("support_wrench_cone", contact_wrench_cone(
+                    w_c, X, Y, mu_cone, cop_margin=mo.zmp_margin + self.par["zmp_backoff"]) / (mass_total * g))
             add("waist_attitude", np.cos(mo.max_waist_tilt) - attitude[0, :])
             add("waist_attitude", attitude[1, :] ** 2 - np.sin(mo.max_waist_yaw) ** 2)
             # The wrench cone's centre-of-pressure rows are the ZMP inside the sole shrunk by the margin,
             # and its friction pyramid lies inside the Coulomb cone: a separate ZMP or friction-cone row
             # would repeat them, and repeated rows active together leave IPOPT a singular KKT system.
             add("normal_force", MIN_NORMAL_FORCE_RATIO * mass_total * g - L[2, :])
-            add("torque_limits", tau - ca.DM(np.tile(tau_max, (N, 1))).T)
-            add("torque_limits", -tau - ca.DM(np.tile(tau_max, (N, 1))).T)
+            tau_lim = ca.DM(np.tile(tau_max, (N, 1))).T * (1.0 - self.par["torque_backoff"])
+            add("torque_limits", tau - tau_lim)
+            add("torque_limits", -tau - tau_lim)
             swing = slice(1, N) if ph == "kick" else slice(0, N - 1)  # rest samples sit on the floor
             # clearance ramps from 0 at the phase ends to motion.ground_clearance mid-phase, so that the
             # sole does not dip into the floor between samples
@@ -450,7 +456,7 @@ class KickNLP:
         w_imp, X_imp, Y_imp = sole_wrench(total, self.R_ws, d.sole, 0.0)
         # in units of the ball's launch momentum (a parameter, set with the launch: see restart)
         add("support_impulse_cone", self.par["impulse_scale"] * contact_wrench_cone(
-            w_imp, X_imp, Y_imp, inscribed_pyramid_friction(mo.ground_friction)))
+            w_imp, X_imp, Y_imp, inscribed_pyramid_friction(mu_sole)))
 
         # first-order landing spread under the default model errors (pedi_opt.robot.sensitivity)
         from ..robot.sensitivity import landing_function, nominal_parameters, sigma_vector
@@ -774,12 +780,14 @@ class KickNLP:
         self.opti.set_value(self.par["approach_angle"], float(approach_angle))
         self.opti.set_value(self.par["omega_f"], np.asarray(omega_f, float))
 
-    def set_backoff(self, zmp: float = 0.0, friction: float = 0.0) -> None:
-        """Back off the sampled balance rows without rebuilding the NLP: ``zmp`` [m] added to the
-        ZMP margin, ``friction`` [-] the fraction taken off the support sole's friction coefficient."""
-        self.backoff = {"zmp": float(zmp), "friction": float(friction)}
+    def set_backoff(self, zmp: float = 0.0, friction: float = 0.0, torque: float = 0.0) -> None:
+        """Back off the sampled rows without rebuilding the NLP: ``zmp`` [m] added to the ZMP
+        margin, ``friction`` [-] the fraction taken off the support sole's friction coefficient,
+        ``torque`` [-] the fraction taken off the joint torque limits."""
+        self.backoff = {"zmp": float(zmp), "friction": float(friction), "torque": float(torque)}
         self.opti.set_value(self.par["zmp_backoff"], self.backoff["zmp"])
         self.opti.set_value(self.par["friction_backoff"], self.backoff["friction"])
+        self.opti.set_value(self.par["torque_backoff"], self.backoff["torque"])
 
     def warm_start_from_last(self) -> None:
         """Start the next :meth:`solve` from the last solution (primal and dual)."""

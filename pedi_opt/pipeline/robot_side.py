@@ -275,11 +275,12 @@ violated between samples, the NLP is solved again with this many times more samp
 
 MAX_TIGHTENINGS = 3
 TIGHTEN_FACTOR = 1.5
-"""When the dense re-check finds the ZMP margin or the support sole's yaw moment short between
-samples, the NLP is first solved again on the same mesh, warm-started, with those constraints
-backed off at the samples by this many times the shortfall (at most :data:`MAX_TIGHTENINGS`
-times); mesh refinement follows if other sampled constraints fail or tightening does not do."""
-TIGHTENABLE = frozenset({"ZMP margin", "support yaw moment"})
+"""When the dense re-check finds the ZMP margin, the support sole's yaw moment or a joint torque
+short between samples, the NLP is first solved again on the same mesh, warm-started, with those
+constraints backed off at the samples by this many times the shortfall, doubled at each further
+tightening (at most :data:`MAX_TIGHTENINGS` times); mesh refinement follows if other sampled
+constraints fail or tightening does not do."""
+TIGHTENABLE = frozenset({"ZMP margin", "support yaw moment", "joint torque"})
 
 
 def _shortfalls(ex: dict) -> dict:
@@ -291,6 +292,9 @@ def _shortfalls(ex: dict) -> dict:
     y = rows.get("support yaw moment")
     if y and not y["ok"]:
         out["friction"] = 1.0 - 1.0 / y["value"] if np.isfinite(y["value"]) else 0.2
+    t = rows.get("joint torque")
+    if t and not t["ok"]:
+        out["torque"] = 1.0 - t["limit"] / t["value"]
     return out
 
 
@@ -300,7 +304,7 @@ def _nlp(problem, sol, robot, q_ik, warm_start, t0, progress: bool = False,
     refinements, tightenings = [], []
     # a warm start from a plan that needed tightening starts with its back-off
     prior = ((warm_start or {}).get("nlp_state") or {}).get("backoff") if isinstance(warm_start, dict) else None
-    backoff = {"zmp": 0.0, "friction": 0.0, **(prior or {})}
+    backoff = {"zmp": 0.0, "friction": 0.0, "torque": 0.0, **(prior or {})}
     warm_fit = None
     nlp = cache.get(problem) if cache is not None else None
     reused = nlp is not None
@@ -317,8 +321,11 @@ def _nlp(problem, sol, robot, q_ik, warm_start, t0, progress: bool = False,
                            and violated and violated <= SAMPLED_CONSTRAINTS)
         short = _shortfalls(ex)
         if between_samples and violated <= TIGHTENABLE and short and len(tightenings) < MAX_TIGHTENINGS:
+            # the optimiser re-saturates the backed-off rows at the samples, so the bulge between them can
+            # persist: each further tightening of one solve backs off twice as hard
+            factor = TIGHTEN_FACTOR * 2.0 ** len(tightenings)
             for k, val in short.items():
-                backoff[k] = min(backoff[k] + TIGHTEN_FACTOR * val, 0.5 if k == "friction" else backoff[k] + 0.01)
+                backoff[k] = min(backoff[k] + factor * val, backoff[k] + 0.01 if k == "zmp" else 0.5)
             tightenings.append({"violated": sorted(violated), "backoff": dict(backoff)})
             warm_start = {"nlp_state": out.nlp_state}
             nlp.set_backoff(**backoff)  # the same NLP, its back-off parameters moved, from its last solution
@@ -339,9 +346,11 @@ def _nlp(problem, sol, robot, q_ik, warm_start, t0, progress: bool = False,
     out.status.extra["tightenings"] = tightenings
     out.status.extra["samples_per_phase"] = problem.motion.samples_per_phase
     if tightenings:
-        out.status.message += (f" (after {len(tightenings)} tightening(s) of the balance constraints at the samples: "
+        out.status.message += (f" (after {len(tightenings)} tightening(s) of the sampled constraints: "
                                f"ZMP margin +{1000 * backoff['zmp']:.3g} mm, "
-                               f"support friction -{100 * backoff['friction']:.3g} %)")
+                               f"support friction -{100 * backoff['friction']:.3g} %"
+                               + (f", joint torque -{100 * backoff['torque']:.3g} %" if backoff["torque"] else "")
+                               + ")")
     if refinements:
         out.status.message += (f" (after {len(refinements)} mesh refinement(s): "
                                + "; ".join(f"{r['samples_per_phase']} samples per phase violated "

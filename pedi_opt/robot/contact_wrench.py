@@ -73,7 +73,7 @@ def sole_wrench(wrench_world, R_ws, sole, margin: float = 0.0):
     return np.r_[f, t - np.cross(c, f)], X, Y
 
 
-def contact_wrench_cone(w_centre, X: float, Y: float, mu: float):
+def contact_wrench_cone(w_centre, X: float, Y: float, mu: float, cop_margin=0.0):
     r"""The 16 rows ``g(w) <= 0`` of the rectangular contact wrench cone (module docstring).
 
     Args:
@@ -81,6 +81,9 @@ def contact_wrench_cone(w_centre, X: float, Y: float, mu: float):
         X, Y: Half-length and half-width of the rectangle [m] (> 0).
         mu: Pyramidal friction coefficient of the corners [-] (see
             :func:`inscribed_pyramid_friction`).
+        cop_margin: Margin [m] of the centre of pressure inside the rectangle (rows 4-7 on the
+            rectangle shrunk by it); the friction and yaw rows stay those of the whole rectangle,
+            what its corners can transmit.
 
     Returns:
         Shape (16,): rows 0-3 friction, 4-7 centre of pressure, 8-11 ``tau_z <= tau_max``,
@@ -88,7 +91,8 @@ def contact_wrench_cone(w_centre, X: float, Y: float, mu: float):
     """
     fx, fy, fz, tx, ty, tz = (w_centre[i] for i in range(6))
     rows = [fx - mu * fz, -fx - mu * fz, fy - mu * fz, -fy - mu * fz,
-            tx - Y * fz, -tx - Y * fz, ty - X * fz, -ty - X * fz]
+            tx - (Y - cop_margin) * fz, -tx - (Y - cop_margin) * fz,
+            ty - (X - cop_margin) * fz, -ty - (X - cop_margin) * fz]
     for s1 in (1.0, -1.0):
         for s2 in (1.0, -1.0):
             rows.append(tz - mu * (X + Y) * fz + s1 * (Y * fx + mu * tx) + s2 * (X * fy + mu * ty))
