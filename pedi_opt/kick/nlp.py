@@ -43,21 +43,23 @@ import os
 import sys
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Iterable
 
 import casadi as ca
 import numpy as np
 import pinocchio as pin
 
 from ..ball.contact import ball_impact_functions, impact_normal
-from ..robot.contact_wrench import contact_wrench_cone, inscribed_pyramid_friction, sole_wrench
+from ..robot.contact_wrench import inscribed_pyramid_friction
 from ..robot.foot_geometry import foot_hull_points, foot_spheres, split_edges, tangent_plane_points
-from ..ball.impact_point import friction_cone, spin_residuals
+from ..ball.impact_point import spin_residuals
 from ..problem import KickProblem
 from ..robot.rbd import CasadiRobot, quat_to_rot
 from ..robot.rotations import rpy_matrix
 from ..robot.model import RobotModel, impact_matrices
 from ..robot.impact import kkt_inverse_inertia
+from .constraints import (Constraint, ConstraintSet, KickContext, PhaseSamples, add_constraints,
+                          default_constraints)
 from .splines import BSplineBasis, constraint_grid
 
 __all__ = [
@@ -70,8 +72,6 @@ __all__ = [
     "ball_goal_errors",
 ]
 
-MIN_NORMAL_FORCE_RATIO = 0.1
-"""Support normal force must stay above this fraction of the robot's weight [-]."""
 GAMMA_COST = 1e4
 """Weight of the goal slacks (sum of weighted goal errors) in the cost; the motion cost is normalised to O(1)."""
 IPOPT_OPTIONS = {
@@ -92,9 +92,6 @@ IPOPT_WARM_OPTIONS = {f"ipopt.{k}": 1e-9 for k in ("mu_init", "warm_start_bound_
 """Added to :data:`IPOPT_OPTIONS` for a solve started from a primal-dual point (a warm start, a
 tightening re-solve, a re-plan): start at the end of the central path, barely off the bounds."""
 GAMMA_SUCCESS = 1e-6
-TANGENT_TOLERANCE = 1e-9
-"""How far [m] a point of the kicking foot's geometry may come ahead of the ball's tangent plane at
-the toe (mesh vertices near a flat front face sit within this of the plane through the toe)."""
 """gamma at or below this counts as every ball goal attained [-]."""
 
 
@@ -195,7 +192,8 @@ class KickNLP:
 
     def __init__(self, problem: KickProblem, robot: RobotModel, launch, impact, q_impact_guess: np.ndarray | None,
                  warm_start: dict | None = None, q_rest_guess: np.ndarray | None = None, expand: bool = False,
-                 derivatives: str = "sampled", backoff: dict | None = None):
+                 derivatives: str = "sampled", backoff: dict | None = None,
+                 constraints: Iterable[Constraint] | None = None):
         t_build = time.perf_counter()
         # Back-off of the sampled constraints, so that they hold between samples too: ``zmp`` [m]
         # added to the ZMP margin, ``friction`` [-] the fraction taken off the support sole's friction
@@ -280,42 +278,10 @@ class KickNLP:
         Ck, Cr, T1, T2 = var["C_kick"], var["C_rec"], var["T_kick"], var["T_rec"]
         v0, phi, theta = var["v0"], var["phi0"], var["theta0"]
         self.opti, self.var = opti, var
-        self.block_sizes: dict[str, int] = {}
-
-        self.blocks: list[tuple[str, ca.MX, str]] = []
-
-        def add(name, g_expr, kind="<=0"):
-            g_expr = ca.vec(g_expr)
-            self.block_sizes[name] = self.block_sizes.get(name, 0) + g_expr.shape[0]
-            self.blocks.append((name, g_expr, kind))
-            opti.subject_to(g_expr <= 0 if kind == "<=0" else g_expr == 0)
-
-        # durations
-        opti.subject_to(opti.bounded(mo.kick_duration.min, T1, mo.kick_duration.max))
-        opti.subject_to(opti.bounded(mo.recovery_duration.min, T2, mo.recovery_duration.max))
-        # Rest at both ends (zero velocity and acceleration), both soles flat where the standing
-        # posture puts them, the weight already over the support foot (the ZMP samples at t = 0
-        # and at the end keep it there): the start and end postures are free otherwise.
+        # the rest postures (free, flat soles), the goal slacks and the lifted samples complete the variables
         var["q_start"], var["q_end"] = opti.variable(nj), opti.variable(nj)
         foot_fn = self._kicking_foot_pose_function(d)
         foot_ref = np.array(foot_fn(self.q_stand_full[self.full_q_index])).ravel()
-        for C, qe, rows, nm in ((Ck, var["q_start"], range(0, 3), "rest_start"),
-                                (Cr, var["q_end"], range(n - 3, n), "rest_end")):
-            for i in rows:
-                add(nm, C[i, :].T - qe, "==0")
-            add(nm, foot_fn(qe) - foot_ref, "==0")
-        add("continuity", Cr[0, :] - Ck[n - 1, :], "==0")
-        # joint position and velocity limits everywhere (convex hull of the control polygon)
-        for C, T in ((Ck, T1), (Cr, T2)):
-            add("position_limits", ca.DM(np.tile(lb, (n, 1))) - C)
-            add("position_limits", C - ca.DM(np.tile(ub, (n, 1))))
-            # Every velocity control point, the recovery's first one included: it is the post-impact
-            # velocity (eq 28), the reference the servos follow just after the hit, and a servo cannot
-            # track a reference faster than it can turn.
-            dC = _sp(basis.D1) @ C
-            V = ca.DM(np.tile(vmax, (n - 1, 1))) * T
-            add("velocity_limits", dC - V)
-            add("velocity_limits", -dC - V)
 
         # -- impact ---------------------------------------------------------------------------------
         qj_imp = Ck[n - 1, :].T
@@ -329,35 +295,9 @@ class KickNLP:
         from ..robot.impact import toe_velocity
 
         v_RP = toe_velocity(f, n_hat, N_R, N_B, b.restitution)
-        add("impact_toe_position", toe - (P_B - b.radius * n_hat), "==0")  # eq (26)
-        add("impact_toe_velocity", toe_vel - v_RP, "==0")  # eqs (29)-(33)
-        add("impact_kkt", kkt, "==0")
-        # the toe is the foot's point that meets the ball: every point of the foot's collision geometry
-        # stays behind the plane tangent to the ball at the toe (within TANGENT_TOLERANCE)
-        if len(self.tangent_points):
-            offsets = ca.DM((self.tangent_points - self.toe_local).T)  # (3, K), kicking sole frame
-            add("impact_foot_tangency", (n_hat.T @ R_kick @ offsets).T - TANGENT_TOLERANCE)
-        if len(self.tangent_edges):  # the toe on an edge of the foot: that edge lies in the tangent plane
-            add("impact_foot_alignment", (n_hat.T @ R_kick @ ca.DM(self.tangent_edges.T)).T, "==0")
-        n_local = R_kick.T @ n_hat
-        for c, r in zip(self.foot_spheres[:, :3], self.foot_spheres[:, 3], strict=True):
-            u = self.toe_local - c
-            if abs(np.linalg.norm(u) - r) < 1e-6:
-                # the toe on a sphere: the normal is the sphere's there, n = R_foot u / |u| (two rows)
-                t1 = np.cross(u, [0.0, 0.0, 1.0] if abs(u[2]) < 0.9 * r else [1.0, 0.0, 0.0])
-                t1 /= np.linalg.norm(t1)
-                t2 = np.cross(u / np.linalg.norm(u), t1)
-                add("impact_foot_alignment", ca.vertcat(ca.dot(ca.DM(t1), n_local), ca.dot(ca.DM(t2), n_local)),
-                    "==0")
-            else:  # any other sphere stays behind the tangent plane
-                add("impact_foot_tangency", ca.dot(ca.DM(c - self.toe_local), n_local) + r - TANGENT_TOLERANCE)
         dv = -dv_per_f @ f  # eq (28)
-        # The support foot's impulse at the impact (the KKT's multipliers: M dv + J_c^T (-Lam f) = -J^T f):
-        # it must push, stay in the friction cone and keep its centre of pressure inside the sole, the
-        # contact wrench cone of the support sole (the same rows as the support wrench at every sample).
+        # The support foot's impulse at the impact (the KKT's multipliers: M dv + J_c^T (-Lam f) = -J^T f)
         support_impulse = var["Lam"] @ f  # [N s; N m s] on the robot at the support sole origin, world axes
-        add("post_impact_velocity", (_sp(basis.D1[0:1, :]) @ Cr).T / T2 - (dqj_imp + dv[6:]), "==0")
-        # ball side: friction cone (22); the goals (landing, approach angle, spin (20)) below
         wts = ca.DM(problem.impact.weights)
         # the goal is a parameter: re-solving for a moved goal reuses the built solver (warm start)
         # the motion cost's normalisation and the squared kick distance are parameters too, so that
@@ -371,23 +311,14 @@ class KickNLP:
         self.set_backoff(**self.backoff)
         self._set_impulse_scale(launch)
         res = spin_residuals(phi, theta, f, self.par["omega_f"], b.mass, b.radius, b.rho)
-        add("friction_cone", friction_cone(phi, theta, f, b.friction))
         land, ang_err, flight_T = ball_goal_errors(v0, b.position, self.par["goal"], self.par["approach_angle"], g)
         w_land, w_ang = mo.goal_weights.landing, mo.goal_weights.approach_angle
-        # Goal attainment in elastic form: each goal error over its weight (the landing coordinates,
-        # the approach angle, the spin residuals of eq 20) is the difference of two non-negative
-        # slacks whose sum is penalised, e_i = p_i - n_i. An attained goal ends at p = n = 0 with
-        # every row's gradient independent; the min-max form |e_i| <= gamma, gamma >= 0 has, at
-        # gamma = 0, twelve active rows spanning seven directions (a degenerate KKT system), and
-        # |land|^2 <= (w gamma)^2 a gradient that vanishes at the goal (IPOPT stops at sqrt(tol)).
+        # Goal attainment in elastic form (see constraints.Goal): each goal error over its weight is the
+        # difference of two non-negative slacks whose sum is penalised, e_i = p_i - n_i.
         goal_errors = ca.vertcat(land / w_land, ang_err / w_ang, res / wts)
         m = goal_errors.shape[0]
         var["goal_over"], var["goal_under"] = opti.variable(m), opti.variable(m)
-        add("goal", goal_errors - (var["goal_over"] - var["goal_under"]), "==0")
-        add("goal_slack", -var["goal_over"])
-        add("goal_slack", -var["goal_under"])
         goal_slack = ca.sum1(var["goal_over"] + var["goal_under"])
-        opti.subject_to(opti.bounded(-np.pi / 2 + 0.05, theta, np.pi / 2 - 0.05))
 
         # -- samples of both phases -----------------------------------------------------------------
         mapped = self.sample_fn.map(N)
@@ -395,7 +326,7 @@ class KickNLP:
         cost_terms = []
         self._lifts = []
         mu_sole = mo.ground_friction * (1.0 - mo.friction_margin)  # the floor's friction less the reserve
-        mu_cone = inscribed_pyramid_friction(mu_sole) * (1.0 - self.par["friction_backoff"])
+        phases = {}
         for C, T, ph in ((Ck, T1, "kick"), (Cr, T2, "rec")):
             gb = grids[ph]
             # Lifted samples: the nonlinear constraints see only their own sample's (q, dq, ddq),
@@ -403,60 +334,34 @@ class KickNLP:
             Q, dQ, ddQ = opti.variable(nj, N), opti.variable(nj, N), opti.variable(nj, N)
             var[f"Q_{ph}"], var[f"dQ_{ph}"], var[f"ddQ_{ph}"] = Q, dQ, ddQ
             self._lifts.append((Q, dQ, ddQ, gb, C, T, ph))
-            add("lifting", Q - (_sp(gb.B0) @ C).T, "==0")
-            add("lifting", dQ * T - (_sp(gb.B1) @ C).T, "==0")
-            add("lifting", ddQ * T**2 - (_sp(gb.B2) @ C).T, "==0")
             ds = np.gradient(gb.s)  # quadrature weights of the acceleration cost
             L = opti.variable(6, N)
             var[f"lam_{ph}"] = L
             out = mapped(Q, dQ, ddQ, L)
             self._sample_calls.append(((Q, dQ, ddQ, L), out))
             tau, sole_z, toe_s, front, attitude, balance = out
-            add("base_balance", balance, "==0")
-            # the whole contact wrench cone of the support sole (Caron et al. 2015), in units of the weight:
-            # the centre of pressure inside the sole shrunk by the ZMP margin and its back-off, the
-            # tangential force and the yaw moment what the whole sole transmits with the friction backed off
-            for k in range(N):
-                w_c, X, Y = sole_wrench(L[:, k], self.R_ws, d.sole, 0.0)
-                add("support_wrench_cone", contact_wrench_cone(
-                    w_c, X, Y, mu_cone, cop_margin=mo.zmp_margin + self.par["zmp_backoff"]) / (mass_total * g))
-            add("waist_attitude", np.cos(mo.max_waist_tilt) - attitude[0, :])
-            add("waist_attitude", attitude[1, :] ** 2 - np.sin(mo.max_waist_yaw) ** 2)
-            # The wrench cone's centre-of-pressure rows are the ZMP inside the sole shrunk by the margin,
-            # and its friction pyramid lies inside the Coulomb cone: a separate ZMP or friction-cone row
-            # would repeat them, and repeated rows active together leave IPOPT a singular KKT system.
-            add("normal_force", MIN_NORMAL_FORCE_RATIO * mass_total * g - L[2, :])
-            tau_lim = ca.DM(np.tile(tau_max, (N, 1))).T * (1.0 - self.par["torque_backoff"])
-            add("torque_limits", tau - tau_lim)
-            add("torque_limits", -tau - tau_lim)
-            swing = slice(1, N) if ph == "kick" else slice(0, N - 1)  # rest samples sit on the floor
-            # clearance ramps from 0 at the phase ends to motion.ground_clearance mid-phase, so that the
-            # sole does not dip into the floor between samples
-            # (cubed: the rest ends have zero velocity and acceleration, so the sole can lift off only as s^3)
-            # The clearance is held through the impact (the heel must not scuff the floor just before
-            # the hit), so it only ramps at the rest ends: lift-off (kick) and touch-down (recovery).
-            s_rest = gb.s[swing] if ph == "kick" else 1.0 - gb.s[swing]
-            ramp = ca.DM(mo.ground_clearance * np.minimum(1.0, 4 * s_rest * (1 - s_rest)) ** 3
-                         * np.where(s_rest < 0.5, 1.0, 0.0) + mo.ground_clearance * (s_rest >= 0.5)).T
-            add("ground_clearance", ca.repmat(ramp, 4, 1) - sole_z[:, swing])
-            if ph == "kick":
-                r2 = (b.radius + mo.ball_clearance) ** 2
-                # before the impact sample, the toe and the front of the foot stay out of the ball (at the
-                # impact sample the tangency rows keep the foot behind the ball's tangent plane)
-                for i in range(front.shape[0] // 3 + 1):
-                    pts = toe_s if i == 0 else front[3 * (i - 1):3 * i, :]
-                    dist2 = ca.sum1((pts[:, 0:N - 1] - ca.repmat(P_B, 1, N - 1)) ** 2)
-                    add("ball_clearance", r2 - dist2)
+            phases[ph] = PhaseSamples(ph, C, T, gb, Q, dQ, ddQ, L, tau, sole_z, toe_s, front, attitude, balance)
             cost_terms.append(ca.sum2(ca.sum1(ddQ**2) * ca.DM(ds).T) * T)
         self._motion_cost = cost_terms[0] + cost_terms[1]
-        # Over a contact of ball.contact_time the support also carries its pre-impact wrench (the last kick
-        # sample's), whose impulse adds to the impact's in the cone; on the whole sole (the ZMP margin is
-        # one for the balance over the motion, not for an impulse).
-        total = support_impulse + b.contact_time * var["lam_kick"][:, N - 1]
-        w_imp, X_imp, Y_imp = sole_wrench(total, self.R_ws, d.sole, 0.0)
-        # in units of the ball's launch momentum (a parameter, set with the launch: see restart)
-        add("support_impulse_cone", self.par["impulse_scale"] * contact_wrench_cone(
-            w_imp, X_imp, Y_imp, inscribed_pyramid_friction(mu_sole)))
+
+        # -- constraints ----------------------------------------------------------------------------
+        self.context = KickContext(
+            opti=opti, problem=problem, description=d, var=var, par=self.par, basis=basis, phases=phases,
+            lower=lb, upper=ub, velocity_max=vmax, torque_max=tau_max, total_mass=mass_total, gravity=g,
+            R_ws=self.R_ws, ball_centre=P_B, kicking_foot_pose=foot_fn, kicking_foot_pose_ref=foot_ref,
+            toe_local=self.toe_local, tangent_points=self.tangent_points, tangent_edges=self.tangent_edges,
+            foot_spheres=self.foot_spheres,
+            support_friction=inscribed_pyramid_friction(mu_sole) * (1.0 - self.par["friction_backoff"]),
+            impulse_friction=inscribed_pyramid_friction(mu_sole),
+            impact_qj=qj_imp, impact_dqj=dqj_imp, impulse=f, normal=n_hat, N_B=N_B, N_R=N_R, toe_impact=toe,
+            toe_velocity_impact=toe_vel, impact_kkt=kkt, v_RP=v_RP, R_kicking_sole=R_kick, dv_impact=dv,
+            support_impulse=support_impulse, spin_residuals=res, landing_error=land, approach_error=ang_err,
+            goal_errors=goal_errors)
+        self.constraints = default_constraints() if constraints is None else ConstraintSet(constraints)
+        self.blocks: list[tuple[str, ca.MX, str]] = add_constraints(opti, self.context, self.constraints)
+        self.block_sizes: dict[str, int] = {}
+        for name, g_expr, _ in self.blocks:
+            self.block_sizes[name] = self.block_sizes.get(name, 0) + g_expr.shape[0]
 
         # first-order landing spread under the default model errors (pedi_opt.robot.sensitivity)
         from ..robot.sensitivity import landing_function, nominal_parameters, sigma_vector

@@ -1,0 +1,838 @@
+r"""The kick NLP's constraints as named objects, composed by :class:`~pedi_opt.kick.nlp.KickNLP`.
+
+Each constraint is a small object with a ``name``, a ``kind`` (``"<=0"`` or ``"==0"``) and
+:meth:`Constraint.expression`, its rows as a CasADi expression of a :class:`KickContext` (the
+NLP's decision variables, parameters and the multibody quantities at its samples). The
+:class:`KickNLP` adds them in order to its ``casadi.Opti``; a user can add one to any Opti
+(:meth:`Constraint.add_to`), get it as a ``casadi.Function`` of the decision and parameter vectors
+(:meth:`Constraint.function`), or build the kick NLP with one swapped, removed or added::
+
+    from pedi_opt.kick.constraints import default_constraints
+
+    cons = default_constraints().replace("support_wrench_cone", MySupportPolygon())
+    nlp = pedi_opt.build_kick_nlp("problems/gr001_paper.yaml", constraints=cons.append(MyViaPoint()))
+
+The groups, after the paper's stages (Cisneros, Yokoi and Yoshida):
+
+* ball side: :class:`FrictionCone` (eqs 21-22), :class:`Goal` (landing, approach angle and the
+  spin residuals of eq 20, in elastic form) and :class:`GoalSlack`, :class:`ImpactLatitude`;
+* impact: :class:`ImpactToePosition` (eq 26), :class:`ImpactToeVelocity` (eqs 29-33),
+  :class:`ImpactKKT` (eqs 27-28), :class:`ImpactFootTangency`, :class:`PostImpactVelocity`
+  (eq 28), :class:`SupportImpulseCone`;
+* motion: :class:`PhaseDurations`, :class:`RestStart`, :class:`RestEnd`, :class:`Continuity`,
+  :class:`PositionLimits`, :class:`VelocityLimits`, :class:`Lifting`, :class:`BaseBalance`,
+  :class:`SupportWrenchCone` (Caron et al. 2015), :class:`WaistAttitude`, :class:`NormalForce`,
+  :class:`TorqueLimits`, :class:`GroundClearance`, :class:`BallClearance`.
+
+Constraints on the samples of both phases derive from :class:`PhaseConstraint`; a run of
+consecutive phase constraints is added phase by phase (all of the kick phase's rows, then all
+of the recovery's), which is the row order of the transcription.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar, Iterable
+
+import casadi as ca
+import numpy as np
+
+from ..ball.impact_point import friction_cone
+from ..robot.contact_wrench import contact_wrench_cone, inscribed_pyramid_friction, sole_wrench
+from .splines import BSplineBasis
+
+__all__ = [
+    "TANGENT_TOLERANCE",
+    "MIN_NORMAL_FORCE_RATIO",
+    "BallClearance",
+    "BaseBalance",
+    "Constraint",
+    "ConstraintSet",
+    "Continuity",
+    "FrictionCone",
+    "Goal",
+    "GoalSlack",
+    "GroundClearance",
+    "ImpactFootTangency",
+    "ImpactKKT",
+    "ImpactLatitude",
+    "ImpactToePosition",
+    "ImpactToeVelocity",
+    "KickContext",
+    "Lifting",
+    "NormalForce",
+    "PhaseConstraint",
+    "PhaseDurations",
+    "PhaseSamples",
+    "PositionLimits",
+    "PostImpactVelocity",
+    "RestEnd",
+    "RestStart",
+    "SupportImpulseCone",
+    "SupportWrenchCone",
+    "TorqueLimits",
+    "VelocityLimits",
+    "WaistAttitude",
+    "add_constraints",
+    "default_constraints",
+]
+
+MIN_NORMAL_FORCE_RATIO = 0.1
+"""Support normal force must stay above this fraction of the robot's weight [-]."""
+TANGENT_TOLERANCE = 1e-9
+"""How far [m] a point of the kicking foot's geometry may come ahead of the ball's tangent plane at
+the toe (mesh vertices near a flat front face sit within this of the plane through the toe)."""
+
+
+def _sp(A: np.ndarray) -> ca.DM:
+    """Numeric matrix with its zeros structural, so Jacobians stay sparse."""
+    return ca.sparsify(ca.DM(A))
+
+
+# -----------------------------------------------------------------------------------------------
+# What a constraint is written in
+# -----------------------------------------------------------------------------------------------
+@dataclass
+class PhaseSamples:
+    """One phase of the kick at its constraint samples (lifted), and the multibody quantities there.
+
+    Attributes:
+        name: ``"kick"`` (rest to impact) or ``"rec"`` (impact to rest).
+        C: Joint B-spline control points. Shape (n_ctrl, nj).
+        T: Phase duration [s].
+        grid: The B-spline basis on the phase's constraint samples (``grid.s`` in [0, 1]).
+        Q, dQ, ddQ: Joint positions [rad], velocities [rad/s], accelerations [rad/s^2] at the
+            samples (decision variables tied to ``C`` by :class:`Lifting`). Shape (nj, N).
+        lam: Support wrench on the robot [N; N m], world axes, at the support sole's origin. Shape (6, N).
+        tau: Joint torques [N m] (inverse dynamics with ``lam`` at the support). Shape (nj, N).
+        kicking_sole_z: Heights of the kicking sole's corners [m]. Shape (4, N).
+        toe: Toe position [m]. Shape (3, N).
+        foot_front_points: Points of the kicking foot near the toe [m], stacked by 3. Shape (3 k, N).
+        waist_attitude: Cosine of the waist's tilt, sine of its yaw to the support foot [-]. Shape (2, N).
+        base_balance: Floating-base rows of the equations of motion [N; N m] (zero when ``lam``
+            balances the motion). Shape (6, N).
+    """
+
+    name: str
+    C: ca.MX
+    T: ca.MX
+    grid: BSplineBasis
+    Q: ca.MX
+    dQ: ca.MX
+    ddQ: ca.MX
+    lam: ca.MX
+    tau: ca.MX
+    kicking_sole_z: ca.MX
+    toe: ca.MX
+    foot_front_points: ca.MX
+    waist_attitude: ca.MX
+    base_balance: ca.MX
+
+
+@dataclass
+class KickContext:
+    """The kick NLP's variables and expressions, in which its constraints are written.
+
+    Built by :class:`~pedi_opt.kick.nlp.KickNLP` (``nlp.context``); every expression is a
+    function of ``opti.x`` and ``opti.p`` only.
+
+    Attributes:
+        opti: The ``casadi.Opti`` holding the variables.
+        problem: The :class:`~pedi_opt.problem.KickProblem`.
+        description: The robot's description (frames, soles).
+        var: Decision variables by name (see :class:`~pedi_opt.kick.nlp.KickNLP`).
+        par: Parameters by name (goal, back-offs, scales).
+        basis: The B-spline basis of both phases (``D1``, ``D2`` derivative matrices).
+        phases: The two phases' samples, ``{"kick": ..., "rec": ...}``.
+        lower, upper: Joint position limits [rad]. Shape (nj,).
+        velocity_max: Joint speed limits [rad/s] (servo limits times the problem's scale). Shape (nj,).
+        torque_max: Joint torque limits [N m] (effort limits times ``motion.torque_limit_scale``).
+            Shape (nj,).
+        total_mass: The robot's mass [kg].
+        gravity: Gravity [m/s^2].
+        R_ws: Support sole orientation in the world. Shape (3, 3).
+        ball_centre: Ball centre before the impact, :math:`P_B` [m]. Shape (3,).
+        kicking_foot_pose: Function ``qj -> (p, R[0,2], R[1,2], R[1,0])`` of the kicking sole.
+        kicking_foot_pose_ref: Its value in the standing posture.
+        toe_local: The toe in the kicking sole frame [m]. Shape (3,).
+        tangent_points, tangent_edges: Points of the kicking foot's hull that may touch the
+            ball's tangent plane, and edges through the toe, kicking sole frame [m].
+        foot_spheres: Collision spheres of the kicking foot, rows ``(centre, radius)`` [m].
+        support_friction: Pyramidal friction coefficient of the support sole: ``motion.ground_friction``
+            less ``motion.friction_margin``, with its back-off [-].
+        impulse_friction: The same without the back-off, for the impact's support impulse [-].
+        impact_qj, impact_dqj: Joint positions and pre-impact velocities at the impact.
+        impulse: :math:`\\hat f_P = m v_0` on the ball [N s] (eq 19).
+        normal: :math:`\\hat n(\\phi_0, \\theta_0)` (eq 23).
+        N_B, N_R: Ball and robot inverse inertias at the impact point [1/kg] (eqs 24, 31).
+        toe_impact, toe_velocity_impact: Toe position [m] and velocity [m/s] at the impact.
+        impact_kkt: Residual of the impact's KKT system in ``Y``, ``Lam``.
+        v_RP: Toe velocity the impulse needs [m/s] (eqs 29-33).
+        R_kicking_sole: Kicking sole orientation at the impact.
+        dv_impact: Velocity jump of the planned coordinates (eq 28).
+        support_impulse: The support foot's impulse at the impact [N s; N m s], world axes.
+        spin_residuals, landing_error, approach_error: The ball goals' errors (eq 20 [-],
+            [m], [rad]).
+        goal_errors: Every goal error over its weight [-].
+    """
+
+    opti: ca.Opti
+    problem: object
+    description: object
+    var: dict
+    par: dict
+    basis: BSplineBasis
+    phases: dict
+    lower: np.ndarray
+    upper: np.ndarray
+    velocity_max: np.ndarray
+    torque_max: np.ndarray
+    total_mass: float
+    gravity: float
+    R_ws: np.ndarray
+    ball_centre: ca.DM
+    kicking_foot_pose: ca.Function
+    kicking_foot_pose_ref: np.ndarray
+    toe_local: np.ndarray
+    tangent_points: np.ndarray
+    tangent_edges: np.ndarray
+    foot_spheres: np.ndarray
+    support_friction: ca.MX
+    impulse_friction: float
+    impact_qj: ca.MX
+    impact_dqj: ca.MX
+    impulse: ca.MX
+    normal: ca.MX
+    N_B: ca.MX
+    N_R: ca.MX
+    toe_impact: ca.MX
+    toe_velocity_impact: ca.MX
+    impact_kkt: ca.MX
+    v_RP: ca.MX
+    R_kicking_sole: ca.MX
+    dv_impact: ca.MX
+    support_impulse: ca.MX
+    spin_residuals: ca.MX
+    landing_error: ca.MX
+    approach_error: ca.MX
+    goal_errors: ca.MX
+
+    @property
+    def weight(self) -> float:
+        """The robot's weight [N]."""
+        return self.total_mass * self.gravity
+
+    @property
+    def n_ctrl(self) -> int:
+        """Control points per phase."""
+        return self.problem.motion.control_points
+
+    @property
+    def samples(self) -> int:
+        """Constraint samples per phase."""
+        return self.problem.motion.samples_per_phase
+
+
+# -----------------------------------------------------------------------------------------------
+# The base classes and their composition
+# -----------------------------------------------------------------------------------------------
+Block = tuple  # (name, expression, kind): one ``subject_to`` call
+
+
+class Constraint:
+    """A named block of rows ``g <= 0`` or ``g == 0`` of the kick NLP.
+
+    A subclass sets ``name`` (and ``kind``, ``unit``) and implements :meth:`expression`, or
+    :meth:`parts` when its rows are added in several pieces (each piece one ``subject_to``).
+    """
+
+    name: ClassVar[str] = ""
+    kind: ClassVar[str] = "<=0"
+    unit: ClassVar[str] = ""
+
+    def parts(self, ctx: KickContext) -> list:
+        """The rows as the pieces added one ``subject_to`` each (default: :meth:`expression`)."""
+        return [self.expression(ctx)]
+
+    def expression(self, ctx: KickContext) -> ca.MX:
+        """All rows as one column (``g`` of ``g <= 0`` or ``g == 0``)."""
+        if type(self).parts is Constraint.parts:
+            raise NotImplementedError(f"{type(self).__name__} implements neither expression() nor parts()")
+        return ca.vertcat(*[ca.vec(p) for p in self.parts(ctx)])
+
+    def blocks(self, ctx: KickContext) -> list[Block]:
+        """``(name, rows, kind)`` of each piece (one constraint may own pieces of several names)."""
+        return [(self.name, ca.vec(p), self.kind) for p in self.parts(ctx)]
+
+    def add_to(self, opti: ca.Opti, ctx: KickContext) -> list[Block]:
+        """Add the rows to ``opti``; return the blocks added."""
+        blocks = self.blocks(ctx)
+        for _, g, kind in blocks:
+            opti.subject_to(g <= 0 if kind == "<=0" else g == 0)
+        return blocks
+
+    def function(self, ctx: KickContext) -> ca.Function:
+        """The rows as ``casadi.Function(x, p) -> g`` of the Opti's decision and parameter vectors."""
+        return ca.Function(self.name or type(self).__name__, [ctx.opti.x, ctx.opti.p], [self.expression(ctx)],
+                           ["x", "p"], ["g"])
+
+    def signature(self) -> str:
+        """Identity of the constraint, for caches of built NLPs (class and ``repr``)."""
+        return f"{type(self).__module__}.{type(self).__qualname__}:{self!r}"
+
+    def __repr__(self) -> str:
+        fields = getattr(self, "__dataclass_fields__", None)
+        if fields is None:
+            return object.__repr__(self)
+        return f"{type(self).__name__}(" + ", ".join(f"{k}={getattr(self, k)!r}" for k in fields) + ")"
+
+
+class PhaseConstraint(Constraint):
+    """A constraint on each phase of the motion (its control points or its samples).
+
+    A subclass implements :meth:`phase_parts`; ``phases`` names the phases it applies to.
+    """
+
+    phases: ClassVar[tuple[str, ...]] = ("kick", "rec")
+
+    def phase_parts(self, ctx: KickContext, phase: PhaseSamples) -> list:
+        """The pieces of one phase's rows."""
+        raise NotImplementedError
+
+    def phase_blocks(self, ctx: KickContext, phase: PhaseSamples) -> list[Block]:
+        """``(name, rows, kind)`` of each piece of one phase's rows (none for a phase not in ``phases``)."""
+        if phase.name not in self.phases:
+            return []
+        return [(self.name, ca.vec(p), self.kind) for p in self.phase_parts(ctx, phase)]
+
+    def parts(self, ctx: KickContext) -> list:
+        """The rows, one piece per ``subject_to``; see the class docstring."""
+        return [p for ph in ctx.phases.values() if ph.name in self.phases for p in self.phase_parts(ctx, ph)]
+
+
+class Bounds(Constraint):
+    """Simple bounds ``lb <= x <= ub`` on single variables, added with ``opti.bounded`` (one row each,
+    both sides), not listed in the NLP's constraint blocks."""
+
+    kind: ClassVar[str] = "bounds"
+
+    def bounds(self, ctx: KickContext) -> list[tuple]:
+        """``(lb, x, ub)`` of each bounded variable."""
+        raise NotImplementedError
+
+    def expression(self, ctx: KickContext) -> ca.MX:
+        """The rows ``x - ub`` and ``lb - x`` stacked (``<= 0`` when the bounds hold)."""
+        return ca.vertcat(*[ca.vertcat(x - ub, lb - x) for lb, x, ub in self.bounds(ctx)])
+
+    def blocks(self, ctx: KickContext) -> list[Block]:
+        """``(name, rows, kind)`` of each piece ; see the class docstring."""
+        return []
+
+    def add_to(self, opti: ca.Opti, ctx: KickContext) -> list[Block]:
+        for lb, x, ub in self.bounds(ctx):
+            opti.subject_to(opti.bounded(lb, x, ub))
+        return []
+
+
+def add_constraints(opti: ca.Opti, ctx: KickContext, constraints: Iterable[Constraint]) -> list[Block]:
+    """Add constraints in order; a run of consecutive :class:`PhaseConstraint` goes phase by phase.
+
+    Returns:
+        The blocks ``(name, rows, kind)`` added, in row order.
+    """
+    out: list[Block] = []
+    cons = list(constraints)
+    i = 0
+    while i < len(cons):
+        if not isinstance(cons[i], PhaseConstraint):
+            out += cons[i].add_to(opti, ctx)
+            i += 1
+            continue
+        j = i
+        while j < len(cons) and isinstance(cons[j], PhaseConstraint):
+            j += 1
+        for ph in ctx.phases.values():
+            for c in cons[i:j]:
+                for blk in c.phase_blocks(ctx, ph):
+                    opti.subject_to(blk[1] <= 0 if blk[2] == "<=0" else blk[1] == 0)
+                    out.append(blk)
+        i = j
+    return out
+
+
+class ConstraintSet(tuple):
+    """An ordered, immutable list of constraints with edits by name.
+
+    ``cs["goal"]`` is the constraint named ``goal``; :meth:`replace`, :meth:`remove`,
+    :meth:`append` and :meth:`insert` return new sets.
+    """
+
+    def __new__(cls, items: Iterable[Constraint] = ()):
+        """The set of ``items`` in their order (each a :class:`Constraint`)."""
+        items = tuple(items)
+        for c in items:
+            if not isinstance(c, Constraint):
+                raise TypeError(f"a ConstraintSet holds Constraint objects, not {type(c).__name__}")
+        return super().__new__(cls, items)
+
+    @property
+    def names(self) -> list[str]:
+        """The constraints' names, in order."""
+        return [c.name for c in self]
+
+    def _index(self, name: str) -> int:
+        for i, c in enumerate(self):
+            if c.name == name:
+                return i
+        raise KeyError(f"no constraint named {name!r}; the set has {', '.join(self.names)}")
+
+    def __getitem__(self, key):
+        if isinstance(key, str):
+            return tuple.__getitem__(self, self._index(key))
+        out = tuple.__getitem__(self, key)
+        return ConstraintSet(out) if isinstance(key, slice) else out
+
+    def replace(self, name: str, new: Constraint) -> ConstraintSet:
+        """The set with the constraint ``name`` replaced by ``new`` at the same place."""
+        i = self._index(name)
+        return ConstraintSet(self[:i] + (new,) + self[i + 1:])
+
+    def remove(self, name: str) -> ConstraintSet:
+        """The set without the constraint ``name``."""
+        i = self._index(name)
+        return ConstraintSet(self[:i] + self[i + 1:])
+
+    def append(self, *new: Constraint) -> ConstraintSet:
+        """The set with ``new`` added at the end."""
+        return ConstraintSet(tuple(self) + new)
+
+    def insert(self, after: str, *new: Constraint) -> ConstraintSet:
+        """The set with ``new`` added right after the constraint ``after``."""
+        i = self._index(after) + 1
+        return ConstraintSet(self[:i] + tuple(new) + self[i:])
+
+    def signature(self) -> str:
+        """Identity of the whole set, for caches of built NLPs."""
+        return "|".join(c.signature() for c in self)
+
+    def __add__(self, other):
+        return ConstraintSet(tuple(self) + tuple(other))
+
+    def __repr__(self) -> str:
+        return f"ConstraintSet({list(self)!r})"
+
+
+# -----------------------------------------------------------------------------------------------
+# Motion: durations, rest, continuity, joint limits, the lifted samples
+# -----------------------------------------------------------------------------------------------
+@dataclass(repr=False)
+class PhaseDurations(Bounds):
+    """The kick and recovery durations within the problem's ``motion.kick_duration`` and
+    ``motion.recovery_duration`` bounds [s]."""
+
+    name: ClassVar[str] = "phase_durations"
+    unit: ClassVar[str] = "s"
+
+    def bounds(self, ctx):
+        """``(lb, x, ub)`` of each bounded variable ; see the class docstring."""
+        mo = ctx.problem.motion
+        return [(mo.kick_duration.min, ctx.var["T_kick"], mo.kick_duration.max),
+                (mo.recovery_duration.min, ctx.var["T_rec"], mo.recovery_duration.max)]
+
+
+def _rest_parts(ctx: KickContext, C, q_rest, rows) -> list:
+    parts = [C[i, :].T - q_rest for i in rows]
+    parts.append(ctx.kicking_foot_pose(q_rest) - ctx.kicking_foot_pose_ref)
+    return parts
+
+
+@dataclass(repr=False)
+class RestStart(Constraint):
+    """Rest at the start: the kick's first three control points at the free posture ``q_start``
+    (zero velocity and acceleration) with the kicking sole flat where the standing posture puts it
+    [rad; m, -]."""
+
+    name: ClassVar[str] = "rest_start"
+    kind: ClassVar[str] = "==0"
+
+    def parts(self, ctx):
+        """The rows, one piece per ``subject_to``; see the class docstring."""
+        return _rest_parts(ctx, ctx.var["C_kick"], ctx.var["q_start"], range(0, 3))
+
+
+@dataclass(repr=False)
+class RestEnd(Constraint):
+    """Rest at the end: the recovery's last three control points at the free posture ``q_end``,
+    the kicking sole flat where the standing posture puts it [rad; m, -]."""
+
+    name: ClassVar[str] = "rest_end"
+    kind: ClassVar[str] = "==0"
+
+    def parts(self, ctx):
+        """The rows, one piece per ``subject_to``; see the class docstring."""
+        n = ctx.n_ctrl
+        return _rest_parts(ctx, ctx.var["C_rec"], ctx.var["q_end"], range(n - 3, n))
+
+
+@dataclass(repr=False)
+class Continuity(Constraint):
+    """The recovery starts at the impact posture: its first control point is the kick's last [rad]."""
+
+    name: ClassVar[str] = "continuity"
+    kind: ClassVar[str] = "==0"
+
+    def expression(self, ctx):
+        """The rows; see the class docstring."""
+        return ctx.var["C_rec"][0, :] - ctx.var["C_kick"][ctx.n_ctrl - 1, :]
+
+
+@dataclass(repr=False)
+class PositionLimits(PhaseConstraint):
+    """Joint position limits for all t: every control point within them (B-spline convex hull) [rad]."""
+
+    name: ClassVar[str] = "position_limits"
+    unit: ClassVar[str] = "rad"
+
+    def phase_parts(self, ctx, phase):
+        """One phase's rows; see the class docstring."""
+        n = ctx.n_ctrl
+        return [ca.DM(np.tile(ctx.lower, (n, 1))) - phase.C, phase.C - ca.DM(np.tile(ctx.upper, (n, 1)))]
+
+
+@dataclass(repr=False)
+class VelocityLimits(PhaseConstraint):
+    """Joint speed limits for all t: every velocity control point within them, times the phase
+    duration [rad]. The recovery's first one is the post-impact velocity (eq 28), the reference the
+    servos follow just after the hit, and a servo cannot track a reference faster than it can turn."""
+
+    name: ClassVar[str] = "velocity_limits"
+    unit: ClassVar[str] = "rad"
+
+    def phase_parts(self, ctx, phase):
+        """One phase's rows; see the class docstring."""
+        n = ctx.n_ctrl
+        dC = _sp(ctx.basis.D1) @ phase.C
+        V = ca.DM(np.tile(ctx.velocity_max, (n - 1, 1))) * phase.T
+        return [dC - V, -dC - V]
+
+
+@dataclass(repr=False)
+class Lifting(PhaseConstraint):
+    """The lifted samples ``Q, dQ, ddQ`` equal the B-spline and its time derivatives at the
+    constraint grid (transcription: the nonlinear rows see one sample's variables each) [rad]."""
+
+    name: ClassVar[str] = "lifting"
+    kind: ClassVar[str] = "==0"
+
+    def phase_parts(self, ctx, phase):
+        """One phase's rows; see the class docstring."""
+        gb, C, T = phase.grid, phase.C, phase.T
+        return [phase.Q - (_sp(gb.B0) @ C).T, phase.dQ * T - (_sp(gb.B1) @ C).T,
+                phase.ddQ * T**2 - (_sp(gb.B2) @ C).T]
+
+
+@dataclass(repr=False)
+class BaseBalance(PhaseConstraint):
+    """The support wrench balances the motion: the floating-base rows of
+    :math:`M(q)\\ddot q + h(q, \\dot q) = S^T \\tau + J_c^T \\lambda` at every sample [N; N m]."""
+
+    name: ClassVar[str] = "base_balance"
+    kind: ClassVar[str] = "==0"
+
+    def phase_parts(self, ctx, phase):
+        """One phase's rows; see the class docstring."""
+        return [phase.base_balance]
+
+
+@dataclass(repr=False)
+class SupportWrenchCone(PhaseConstraint):
+    """The support wrench in the support sole's contact wrench cone at every sample (Caron, Pham
+    and Nakamura 2015, eqs 7-9; :mod:`pedi_opt.robot.contact_wrench`), in units of the weight [-].
+
+    Its centre-of-pressure rows are the multibody ZMP inside the sole shrunk by
+    ``motion.zmp_margin`` plus the ZMP back-off; its friction pyramid (inscribed in the Coulomb
+    cone, ``ctx.support_friction``) and its yaw rows are the whole sole's, what its corners can
+    transmit with the friction's reserve and back-off left.
+
+    Args:
+        sole: The support rectangle (``x_min, x_max, y_min, y_max`` in the sole frame [m]);
+            default the robot description's ``sole``.
+    """
+
+    name: ClassVar[str] = "support_wrench_cone"
+    sole: object = None
+
+    def phase_parts(self, ctx, phase):
+        """One phase's rows; see the class docstring."""
+        mo = ctx.problem.motion
+        sole = self.sole if self.sole is not None else ctx.description.sole
+        out = []
+        for k in range(ctx.samples):
+            w_c, X, Y = sole_wrench(phase.lam[:, k], ctx.R_ws, sole, 0.0)
+            out.append(contact_wrench_cone(w_c, X, Y, ctx.support_friction,
+                                           cop_margin=mo.zmp_margin + ctx.par["zmp_backoff"]) / ctx.weight)
+        return out
+
+
+@dataclass(repr=False)
+class WaistAttitude(PhaseConstraint):
+    """The waist's tilt from the vertical at most ``motion.max_waist_tilt`` and its yaw relative to
+    the support foot at most ``motion.max_waist_yaw`` [-] (cosine and squared sine rows)."""
+
+    name: ClassVar[str] = "waist_attitude"
+
+    def phase_parts(self, ctx, phase):
+        """One phase's rows; see the class docstring."""
+        mo = ctx.problem.motion
+        att = phase.waist_attitude
+        return [np.cos(mo.max_waist_tilt) - att[0, :], att[1, :] ** 2 - np.sin(mo.max_waist_yaw) ** 2]
+
+
+@dataclass(repr=False)
+class NormalForce(PhaseConstraint):
+    """The support pushes: normal force at least :data:`MIN_NORMAL_FORCE_RATIO` of the weight [N]."""
+
+    name: ClassVar[str] = "normal_force"
+    unit: ClassVar[str] = "N"
+
+    def phase_parts(self, ctx, phase):
+        """One phase's rows; see the class docstring."""
+        return [MIN_NORMAL_FORCE_RATIO * ctx.total_mass * ctx.gravity - phase.lam[2, :]]
+
+
+@dataclass(repr=False)
+class TorqueLimits(PhaseConstraint):
+    """Joint torques (inverse dynamics with the support wrench) within the effort limits times
+    ``motion.torque_limit_scale``, less the torque back-off (parameter ``torque_backoff``) [N m]."""
+
+    name: ClassVar[str] = "torque_limits"
+    unit: ClassVar[str] = "N m"
+
+    def phase_parts(self, ctx, phase):
+        """One phase's rows; see the class docstring."""
+        tmax = ca.DM(np.tile(ctx.torque_max, (ctx.samples, 1))).T * (1.0 - ctx.par["torque_backoff"])
+        return [phase.tau - tmax, -phase.tau - tmax]
+
+
+@dataclass(repr=False)
+class GroundClearance(PhaseConstraint):
+    """The kicking sole's corners above the floor by ``motion.ground_clearance`` [m], ramped from 0
+    at the rest ends (cubed: from rest the sole can lift off only as s^3), held through the impact
+    (the heel must not scuff the floor just before the hit); the rest samples sit on the floor."""
+
+    name: ClassVar[str] = "ground_clearance"
+    unit: ClassVar[str] = "m"
+
+    def phase_parts(self, ctx, phase):
+        """One phase's rows; see the class docstring."""
+        mo, N = ctx.problem.motion, ctx.samples
+        kick = phase.name == "kick"
+        swing = slice(1, N) if kick else slice(0, N - 1)
+        s = phase.grid.s
+        s_rest = s[swing] if kick else 1.0 - s[swing]
+        ramp = ca.DM(mo.ground_clearance * np.minimum(1.0, 4 * s_rest * (1 - s_rest)) ** 3
+                     * np.where(s_rest < 0.5, 1.0, 0.0) + mo.ground_clearance * (s_rest >= 0.5)).T
+        return [ca.repmat(ramp, 4, 1) - phase.kicking_sole_z[:, swing]]
+
+
+@dataclass(repr=False)
+class BallClearance(PhaseConstraint):
+    """Before the impact sample, the toe and the front of the kicking foot stay out of the ball by
+    ``motion.ball_clearance`` (squared distances [m^2]); at the impact sample the tangency rows
+    (:class:`ImpactFootTangency`) keep the foot behind the ball's tangent plane."""
+
+    name: ClassVar[str] = "ball_clearance"
+    unit: ClassVar[str] = "m^2"
+    phases: ClassVar[tuple[str, ...]] = ("kick",)
+
+    def phase_parts(self, ctx, phase):
+        """One phase's rows; see the class docstring."""
+        N, b = ctx.samples, ctx.problem.ball
+        r2 = (b.radius + ctx.problem.motion.ball_clearance) ** 2
+        front = phase.foot_front_points
+        out = []
+        for i in range(front.shape[0] // 3 + 1):
+            pts = phase.toe if i == 0 else front[3 * (i - 1):3 * i, :]
+            dist2 = ca.sum1((pts[:, 0:N - 1] - ca.repmat(ctx.ball_centre, 1, N - 1)) ** 2)
+            out.append(r2 - dist2)
+        return out
+
+
+# -----------------------------------------------------------------------------------------------
+# Impact
+# -----------------------------------------------------------------------------------------------
+@dataclass(repr=False)
+class ImpactToePosition(Constraint):
+    """Eq (26): the toe at the impact point :math:`P_P = P_B - r \\hat n(\\phi_0, \\theta_0)` [m]."""
+
+    name: ClassVar[str] = "impact_toe_position"
+    kind: ClassVar[str] = "==0"
+    unit: ClassVar[str] = "m"
+
+    def expression(self, ctx):
+        """The rows; see the class docstring."""
+        return ctx.toe_impact - (ctx.ball_centre - ctx.problem.ball.radius * ctx.normal)
+
+
+@dataclass(repr=False)
+class ImpactToeVelocity(Constraint):
+    """Eqs (29)-(33): the toe's velocity before the impact is the one the impulse needs,
+    :math:`v_{RP}(\\hat f_P, \\hat n, N_R, N_B, e)` (sticking form) [m/s]."""
+
+    name: ClassVar[str] = "impact_toe_velocity"
+    kind: ClassVar[str] = "==0"
+    unit: ClassVar[str] = "m/s"
+
+    def expression(self, ctx):
+        """The rows; see the class docstring."""
+        return ctx.toe_velocity_impact - ctx.v_RP
+
+
+@dataclass(repr=False)
+class ImpactKKT(Constraint):
+    """Eqs (27)-(28), the robot's impact with its support foot held, without a matrix inverse:
+    :math:`M Y + J_c^T \\Lambda = J_{toe}^T,\\ J_c Y = 0`, so :math:`N_R = J_{toe} Y` (full model)."""
+
+    name: ClassVar[str] = "impact_kkt"
+    kind: ClassVar[str] = "==0"
+
+    def expression(self, ctx):
+        """The rows; see the class docstring."""
+        return ctx.impact_kkt
+
+
+@dataclass(repr=False)
+class ImpactFootTangency(Constraint):
+    """The toe is the kicking foot's point that meets the ball: every point of the foot's collision
+    geometry behind the plane tangent to the ball at the toe (``impact_foot_tangency`` [m], within
+    :data:`TANGENT_TOLERANCE`), and an edge or sphere through the toe aligned with the plane
+    (``impact_foot_alignment``)."""
+
+    name: ClassVar[str] = "impact_foot_tangency"
+
+    def blocks(self, ctx):
+        """``(name, rows, kind)`` of each piece ; see the class docstring."""
+        n_hat, R_kick, toe_local = ctx.normal, ctx.R_kicking_sole, ctx.toe_local
+        out = []
+        if len(ctx.tangent_points):
+            offsets = ca.DM((ctx.tangent_points - toe_local).T)  # (3, K), kicking sole frame
+            out.append(("impact_foot_tangency", (n_hat.T @ R_kick @ offsets).T - TANGENT_TOLERANCE, "<=0"))
+        if len(ctx.tangent_edges):  # the toe on an edge of the foot: that edge lies in the tangent plane
+            out.append(("impact_foot_alignment", (n_hat.T @ R_kick @ ca.DM(ctx.tangent_edges.T)).T, "==0"))
+        n_local = R_kick.T @ n_hat
+        for c, r in zip(ctx.foot_spheres[:, :3], ctx.foot_spheres[:, 3], strict=True):
+            u = toe_local - c
+            if abs(np.linalg.norm(u) - r) < 1e-6:
+                # the toe on a sphere: the normal is the sphere's there, n = R_foot u / |u| (two rows)
+                t1 = np.cross(u, [0.0, 0.0, 1.0] if abs(u[2]) < 0.9 * r else [1.0, 0.0, 0.0])
+                t1 /= np.linalg.norm(t1)
+                t2 = np.cross(u / np.linalg.norm(u), t1)
+                out.append(("impact_foot_alignment",
+                            ca.vertcat(ca.dot(ca.DM(t1), n_local), ca.dot(ca.DM(t2), n_local)), "==0"))
+            else:  # any other sphere stays behind the tangent plane
+                out.append(("impact_foot_tangency",
+                            ca.dot(ca.DM(c - toe_local), n_local) + r - TANGENT_TOLERANCE, "<=0"))
+        return [(name, ca.vec(g), kind) for name, g, kind in out]
+
+    def expression(self, ctx):
+        """Every row, each ``<= 0`` (an alignment row ``a == 0`` as ``a`` and ``-a``)."""
+        rows = [g if kind == "<=0" else ca.vertcat(g, -g) for _, g, kind in self.blocks(ctx)]
+        return ca.vertcat(*rows)
+
+
+@dataclass(repr=False)
+class PostImpactVelocity(Constraint):
+    """Eq (28): the recovery starts from the post-impact joint velocity,
+    :math:`\\dot q^+ = \\dot q^- + \\Delta v` with :math:`\\Delta v = -Y \\hat f_P` [rad/s]."""
+
+    name: ClassVar[str] = "post_impact_velocity"
+    kind: ClassVar[str] = "==0"
+    unit: ClassVar[str] = "rad/s"
+
+    def expression(self, ctx):
+        """The rows; see the class docstring."""
+        return (_sp(ctx.basis.D1[0:1, :]) @ ctx.var["C_rec"]).T / ctx.var["T_rec"] \
+            - (ctx.impact_dqj + ctx.dv_impact[6:])
+
+
+@dataclass(repr=False)
+class SupportImpulseCone(Constraint):
+    """The support foot's impulse at the impact (the KKT multipliers times the impulse, plus the
+    pre-impact wrench over ``ball.contact_time``) in the whole support sole's contact wrench cone,
+    in units of the ball's launch momentum (parameter ``impulse_scale``) [-]."""
+
+    name: ClassVar[str] = "support_impulse_cone"
+
+    def expression(self, ctx):
+        """The rows; see the class docstring."""
+        b = ctx.problem.ball
+        total = ctx.support_impulse + b.contact_time * ctx.var["lam_kick"][:, ctx.samples - 1]
+        w_imp, X_imp, Y_imp = sole_wrench(total, ctx.R_ws, ctx.description.sole, 0.0)
+        return ctx.par["impulse_scale"] * contact_wrench_cone(w_imp, X_imp, Y_imp, ctx.impulse_friction)
+
+
+# -----------------------------------------------------------------------------------------------
+# Ball side
+# -----------------------------------------------------------------------------------------------
+@dataclass(repr=False)
+class FrictionCone(Constraint):
+    """Eqs (21)-(22): the impulse inside the ball's friction cone at the impact point [-]
+    (:func:`pedi_opt.ball.impact_point.friction_cone`)."""
+
+    name: ClassVar[str] = "friction_cone"
+
+    def expression(self, ctx):
+        """The rows; see the class docstring."""
+        v = ctx.var
+        return friction_cone(v["phi0"], v["theta0"], ctx.impulse, ctx.problem.ball.friction)
+
+
+@dataclass(repr=False)
+class Goal(Constraint):
+    """The ball goals in elastic form: each weighted error (landing [m] and approach angle [rad] of
+    the flight of eq 1, spin residuals of eq 20) is ``goal_over - goal_under`` [-].
+
+    An attained goal ends at both slacks zero with every row's gradient independent (a min-max
+    form :math:`|e_i| \\le \\gamma` has, at :math:`\\gamma = 0`, a degenerate KKT system)."""
+
+    name: ClassVar[str] = "goal"
+    kind: ClassVar[str] = "==0"
+
+    def expression(self, ctx):
+        """The rows; see the class docstring."""
+        return ctx.goal_errors - (ctx.var["goal_over"] - ctx.var["goal_under"])
+
+
+@dataclass(repr=False)
+class GoalSlack(Constraint):
+    """The elastic goal slacks ``goal_over``, ``goal_under`` are non-negative [-]."""
+
+    name: ClassVar[str] = "goal_slack"
+
+    def parts(self, ctx):
+        """The rows, one piece per ``subject_to``; see the class docstring."""
+        return [-ctx.var["goal_over"], -ctx.var["goal_under"]]
+
+
+@dataclass(repr=False)
+class ImpactLatitude(Bounds):
+    """The impact point's latitude :math:`\\theta_0` away from the ball's poles (eq 23) [rad]."""
+
+    name: ClassVar[str] = "impact_latitude"
+    unit: ClassVar[str] = "rad"
+
+    def bounds(self, ctx):
+        """``(lb, x, ub)`` of each bounded variable ; see the class docstring."""
+        return [(-np.pi / 2 + 0.05, ctx.var["theta0"], np.pi / 2 - 0.05)]
+
+
+def default_constraints() -> ConstraintSet:
+    """The kick NLP's constraints in the order :class:`~pedi_opt.kick.nlp.KickNLP` adds them."""
+    return ConstraintSet([
+        PhaseDurations(), RestStart(), RestEnd(), Continuity(), PositionLimits(), VelocityLimits(),
+        ImpactToePosition(), ImpactToeVelocity(), ImpactKKT(), ImpactFootTangency(), PostImpactVelocity(),
+        FrictionCone(), Goal(), GoalSlack(), ImpactLatitude(),
+        Lifting(), BaseBalance(), SupportWrenchCone(), WaistAttitude(), NormalForce(), TorqueLimits(),
+        GroundClearance(), BallClearance(),
+        SupportImpulseCone(),
+    ])
