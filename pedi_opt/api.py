@@ -65,7 +65,7 @@ def _warm_start_dict(warm_start: Any) -> dict | None:
 
 
 def solve(problem: ProblemLike, *, method: str | None = None, warm_start: Any = None,
-          progress: bool = False) -> KickSolution:
+          progress: bool = False, constraints=None) -> KickSolution:
     """Solve a kick problem through every stage it asks for (as ``pedi-opt solve`` does).
 
     Args:
@@ -76,6 +76,9 @@ def solve(problem: ProblemLike, *, method: str | None = None, warm_start: Any = 
         warm_start: A previous solution (solution.json path, its dict, or a KickSolution) to start
             the NLP from.
         progress: Show the NLP's iterations on stderr.
+        constraints: The whole-kick NLP's constraints, a sequence of
+            :class:`~pedi_opt.kick.constraints.Constraint` (default
+            :func:`~pedi_opt.kick.constraints.default_constraints`; see :func:`build_kick_nlp`).
 
     Returns:
         A :class:`KickSolution`. ``status.success`` is False with a reason (``status.code``,
@@ -94,7 +97,8 @@ def solve(problem: ProblemLike, *, method: str | None = None, warm_start: Any = 
     ball_only = method == "ball_only"
     if method is not None and not ball_only:
         p = p.with_updates({"solver.method": method})
-    return solve_kick(p, warm_start=_warm_start_dict(warm_start), ball_only=ball_only, progress=progress)
+    return solve_kick(p, warm_start=_warm_start_dict(warm_start), ball_only=ball_only, progress=progress,
+                      constraints=constraints)
 
 
 def build_kick_nlp(problem: ProblemLike, *, warm_start: Any = None, **options):
@@ -102,15 +106,25 @@ def build_kick_nlp(problem: ProblemLike, *, warm_start: Any = None, **options):
 
     Runs the stages before the NLP as :func:`solve` does (launch, impulse and impact point, the
     robot's impact configuration by IK, the rest posture) and builds :class:`~pedi_opt.kick.nlp.KickNLP`
-    from them. Add constraints with ``nlp.opti.subject_to(...)`` on ``nlp.var`` (decision
-    variables) and ``nlp.expr`` (toe at the impact, toe velocity, landing error ...), or change the
-    cost with ``nlp.opti.minimize(nlp.cost + ...)``; then ``result = nlp.solve(problem.solver.ipopt)``
-    and ``nlp.trajectory(result.values)``.
+    from them. Its constraints are ``constraints`` (default
+    :func:`~pedi_opt.kick.constraints.default_constraints`), so one can be swapped or added before
+    the build::
+
+        from pedi_opt.kick.constraints import default_constraints
+        cons = default_constraints().replace("support_wrench_cone", MySupportPolygon()).append(MyViaPoint())
+        nlp = pedi_opt.build_kick_nlp("problems/gr001_paper.yaml", constraints=cons)
+
+    After the build, add constraints with ``nlp.opti.subject_to(...)`` on ``nlp.var`` (decision
+    variables), ``nlp.expr`` (toe at the impact, toe velocity, landing error ...) and
+    ``nlp.context`` (:class:`~pedi_opt.kick.constraints.KickContext`), or change the cost with
+    ``nlp.opti.minimize(nlp.cost + ...)``; then ``result = nlp.solve(problem.solver.ipopt)`` and
+    ``nlp.trajectory(result.values)``.
 
     Args:
         problem: A YAML path, a dict of fields or a :class:`KickProblem` naming a robot.
         warm_start: A previous solution (path, dict or KickSolution) whose NLP state fits.
-        **options: Passed to :class:`~pedi_opt.kick.nlp.KickNLP` (``derivatives``, ``expand``).
+        **options: Passed to :class:`~pedi_opt.kick.nlp.KickNLP` (``constraints``, ``derivatives``,
+            ``expand``).
 
     Raises:
         PediOptError: the problem names no robot or its robot cannot be loaded; ``GoalUnreachable``

@@ -272,9 +272,10 @@ class Constraint:
         return blocks
 
     def function(self, ctx: KickContext) -> ca.Function:
-        """The rows as ``casadi.Function(x, p) -> g`` of the Opti's decision and parameter vectors."""
-        return ca.Function(self.name or type(self).__name__, [ctx.opti.x, ctx.opti.p], [self.expression(ctx)],
-                           ["x", "p"], ["g"])
+        """The rows as ``casadi.Function(x, p) -> g`` of the Opti's decision and parameter vectors
+        (``g`` one column, in the order the NLP adds the rows)."""
+        return ca.Function(self.name or type(self).__name__, [ctx.opti.x, ctx.opti.p],
+                           [ca.vec(self.expression(ctx))], ["x", "p"], ["g"])
 
     def signature(self) -> str:
         """Identity of the constraint, for caches of built NLPs (class and ``repr``)."""

@@ -13,7 +13,7 @@ is here one NLP:
 * the floating base is *not* a decision variable: the support foot is held exactly at
   its pose, so the base pose is the support leg's forward kinematics inverted, and the
   base twist and acceleration follow by exact differentiation (``BaseFromSupport``);
-* constraints: toe at :math:`P_P` (eq 26) with velocity :math:`v_{RP}` (eqs 29-33) at the
+* constraints (one object each, :mod:`pedi_opt.kick.constraints`): toe at :math:`P_P` (eq 26) with velocity :math:`v_{RP}` (eqs 29-33) at the
   impact, with :math:`N_R(q(t_{impact}))` symbolic; the friction cone (22); the goals
   (landing, approach angle, the spin equations (20)) in elastic form, each weighted error
   the difference of two non-negative penalised slacks; joint position and velocity limits
@@ -172,9 +172,14 @@ class NLPResult:
 class KickNLP:
     """Builder of the whole-kick NLP as a CasADi ``Opti`` with named variables.
 
-    Typical use as an optimisation backend::
+    The NLP is the composition of the constraint objects of :mod:`pedi_opt.kick.constraints`
+    (``constraints``, default :func:`~pedi_opt.kick.constraints.default_constraints`), each
+    written in the :class:`~pedi_opt.kick.constraints.KickContext` the constructor builds.
+    Typical use as an optimisation backend (:func:`pedi_opt.build_kick_nlp` makes ``launch``,
+    ``impact`` and the impact configuration as ``pedi-opt solve`` does)::
 
-        nlp = KickNLP(problem, robot)
+        cons = default_constraints().replace("support_wrench_cone", MySupportPolygon())
+        nlp = pedi_opt.build_kick_nlp("problems/gr001_paper.yaml", constraints=cons)
         nlp.opti.subject_to(nlp.var["T_kick"] <= 0.25)     # your own constraint
         nlp.opti.minimize(nlp.cost + 1e-3 * nlp.var["T_kick"])  # your own cost
         result = nlp.solve()
@@ -184,6 +189,10 @@ class KickNLP:
         var: Decision variables by name (see module docstring).
         expr: Useful expressions: ``toe_impact``, ``toe_velocity_impact``, ``v_RP``,
             ``landing_error``, ``approach_error``, ``spin_residuals``, ``N_R`` ...
+        context: The :class:`~pedi_opt.kick.constraints.KickContext` the constraints are written in.
+        constraints: The :class:`~pedi_opt.kick.constraints.ConstraintSet` added, in order.
+        blocks: ``(name, rows, kind)`` of every ``subject_to`` of the constraints, in row order;
+            ``block_sizes`` the rows per name.
         cost: The default cost expression (already passed to ``opti.minimize``).
 
     ``derivatives``: ``"sampled"`` (default, see :class:`SampledDerivatives`) or ``"casadi"``
@@ -705,7 +714,7 @@ class KickNLP:
     def violations(self, value=None) -> dict[str, float]:
         """Worst violation of each named constraint block at the current (or given) point.
 
-        Units are those of each block (see the ``add`` calls in the constructor).
+        Units are those of each block (the ``unit`` of its :mod:`~pedi_opt.kick.constraints` class).
         """
         value = value or self.opti.debug.value
         out: dict[str, float] = {}

@@ -18,6 +18,7 @@ import pinocchio as pin
 from ..exceptions import PediOptError
 from ..robot.impact_law import required_toe_velocity
 from ..robot.impact_pose import solve_impact_configuration
+from ..kick.constraints import ConstraintSet, default_constraints
 from ..kick.nlp import GAMMA_SUCCESS, KickNLP
 from ..problem import KickProblem
 from ..robot.model import RobotModel
@@ -28,13 +29,14 @@ __all__ = ["NLPCache", "impact_state", "rest_configuration", "solve_robot_side"]
 
 
 class NLPCache:
-    """Built whole-kick NLPs kept for re-planning, one per problem structure.
+    """Built whole-kick NLPs kept for re-planning, one per problem structure and constraint set.
 
     Two problems share a structure when they differ only in their goal (position, approach
     angle, spin) and name: the goal is a parameter of :class:`~pedi_opt.kick.nlp.KickNLP`, so a
     re-plan for a moved goal sets it up with :meth:`~pedi_opt.kick.nlp.KickNLP.restart` (goal,
     scales and initial point as a new NLP would have them) and re-solves it: no rebuild, no new
-    derivatives, the same plan as a new NLP.
+    derivatives, the same plan as a new NLP. An NLP built with other constraints
+    (:mod:`pedi_opt.kick.constraints`) is another NLP: its key holds the constraint set's signature.
 
     Args:
         size: How many structures to keep (least recently used dropped first).
@@ -45,24 +47,26 @@ class NLPCache:
         self._items: OrderedDict[str, KickNLP] = OrderedDict()
 
     @staticmethod
-    def key(problem: KickProblem) -> str:
-        """The structure of a problem: everything but its goal and its name."""
+    def key(problem: KickProblem, constraints=None) -> str:
+        """The structure of a problem: everything but its goal and its name, and the constraint set
+        (default: :func:`~pedi_opt.kick.constraints.default_constraints`)."""
         d = problem.model_dump()
         for k in ("name", "description", "goal"):
             d.pop(k, None)
-        return json.dumps(d, sort_keys=True, default=str)
+        cons = default_constraints() if constraints is None else ConstraintSet(constraints)
+        return json.dumps(d, sort_keys=True, default=str) + "\n" + cons.signature()
 
-    def get(self, problem: KickProblem) -> KickNLP | None:
-        """The NLP built for this problem's structure, or None."""
-        k = self.key(problem)
+    def get(self, problem: KickProblem, constraints=None) -> KickNLP | None:
+        """The NLP built for this problem's structure with these constraints, or None."""
+        k = self.key(problem, constraints)
         if k in self._items:
             self._items.move_to_end(k)
             return self._items[k]
         return None
 
     def put(self, problem: KickProblem, nlp: KickNLP) -> None:
-        """Keep ``nlp`` as the NLP of this problem's structure."""
-        k = self.key(problem)
+        """Keep ``nlp`` as the NLP of this problem's structure and of its constraints."""
+        k = self.key(problem, nlp.constraints)
         self._items[k] = nlp
         self._items.move_to_end(k)
         while len(self._items) > self.size:
@@ -113,12 +117,14 @@ def rest_configuration(robot: RobotModel, problem: KickProblem) -> np.ndarray:
 
 
 def solve_robot_side(problem: KickProblem, sol: KickSolution, warm_start: dict | None = None,
-                     progress: bool = False, cache: NLPCache | None = None) -> KickSolution:
+                     progress: bool = False, cache: NLPCache | None = None, constraints=None) -> KickSolution:
     """Add the robot side to a ball-side solution (see module docstring).
 
     With ``cache``, an NLP built for a problem of the same structure is re-solved for this
     problem's goal (warm, from ``warm_start`` or from its last solution) instead of building a
-    new one, and the NLP used is kept there.
+    new one, and the NLP used is kept there. ``constraints`` (a sequence of
+    :class:`~pedi_opt.kick.constraints.Constraint`, default
+    :func:`~pedi_opt.kick.constraints.default_constraints`) are the whole-kick NLP's.
 
     An impact point the toe cannot reach (the impact IK fails) is a well-formed problem
     without a solution: the solution comes back with ``status.success`` False, code
@@ -149,7 +155,7 @@ def solve_robot_side(problem: KickProblem, sol: KickSolution, warm_start: dict |
         return sol
     if method == "sequential":
         return _sequential(problem, sol, robot, t0)
-    return _nlp(problem, sol, robot, ik.q, warm_start, t0, progress, cache)
+    return _nlp(problem, sol, robot, ik.q, warm_start, t0, progress, cache, constraints)
 
 
 def _set_impact_fields(sol: KickSolution, robot: RobotModel, q: np.ndarray, problem: KickProblem) -> dict:
@@ -299,20 +305,21 @@ def _shortfalls(ex: dict) -> dict:
 
 
 def _nlp(problem, sol, robot, q_ik, warm_start, t0, progress: bool = False,
-         cache: NLPCache | None = None) -> KickSolution:
+         cache: NLPCache | None = None, constraints=None) -> KickSolution:
     ball, impact = sol.ball, sol.impact
     refinements, tightenings = [], []
     # a warm start from a plan that needed tightening starts with its back-off
     prior = ((warm_start or {}).get("nlp_state") or {}).get("backoff") if isinstance(warm_start, dict) else None
     backoff = {"zmp": 0.0, "friction": 0.0, "torque": 0.0, **(prior or {})}
     warm_fit = None
-    nlp = cache.get(problem) if cache is not None else None
+    nlp = cache.get(problem, constraints) if cache is not None else None
     reused = nlp is not None
     if reused:  # the NLP built for a problem of this structure, set up as a new one would be
         nlp.restart(problem, ball, impact, q_ik, warm_start=warm_start, q_rest_guess=rest_configuration(robot, problem),
                     backoff=backoff)
     while True:
-        out, nlp = _nlp_once(problem, sol, robot, q_ik, warm_start, t0, progress, ball, impact, backoff, nlp)
+        out, nlp = _nlp_once(problem, sol, robot, q_ik, warm_start, t0, progress, ball, impact, backoff, nlp,
+                             constraints)
         ex = out.status.extra
         if warm_fit is None:
             warm_fit = ex["warm_start_fit"]
@@ -360,13 +367,13 @@ def _nlp(problem, sol, robot, q_ik, warm_start, t0, progress: bool = False,
 
 
 def _nlp_once(problem, sol, robot, q_ik, warm_start, t0, progress, ball, impact, backoff=None,
-              nlp: KickNLP | None = None) -> tuple[KickSolution, KickNLP]:
+              nlp: KickNLP | None = None, constraints=None) -> tuple[KickSolution, KickNLP]:
     """One NLP solve: of a new NLP, or of ``nlp`` as it was set up (the built solver and its
     derivatives reused)."""
     sol.ball, sol.impact = ball, impact
     if nlp is None:
         nlp = KickNLP(problem, robot, sol.ball, sol.impact, q_ik, warm_start=warm_start,
-                      q_rest_guess=rest_configuration(robot, problem), backoff=backoff)
+                      q_rest_guess=rest_configuration(robot, problem), backoff=backoff, constraints=constraints)
     res = nlp.solve(problem.solver.ipopt, progress=progress)
     v = res.values
     traj = nlp.trajectory(v)

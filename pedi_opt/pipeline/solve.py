@@ -40,7 +40,7 @@ def solve_ball_side(problem: KickProblem) -> KickSolution:
 
 
 def solve_kick(problem: KickProblem, warm_start: dict | None = None, ball_only: bool = False,
-               progress: bool = False, cache=None) -> KickSolution:
+               progress: bool = False, cache=None, constraints=None) -> KickSolution:
     """Solve a kick problem through every stage the problem asks for.
 
     Args:
@@ -50,6 +50,8 @@ def solve_kick(problem: KickProblem, warm_start: dict | None = None, ball_only: 
         progress: Show the NLP's iterations on stderr.
         cache: A :class:`pedi_opt.pipeline.robot_side.NLPCache`: re-solve an NLP built for a problem that
             differs only in its goal instead of building one (see :class:`pedi_opt.KickPlanner`).
+        constraints: The whole-kick NLP's constraints (:mod:`pedi_opt.kick.constraints`; default
+            :func:`~pedi_opt.kick.constraints.default_constraints`).
 
     Returns:
         A KickSolution; ``status.success`` False with a reason when a goal or a
@@ -64,7 +66,8 @@ def solve_kick(problem: KickProblem, warm_start: dict | None = None, ball_only: 
     if not (ball_only or problem.robot is None):
         from .robot_side import solve_robot_side  # robot stack loads Pinocchio
 
-        sol = solve_robot_side(problem, sol, warm_start=warm_start, progress=progress, cache=cache)
+        sol = solve_robot_side(problem, sol, warm_start=warm_start, progress=progress, cache=cache,
+                               constraints=constraints)
     return _within_time_limit(sol, limit, time.perf_counter() - t0)
 
 

@@ -1,0 +1,361 @@
+"""The kick NLP's constraint objects against numeric twins: each constraint's CasADi rows, evaluated
+at a point of the GR-001 NLP, equal the same physics computed here with Pinocchio numerics and
+numpy (forward kinematics, frame velocities, CRBA, RNEA, Caron et al.'s wrench cone, the flight
+parabola); plus the composition: swapping, removing and adding constraints, and the NLP cache.
+
+The point is the NLP's initial guess with seeded noise on every decision variable, so that no
+row is zero by construction (the lifted samples, the KKT unknowns and the support wrenches are
+then unrelated to each other, as they are during IPOPT's iterations).
+"""
+
+import dataclasses
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import pedi_opt
+from pedi_opt.kick import constraints as kc
+from pedi_opt.robot.model import load_robot
+
+PAPER = "problems/gr001_paper.yaml"
+
+
+@pytest.fixture(scope="module")
+def nlp():
+    return pedi_opt.build_kick_nlp(PAPER)
+
+
+@pytest.fixture(scope="module")
+def point(nlp):
+    """(x, p) of the NLP: its initial guess plus seeded noise, and its parameter values."""
+    o = nlp.opti
+    x = np.array(o.debug.value(o.x, o.initial()), float).ravel()
+    rng = np.random.default_rng(12)
+    x = x + rng.normal(scale=0.02, size=x.shape) * np.maximum(np.abs(x), 0.1)
+    p = np.array(o.debug.value(o.p, o.value_parameters()), float).ravel()
+    # support wrenches far from the standing one: some inside the support cone, some outside
+    weight = sum(i.mass for i in nlp.model.inertias) * nlp.problem.gravity
+    for ph in ("kick", "rec"):
+        idx = np.array(ca.Function("i", [o.x], [ca.vec(nlp.var[f"lam_{ph}"])])(np.arange(o.nx)), float).ravel()
+        x[idx.astype(int)] += rng.normal(scale=0.3 * weight, size=idx.shape) * np.tile([1, 1, 0.5, 0.02, 0.02, 0.02],
+                                                                                      len(idx) // 6)
+    return x, p
+
+
+def value(nlp, point, expr):
+    """A decision variable's value at the point (a selection from x)."""
+    f = ca.Function("value", [nlp.opti.x, nlp.opti.p], [expr])
+    return np.array(f(*point), float)
+
+
+def rows(nlp, point, name):
+    c = nlp.constraints[name]
+    return np.array(c.function(nlp.context)(*point), float).ravel()
+
+
+class Robot:
+    """The full GR-001 model with the NLP's joints set and the support foot held at its pose."""
+
+    def __init__(self, nlp):
+        self.robot = load_robot("gr001")
+        self.model, self.data = self.robot.model, self.robot.data
+        d = self.robot.description
+        self.support = self.model.getFrameId(d.support_foot_frame)
+        self.toe = self.model.getFrameId(d.toe_frame)
+        self.kicking = self.model.getFrameId(d.kicking_foot_frame)
+        joints = [self.model.joints[self.model.getJointId(n)] for n in nlp.active]
+        self.iq = np.array([j.idx_q for j in joints])
+        self.iv = np.array([j.idx_v for j in joints])
+        self.q_stand = nlp.q_stand_full
+        rs = nlp.problem.robot
+        c, s = np.cos(rs.support_foot_yaw), np.sin(rs.support_foot_yaw)
+        self.M_ws = pin.SE3(np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]]), np.asarray(rs.support_foot, float))
+
+    def q(self, qj):
+        q = self.q_stand.copy()
+        q[:7] = [0, 0, 0, 0, 0, 0, 1]
+        q[self.iq] = qj
+        pin.framesForwardKinematics(self.model, self.data, q)
+        M_wb = self.M_ws * self.data.oMf[self.support].inverse()  # base pose that puts the sole at M_ws
+        q[:7] = pin.SE3ToXYZQUAT(M_wb)
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return q
+
+    def jacobian(self, q, frame):
+        pin.computeJointJacobians(self.model, self.data, q)
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return pin.getFrameJacobian(self.model, self.data, frame, pin.LOCAL_WORLD_ALIGNED)
+
+    def state(self, qj, dqj, ddqj):
+        """(q, v, a) of the full model, base velocity and acceleration such that the support sole
+        has zero spatial velocity and acceleration."""
+        q = self.q(qj)
+        Js = self.jacobian(q, self.support)
+        v, a = np.zeros(self.model.nv), np.zeros(self.model.nv)
+        v[self.iv] = dqj
+        v[:6] = np.linalg.solve(Js[:, :6], -Js @ v)
+        pin.forwardKinematics(self.model, self.data, q, v, np.zeros(self.model.nv))
+        drift = pin.getFrameAcceleration(self.model, self.data, self.support, pin.LOCAL_WORLD_ALIGNED).vector
+        a[self.iv] = ddqj
+        a[:6] = np.linalg.solve(Js[:, :6], -(Js @ a + drift))
+        return q, v, a
+
+
+@pytest.fixture(scope="module")
+def twin(nlp):
+    return Robot(nlp)
+
+
+def normal(phi, theta):
+    """Eq (23): the impact normal, from the impact point to the ball centre."""
+    return np.array([np.cos(phi) * np.cos(theta), np.sin(phi) * np.cos(theta), -np.sin(theta)])
+
+
+def impact_values(nlp, point):
+    n = nlp.problem.motion.control_points
+    Ck = value(nlp, point, nlp.var["C_kick"])
+    T1 = value(nlp, point, nlp.var["T_kick"]).item()
+    dq = nlp.basis.evaluate(Ck, np.array([1.0]), 1)[0] / T1
+    return Ck[n - 1], dq, {k: value(nlp, point, nlp.var[k]) for k in ("v0", "phi0", "theta0", "Y", "Lam")}
+
+
+# -- impact ---------------------------------------------------------------------------------------
+
+def test_impact_toe_position_is_forward_kinematics(nlp, point, twin):
+    qj, _, v = impact_values(nlp, point)
+    twin.q(qj)
+    toe = twin.data.oMf[twin.toe].translation
+    b = nlp.problem.ball
+    ref = toe - (np.asarray(b.position) - b.radius * normal(v["phi0"].item(), v["theta0"].item()))
+    np.testing.assert_allclose(rows(nlp, point, "impact_toe_position"), ref, atol=1e-10)
+    assert np.linalg.norm(ref) > 1e-3  # away from the solution: the rows are not zero by construction
+
+
+def test_impact_kkt_is_crba_and_jacobians(nlp, point, twin):
+    qj, _, v = impact_values(nlp, point)
+    q = twin.q(qj)
+    M = pin.crba(twin.model, twin.data, q)
+    M = np.triu(M) + np.triu(M, 1).T
+    J_toe = twin.jacobian(q, twin.toe)[:3]
+    Jc = twin.jacobian(q, twin.support)
+    Y, Lam = v["Y"], v["Lam"]
+    ref = np.vstack([M @ Y + Jc.T @ Lam - J_toe.T, Jc @ Y])
+    np.testing.assert_allclose(rows(nlp, point, "impact_kkt"), ref.ravel(order="F"), atol=1e-9)
+
+
+def test_impact_toe_velocity_is_frame_velocity_minus_eq32(nlp, point, twin):
+    """Toe velocity by Pinocchio with the support foot still, minus eq (32)'s v_RP with the ball's
+    inverse inertia of a rigid sphere and the robot's N_R = J_toe Y."""
+    qj, dqj, v = impact_values(nlp, point)
+    q, vel, _ = twin.state(qj, dqj, np.zeros_like(qj))
+    pin.forwardKinematics(twin.model, twin.data, q, vel)
+    toe_vel = pin.getFrameVelocity(twin.model, twin.data, twin.toe, pin.LOCAL_WORLD_ALIGNED).linear
+    b = nlp.problem.ball
+    n = normal(v["phi0"].item(), v["theta0"].item())
+    f = b.mass * v["v0"].ravel()
+    r = -b.radius * n  # contact point from the centre
+    rx = pin.skew(r)
+    N_B = np.eye(3) / b.mass - rx @ rx / (b.rho * b.mass * b.radius**2)  # dv_contact = f/m + (I^-1 r x f) x r
+    N_R = twin.jacobian(q, twin.toe)[:3] @ v["Y"]
+    N = N_R + N_B
+    v_RP = n * (n @ N @ f) / (1 + b.restitution) + (np.eye(3) - np.outer(n, n)) @ (N @ f)
+    np.testing.assert_allclose(rows(nlp, point, "impact_toe_velocity"), toe_vel - v_RP, atol=1e-9)
+
+
+def test_post_impact_velocity_is_the_kkt_velocity_jump(nlp, point):
+    _, dqj, v = impact_values(nlp, point)
+    Cr = value(nlp, point, nlp.var["C_rec"])
+    T2 = value(nlp, point, nlp.var["T_rec"]).item()
+    dq_post = nlp.basis.evaluate(Cr, np.array([0.0]), 1)[0] / T2
+    f = nlp.problem.ball.mass * v["v0"].ravel()
+    dv = -(v["Y"] @ f)[nlp.full_v_index]  # the robot receives -f at the toe: dv = -Y f (eq 28)
+    np.testing.assert_allclose(rows(nlp, point, "post_impact_velocity"), dq_post - (dqj + dv), atol=1e-9)
+
+
+# -- motion ---------------------------------------------------------------------------------------
+
+def _samples(nlp, point, ph):
+    return [value(nlp, point, nlp.var[f"{k}_{ph}"]) for k in ("Q", "dQ", "ddQ", "lam")]
+
+
+@pytest.mark.parametrize("ph", ["kick", "rec"])
+def test_torque_limits_and_base_balance_are_rnea(nlp, point, twin, ph):
+    """Joint torques and base rows of M a + h = S^T tau + Jc^T lam, by pin.rnea of the full model with
+    the support sole still (locked joints at rest), at every sample of a phase."""
+    Q, dQ, ddQ, L = _samples(nlp, point, ph)
+    N = Q.shape[1]
+    tau_j, base = np.zeros((nlp.nj, N)), np.zeros((6, N))
+    for k in range(N):
+        q, v, a = twin.state(Q[:, k], dQ[:, k], ddQ[:, k])
+        tau = pin.rnea(twin.model, twin.data, q, v, a)
+        Jc = twin.jacobian(q, twin.support)
+        tau_j[:, k] = tau[twin.iv] - Jc[:, twin.iv].T @ L[:, k]
+        base[:, k] = Jc[:, :6].T @ L[:, k] - tau[:6]
+    tmax = nlp.model.effortLimit[6:][:, None]
+    i = 0 if ph == "kick" else 1
+    got = rows(nlp, point, "torque_limits").reshape(2, 2, -1)[i]  # (phase, sign) blocks of nj N rows
+    np.testing.assert_allclose(got[0], (tau_j - tmax).ravel(order="F"), rtol=1e-9, atol=1e-8)
+    np.testing.assert_allclose(got[1], (-tau_j - tmax).ravel(order="F"), rtol=1e-9, atol=1e-8)
+    np.testing.assert_allclose(rows(nlp, point, "base_balance").reshape(2, -1)[i], base.ravel(order="F"),
+                               rtol=1e-9, atol=1e-8)
+
+
+def caron_cone(w_world, R_ws, sole, margin, mu):
+    """Caron, Pham and Nakamura 2015 (eqs 7-9) for a rectangle, in max form: the worst friction,
+    centre-of-pressure and yaw excesses (<= 0 inside the cone) of a wrench at the sole origin."""
+    f, t = R_ws.T @ w_world[:3], R_ws.T @ w_world[3:]
+    c = np.array([(sole.x_min + sole.x_max) / 2, (sole.y_min + sole.y_max) / 2, 0.0])
+    t = t - np.cross(c, f)
+    X, Y = (sole.x_max - sole.x_min) / 2 - margin, (sole.y_max - sole.y_min) / 2 - margin
+    fx, fy, fz = f
+    tx, ty, tz = t
+    tau_min = -mu * (X + Y) * fz + abs(Y * fx - mu * tx) + abs(X * fy - mu * ty)
+    tau_max = mu * (X + Y) * fz - abs(Y * fx + mu * tx) - abs(X * fy + mu * ty)
+    return np.array([max(abs(fx), abs(fy)) - mu * fz, max(abs(tx) - Y * fz, abs(ty) - X * fz),
+                     tz - tau_max, tau_min - tz])
+
+
+def _cone_maxima(g):
+    g = g.reshape(-1, 16)
+    return np.stack([g[:, 0:4].max(1), g[:, 4:8].max(1), g[:, 8:12].max(1), g[:, 12:16].max(1)], axis=1)
+
+
+@pytest.mark.parametrize("sole", [None, "small"])
+def test_support_wrench_cone_is_caron_2015(nlp, point, sole):
+    d, mo = nlp.robot.description, nlp.problem.motion
+    rect = d.sole if sole is None else dataclasses.replace(d.sole, x_min=0.6 * d.sole.x_min, y_max=0.5 * d.sole.y_max)
+    c = kc.SupportWrenchCone(sole=None if sole is None else rect)
+    got = _cone_maxima(np.array(c.function(nlp.context)(*point), float).ravel())
+    weight = sum(i.mass for i in nlp.model.inertias) * nlp.problem.gravity
+    mu = mo.ground_friction / np.sqrt(2)  # the pyramid inscribed in the Coulomb cone (back-off 0)
+    ref = np.vstack([caron_cone(L[:, k], nlp.R_ws, rect, mo.zmp_margin, mu) / weight
+                     for ph in ("kick", "rec") for L in [_samples(nlp, point, ph)[3]] for k in range(L.shape[1])])
+    np.testing.assert_allclose(got, ref, atol=1e-12)
+    assert (ref > 0).any() and (ref < 0).any()  # the point has wrenches inside and outside the cone
+
+
+def test_ground_clearance_is_the_sole_corner_heights(nlp, point, twin):
+    Q = _samples(nlp, point, "kick")[0]
+    d = twin.robot.description
+    z = np.zeros((4, Q.shape[1]))
+    for k in range(Q.shape[1]):
+        twin.q(Q[:, k])
+        M = twin.data.oMf[twin.kicking]
+        z[:, k] = [M.act(c)[2] for c in d.kicking_sole.corners()]
+    got = rows(nlp, point, "ground_clearance")[:4 * (Q.shape[1] - 1)].reshape(-1, 4).T  # kick phase, s > 0
+    ramp = got + z[:, 1:]
+    np.testing.assert_allclose(ramp, ramp[:1].repeat(4, 0), atol=1e-12)  # one required height per sample
+    h = ramp[0]
+    assert np.all(np.diff(h) >= -1e-15) and h[0] > 0 and h[-1] == pytest.approx(nlp.problem.motion.ground_clearance)
+
+
+# -- ball side ------------------------------------------------------------------------------------
+
+def test_friction_cone_holds_exactly_inside_the_coulomb_cone():
+    """Eq (22) as rows g(phi, theta, f) <= 0 versus the angle between the impulse and the normal."""
+    mu = 0.5
+    phi, theta, f = ca.SX.sym("phi"), ca.SX.sym("theta"), ca.SX.sym("f", 3)
+    g = ca.Function("g", [phi, theta, f], [kc.friction_cone(phi, theta, f, mu)])
+    rng = np.random.default_rng(3)
+    inside_seen = outside_seen = 0
+    for _ in range(400):
+        ph, th = rng.uniform(-np.pi, np.pi), rng.uniform(-1.4, 1.4)
+        n = normal(ph, th)
+        fv = rng.normal(size=3) + 1.5 * n
+        angle = np.arccos(fv @ n / np.linalg.norm(fv))
+        if abs(angle - np.arctan(mu)) < 1e-6:
+            continue
+        inside = angle < np.arctan(mu)
+        assert (np.max(np.array(g(ph, th, fv))) <= 0) == inside
+        inside_seen += inside
+        outside_seen += not inside
+    assert inside_seen > 20 and outside_seen > 20
+
+
+def test_goal_rows_are_the_parabola_landing_error(nlp, point):
+    """The landing and approach-angle rows, by the flight of eq (1) solved here for its landing time."""
+    v0 = value(nlp, point, nlp.var["v0"]).ravel()
+    over, under = (value(nlp, point, nlp.var[k]).ravel() for k in ("goal_over", "goal_under"))
+    p = nlp.problem
+    p0, pg, g = np.asarray(p.ball.position), np.asarray(p.goal.position), p.gravity
+    T = max(np.roots([-g / 2, v0[2], p0[2] - pg[2]]).real)
+    land = p0[:2] + v0[:2] * T - pg[:2]
+    angle = np.arctan2(v0[2] - g * T, np.hypot(*v0[:2])) - p.goal.approach_angle
+    w = p.motion.goal_weights
+    got = rows(nlp, point, "goal")[:3] + (over - under)[:3]
+    np.testing.assert_allclose(got, np.r_[land / w.landing, angle / w.approach_angle], rtol=1e-9, atol=1e-12)
+
+
+# -- composition ----------------------------------------------------------------------------------
+
+def test_every_row_belongs_to_a_constraint(nlp):
+    """The blocks of the constraint objects and the two bound constraints are all of the NLP's rows."""
+    bounds = 3  # T_kick, T_rec, theta0 (opti.bounded, one row each)
+    assert sum(nlp.block_sizes.values()) + bounds == nlp.opti.ng
+    assert set(nlp.block_sizes) == set(nlp.constraints.names) - {"phase_durations", "impact_latitude"} \
+        | {"impact_foot_alignment"}
+
+
+def test_constraint_set_edits_by_name():
+    cs = kc.default_constraints()
+    small = kc.SupportWrenchCone(sole="mine")
+    swapped = cs.replace("support_wrench_cone", small)
+    assert swapped["support_wrench_cone"] is small and swapped.names == cs.names
+    assert "ball_clearance" not in cs.remove("ball_clearance").names
+    assert cs.insert("goal", kc.Continuity()).names[cs.names.index("goal") + 1] == "continuity"
+    assert cs.signature() == kc.default_constraints().signature() != swapped.signature()
+    with pytest.raises(KeyError, match="support_polygon"):
+        cs.replace("support_polygon", small)
+    with pytest.raises(TypeError):
+        kc.ConstraintSet([object()])
+
+
+class ViaPoint(kc.Constraint):
+    """The toe at least ``height`` above the floor at the kick phase's middle sample [m]."""
+
+    name = "via_point"
+
+    def __init__(self, height):
+        self.height = height
+
+    def expression(self, ctx):
+        toe = ctx.phases["kick"].toe
+        return self.height - toe[2, toe.shape[1] // 2]
+
+
+def test_a_swapped_and_an_added_constraint_build_the_nlp_they_say(nlp):
+    d = nlp.robot.description
+    small = dataclasses.replace(d.sole, x_min=0.5 * d.sole.x_min)
+    cons = kc.default_constraints().replace("support_wrench_cone", kc.SupportWrenchCone(sole=small))
+    other = pedi_opt.build_kick_nlp(PAPER, constraints=cons.append(ViaPoint(0.05)).remove("ball_clearance"))
+    assert other.block_sizes["via_point"] == 1
+    assert "ball_clearance" not in other.block_sizes
+    assert other.opti.ng == nlp.opti.ng + 1 - nlp.block_sizes["ball_clearance"]
+    # the swapped cone is the smaller sole's: a CoP between the two heels is inside one cone only
+    x_cop = 0.75 * d.sole.x_min  # behind the small sole's heel, in front of the real one
+    fz = 100.0
+    R = np.kron(np.eye(2), nlp.R_ws)  # sole axes to world axes, force and moment
+    w = R @ np.r_[0.0, 0.0, fz, 0.0, -x_cop * fz, 0.0]  # fz at (x_cop, 0) of the sole, about its origin
+    for n_, inside in ((nlp, True), (other, False)):
+        phase = n_.context.phases["kick"]
+        g = n_.constraints["support_wrench_cone"].phase_parts(n_.context, phase)[0]  # the first sample's rows
+        f = ca.Function("g", [n_.opti.x, n_.opti.p], [g])
+        idx = np.array(ca.Function("i", [n_.opti.x], [phase.lam[:, 0]])(np.arange(n_.opti.nx)), float).ravel()
+        x = np.zeros(n_.opti.nx)
+        x[idx.astype(int)] = w
+        p = np.array(n_.opti.debug.value(n_.opti.p, n_.opti.value_parameters()), float).ravel()
+        assert (np.max(np.array(f(x, p))) <= 0) == inside
+
+
+def test_nlp_cache_keeps_nlps_of_other_constraints_apart(nlp):
+    from pedi_opt.pipeline.robot_side import NLPCache
+
+    cache = NLPCache()
+    cache.put(nlp.problem, nlp)
+    assert cache.get(nlp.problem) is nlp
+    assert cache.get(nlp.problem, kc.default_constraints()) is nlp
+    swapped = kc.default_constraints().replace("support_wrench_cone", kc.SupportWrenchCone(sole="other"))
+    assert cache.get(nlp.problem, swapped) is None
+    assert cache.get(nlp.problem, kc.default_constraints().append(ViaPoint(0.05))) is None
