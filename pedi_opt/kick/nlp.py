@@ -13,18 +13,19 @@ is here one NLP:
 * the floating base is *not* a decision variable: the support foot is held exactly at
   its pose, so the base pose is the support leg's forward kinematics inverted, and the
   base twist and acceleration follow by exact differentiation (``BaseFromSupport``);
-* constraints (one object each, :mod:`pedi_opt.kick.constraints`): toe at :math:`P_P` (eq 26) with velocity :math:`v_{RP}` (eqs 29-33) at the
-  impact, with :math:`N_R(q(t_{impact}))` symbolic; the friction cone (22); the goals
-  (landing, approach angle, the spin equations (20)) in elastic form, each weighted error
-  the difference of two non-negative penalised slacks; joint position and velocity limits
-  everywhere through the B-spline convex hull (every velocity control point, the post-impact
-  one included); torque limits, the support wrench (RNEA base rows) in the support sole's
-  contact wrench cone (:mod:`pedi_opt.robot.contact_wrench`: the multibody ZMP inside the sole
-  with a margin, friction, yaw moment) and a positive normal force at every sample; the
-  support impulse of the impact in the same cone; no ground penetration of the kicking sole;
-  the kicking foot's collision geometry out of the ball before the impact and behind its
-  tangent plane at the toe (:mod:`pedi_opt.robot.foot_geometry`); rest in the standing posture
-  at both ends; the recovery starts from the post-impact velocity (eq 28).
+* constraints (one object each, :mod:`pedi_opt.kick.constraints`): toe at :math:`P_P` (eq 26)
+  with velocity :math:`v_{RP}` (eqs 29-33) at the impact, with :math:`N_R(q(t_{impact}))`
+  symbolic; the friction cone (22); the goals (landing, approach angle, the spin equations
+  (20)) in elastic form, each weighted error the difference of two non-negative penalised
+  slacks; joint position and velocity limits everywhere through the B-spline convex hull (every
+  velocity control point, the post-impact one included); torque limits, the support wrench
+  (RNEA base rows) in the support sole's contact wrench cone
+  (:mod:`pedi_opt.robot.contact_wrench`: the multibody ZMP inside the sole with a margin,
+  friction, yaw moment) and a positive normal force at every sample; the support impulse of the
+  impact in the same cone; no ground penetration of the kicking sole; the kicking foot's
+  collision geometry out of the ball before the impact and behind its tangent plane at the toe
+  (:mod:`pedi_opt.robot.foot_geometry`); rest in the standing posture at both ends; the
+  recovery starts from the post-impact velocity (eq 28).
 
 Why joint-space splines (not foot and waist splines tied to the joints by IK
 constraints): joint position and speed limits, the paper's binding constraints, become
