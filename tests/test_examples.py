@@ -4,6 +4,8 @@ embed_ball_side.py: the gentlest kick with a backspin has a closed form (below);
 re-derived from the rigid-sphere impulse law and the flight integrated numerically.
 custom_kick_constraint.py: the added constraints hold and the plan is re-checked with
 Pinocchio (toe at the impact point, joint speeds by finite differences) and ballistics.
+swap_support_polygon.py: the support constraint put in the wrench cone's place holds, by the
+centre of pressure of Pinocchio's inverse dynamics of the plan, and binds.
 """
 
 import importlib.util
@@ -26,6 +28,7 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "docs" / "examples"
 def _load(name: str):
     spec = importlib.util.spec_from_file_location(name, EXAMPLES / f"{name}.py")
     mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod  # dataclasses look their module up there
     spec.loader.exec_module(mod)
     return mod
 
@@ -134,3 +137,52 @@ def test_custom_plan_rechecked_with_pinocchio(custom):
     # the ball reaches the goal
     np.testing.assert_allclose(_landing(np.array(p.ball.position), out["v0"], p.goal.position[2], p.gravity),
                                p.goal.position, atol=1e-4)
+
+
+# -- swap_support_polygon.py --------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def swapped():
+    mod = _load("swap_support_polygon")
+    return mod, mod.main()
+
+
+def _cop_by_rnea(robot, trajectory, support_xy):
+    """Centre of pressure [m] of the support wrench, sole frame (yaw 0), from Pinocchio's inverse
+    dynamics of the dense trajectory: the base joint's wrench is the support's, the only contact."""
+    model, data = robot.model, robot.data
+    cop = []
+    for q, v, a in zip(np.array(trajectory["q"]), np.array(trajectory["v"]), np.array(trajectory["a"])):
+        tau = pin.rnea(model, data, q, v, a)
+        pin.forwardKinematics(model, data, q)
+        w = data.oMi[1].act(pin.Force(tau[:6]))  # in the world, about the origin (the floor is z = 0)
+        assert w.linear[2] > 0
+        cop.append(np.array([-w.angular[1], w.angular[0]]) / w.linear[2] - support_xy)
+    return np.array(cop)
+
+
+def test_swapped_support_region_holds_and_binds(swapped):
+    mod, out = swapped
+    assert out["success"], out["ipopt_status"]
+    assert out["gamma"] < 1e-6 and max(out["violations"].values()) < 1e-6
+    p, r, s = out["problem"], out["region"], out["sole"]
+    assert p.robot.support_foot_yaw == 0.0
+    # the region is the sole's middle 60 %
+    assert (r.x_max - r.x_min) == pytest.approx(mod.SCALE * (s.x_max - s.x_min))
+    assert (r.y_max - r.y_min) == pytest.approx(mod.SCALE * (s.y_max - s.y_min))
+    robot = load_robot("gr001")
+    cop = _cop_by_rnea(robot, out["trajectory"], np.array(p.robot.support_foot[:2]))
+    # between the NLP's samples the CoP may pass the region's edge by a little (the pipeline's
+    # tightening handles that for the default cone); never by a millimetre, and never near the sole's edge
+    tol = 1e-3
+    assert np.all(cop[:, 0] >= r.x_min - tol) and np.all(cop[:, 0] <= r.x_max + tol)
+    assert np.all(cop[:, 1] >= r.y_min - tol) and np.all(cop[:, 1] <= r.y_max + tol)
+    # binding: the plan uses the region to its edge (the default plan goes to within 2.5 mm of the sole's)
+    assert max(cop[:, 0].max() - r.x_max, r.x_min - cop[:, 0].min()) > -tol
+
+
+def test_swap_support_polygon_runs_as_a_script():
+    res = subprocess.run([sys.executable, str(EXAMPLES / "swap_support_polygon.py")], capture_output=True, text=True,
+                         cwd=EXAMPLES.parents[1], timeout=600)
+    assert res.returncode == 0, res.stderr
+    assert "Solve_Succeeded" in res.stdout
