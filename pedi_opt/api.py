@@ -159,19 +159,22 @@ class KickPlanner:
 
     Args:
         problem: A YAML path, a dict of fields or a :class:`KickProblem` naming a robot.
+        constraints: The whole-kick NLP's constraints (default
+            :func:`~pedi_opt.kick.constraints.default_constraints`; see :func:`build_kick_nlp`).
 
     Attributes:
         problem: The validated problem of the last plan.
         last: The last plan (:class:`KickSolution`), or None.
     """
 
-    def __init__(self, problem: ProblemLike):
+    def __init__(self, problem: ProblemLike, constraints=None):
         from .pipeline.robot_side import NLPCache
 
         self.problem = load_problem(problem)
         if self.problem.robot is None:
             raise PediOptError(f"problem '{self.problem.name}': field 'robot' missing; a KickPlanner needs a robot")
         self.last: KickSolution | None = None
+        self.constraints = constraints
         self._cache = NLPCache(size=1)
 
     def solve(self, goal=None, approach_angle: float | None = None, angular_velocity=None, *,
@@ -197,5 +200,5 @@ class KickPlanner:
             self._cache = type(self._cache)(size=1)
         state = self.last.nlp_state if (warm and self.last is not None) else None
         self.last = solve_kick(self.problem, warm_start={"nlp_state": state} if state else None,
-                               progress=progress, cache=self._cache)
+                               progress=progress, cache=self._cache, constraints=self.constraints)
         return self.last

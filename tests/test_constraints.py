@@ -359,3 +359,28 @@ def test_nlp_cache_keeps_nlps_of_other_constraints_apart(nlp):
     swapped = kc.default_constraints().replace("support_wrench_cone", kc.SupportWrenchCone(sole="other"))
     assert cache.get(nlp.problem, swapped) is None
     assert cache.get(nlp.problem, kc.default_constraints().append(ViaPoint(0.05))) is None
+
+
+class _Built(Exception):
+    pass
+
+
+def test_solve_and_the_planner_build_the_nlp_with_the_constraints_given(monkeypatch):
+    """pedi_opt.solve and KickPlanner hand their constraint set to the KickNLP they build."""
+    from pedi_opt.pipeline import robot_side
+
+    seen = []
+
+    def fake_nlp(*args, constraints=None, **kwargs):
+        seen.append(constraints)
+        raise _Built
+
+    monkeypatch.setattr(robot_side, "KickNLP", fake_nlp)
+    cons = kc.default_constraints().append(ViaPoint(0.05))
+    with pytest.raises(_Built):
+        pedi_opt.solve(PAPER, constraints=cons)
+    with pytest.raises(_Built):
+        pedi_opt.KickPlanner(PAPER, constraints=cons).solve()
+    with pytest.raises(_Built):
+        pedi_opt.solve(PAPER)
+    assert seen == [cons, cons, None]
