@@ -1,7 +1,8 @@
 """The kick NLP's constraint objects against numeric twins: each constraint's CasADi rows, evaluated
 at a point of the GR-001 NLP, equal the same physics computed here with Pinocchio numerics and
 numpy (forward kinematics, frame velocities, CRBA, RNEA, Caron et al.'s wrench cone, the flight
-parabola); plus the composition: swapping, removing and adding constraints, and the NLP cache.
+parabola, the rigid sphere's spin); plus the composition: swapping, removing and adding
+constraints, the NLP cache, and the constraint set reaching the NLP from pedi_opt.solve.
 
 The point is the NLP's initial guess with seeded noise on every decision variable, so that no
 row is zero by construction (the lifted samples, the KKT unknowns and the support wrenches are
@@ -251,6 +252,67 @@ def test_ground_clearance_is_the_sole_corner_heights(nlp, point, twin):
     assert np.all(np.diff(h) >= -1e-15) and h[0] > 0 and h[-1] == pytest.approx(nlp.problem.motion.ground_clearance)
 
 
+def test_waist_attitude_is_the_base_rotation(nlp, point, twin):
+    Q = _samples(nlp, point, "rec")[0]
+    mo = nlp.problem.motion
+    ref = []
+    for k in range(Q.shape[1]):
+        R_wb = pin.Quaternion(twin.q(Q[:, k])[3:7]).matrix()
+        yaw_sin = (twin.M_ws.rotation.T @ R_wb)[1, 0]
+        ref.append([np.cos(mo.max_waist_tilt) - R_wb[2, 2], yaw_sin**2 - np.sin(mo.max_waist_yaw) ** 2])
+    got = rows(nlp, point, "waist_attitude").reshape(2, 2, -1)[1]  # (phase, row) blocks of N
+    np.testing.assert_allclose(got, np.array(ref).T, atol=1e-12)
+
+
+def test_ball_clearance_is_the_toe_distance_to_the_ball(nlp, point, twin):
+    Q = _samples(nlp, point, "kick")[0]
+    b, N = nlp.problem.ball, Q.shape[1]
+    dist2 = []
+    for k in range(N - 1):
+        twin.q(Q[:, k])
+        dist2.append(np.sum((twin.data.oMf[twin.toe].translation - np.asarray(b.position)) ** 2))
+    got = rows(nlp, point, "ball_clearance")[:N - 1]  # the toe's rows come first, then the foot's points
+    np.testing.assert_allclose(got, (b.radius + nlp.problem.motion.ball_clearance) ** 2 - np.array(dist2),
+                               atol=1e-12)
+
+
+def test_rest_start_keeps_the_kicking_sole_at_its_standing_pose(nlp, point, twin):
+    q_start = value(nlp, point, nlp.var["q_start"]).ravel()
+
+    def pose(qj):
+        twin.q(qj)
+        M = twin.data.oMf[twin.kicking]
+        return np.r_[M.translation, M.rotation[0, 2], M.rotation[1, 2], M.rotation[1, 0]]
+
+    Ck = value(nlp, point, nlp.var["C_kick"])
+    ref = np.r_[(Ck[0:3] - q_start).ravel(), pose(q_start) - pose(nlp.qj_stand)]
+    np.testing.assert_allclose(rows(nlp, point, "rest_start"), ref, atol=1e-12)
+
+
+def test_impact_foot_tangency_is_the_hull_behind_the_tangent_plane(nlp, point, twin):
+    qj, _, v = impact_values(nlp, point)
+    twin.q(qj)
+    n_local = twin.data.oMf[twin.kicking].rotation.T @ normal(v["phi0"].item(), v["theta0"].item())
+    c = nlp.constraints["impact_foot_tangency"]
+    blocks = c.blocks(nlp.context)
+    got = {name: np.array(ca.Function("g", [nlp.opti.x, nlp.opti.p], [g])(*point), float).ravel()
+           for name, g, _ in blocks}
+    np.testing.assert_allclose(got["impact_foot_tangency"],
+                               (nlp.tangent_points - nlp.toe_local) @ n_local - kc.TANGENT_TOLERANCE, atol=1e-12)
+    np.testing.assert_allclose(got["impact_foot_alignment"], nlp.tangent_edges @ n_local, atol=1e-12)
+
+
+def test_support_impulse_cone_is_caron_2015_of_the_kkt_impulse(nlp, point):
+    _, _, v = impact_values(nlp, point)
+    b, mo = nlp.problem.ball, nlp.problem.motion
+    f = b.mass * v["v0"].ravel()
+    lam_last = _samples(nlp, point, "kick")[3][:, -1]
+    impulse = v["Lam"] @ f + b.contact_time * lam_last
+    scale = np.array(ca.Function("s", [nlp.opti.p], [nlp.par["impulse_scale"]])(point[1])).item()
+    ref = caron_cone(impulse, nlp.R_ws, nlp.robot.description.sole, 0.0, mo.ground_friction / np.sqrt(2)) * scale
+    np.testing.assert_allclose(_cone_maxima(rows(nlp, point, "support_impulse_cone"))[0], ref, atol=1e-12)
+
+
 # -- ball side ------------------------------------------------------------------------------------
 
 def test_friction_cone_holds_exactly_inside_the_coulomb_cone():
@@ -286,6 +348,25 @@ def test_goal_rows_are_the_parabola_landing_error(nlp, point):
     w = p.motion.goal_weights
     got = rows(nlp, point, "goal")[:3] + (over - under)[:3]
     np.testing.assert_allclose(got, np.r_[land / w.landing, angle / w.approach_angle], rtol=1e-9, atol=1e-12)
+
+
+def test_spin_rows_vanish_exactly_for_the_spin_the_impulse_gives(nlp, point):
+    """Eq (20)'s residuals, by the rigid sphere: the impulse f at the contact point -r n gives the
+    ball the spin (-r n) x f / (rho m r^2); the rows are zero for that goal spin and only for it."""
+    _, _, v = impact_values(nlp, point)
+    b = nlp.problem.ball
+    n = normal(v["phi0"].item(), v["theta0"].item())
+    f = b.mass * v["v0"].ravel()
+    omega = np.cross(-b.radius * n, f) / (b.rho * b.mass * b.radius**2)
+    x, p = point
+    idx = np.array(ca.Function("i", [nlp.opti.p], [nlp.par["omega_f"]])(np.arange(nlp.opti.np)), float).ravel()
+    over, under = (value(nlp, point, nlp.var[k]).ravel() for k in ("goal_over", "goal_under"))
+    goal = nlp.constraints["goal"].function(nlp.context)
+    for spin, zero in ((omega, True), (omega + np.array([0.0, 3.0, 0.0]), False)):
+        q = p.copy()
+        q[idx.astype(int)] = spin
+        residual = np.array(goal(x, q), float).ravel()[3:] + (over - under)[3:]
+        assert (np.max(np.abs(residual)) < 1e-12) == zero
 
 
 # -- composition ----------------------------------------------------------------------------------
