@@ -205,16 +205,17 @@ def test_torque_limits_and_base_balance_are_rnea(nlp, point, twin, ph):
 
 def caron_cone(w_world, R_ws, sole, margin, mu):
     """Caron, Pham and Nakamura 2015 (eqs 7-9) for a rectangle, in max form: the worst friction,
-    centre-of-pressure and yaw excesses (<= 0 inside the cone) of a wrench at the sole origin."""
+    centre-of-pressure and yaw excesses (<= 0 inside the cone) of a wrench at the sole origin; the
+    centre of pressure ``margin`` inside the rectangle, friction and yaw those of the whole one."""
     f, t = R_ws.T @ w_world[:3], R_ws.T @ w_world[3:]
     c = np.array([(sole.x_min + sole.x_max) / 2, (sole.y_min + sole.y_max) / 2, 0.0])
     t = t - np.cross(c, f)
-    X, Y = (sole.x_max - sole.x_min) / 2 - margin, (sole.y_max - sole.y_min) / 2 - margin
+    X, Y = (sole.x_max - sole.x_min) / 2, (sole.y_max - sole.y_min) / 2
     fx, fy, fz = f
     tx, ty, tz = t
     tau_min = -mu * (X + Y) * fz + abs(Y * fx - mu * tx) + abs(X * fy - mu * ty)
     tau_max = mu * (X + Y) * fz - abs(Y * fx + mu * tx) - abs(X * fy + mu * ty)
-    return np.array([max(abs(fx), abs(fy)) - mu * fz, max(abs(tx) - Y * fz, abs(ty) - X * fz),
+    return np.array([max(abs(fx), abs(fy)) - mu * fz, max(abs(tx) - (Y - margin) * fz, abs(ty) - (X - margin) * fz),
                      tz - tau_max, tau_min - tz])
 
 

@@ -38,7 +38,7 @@ import casadi as ca
 import numpy as np
 
 from ..ball.impact_point import friction_cone
-from ..robot.contact_wrench import contact_wrench_cone, inscribed_pyramid_friction, sole_wrench
+from ..robot.contact_wrench import contact_wrench_cone, sole_wrench
 from .splines import BSplineBasis
 
 __all__ = [
