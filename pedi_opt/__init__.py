@@ -21,13 +21,12 @@ own: :mod:`pedi_opt.ball` (launch, contact model, impact point), :mod:`pedi_opt.
 ``pedi_opt.KickNLP`` and ``pedi_opt.NLPResult`` are loaded on first use (CasADi, Pinocchio).
 """
 
-__version__ = "0.1.0"
-
-from .api import KickPlanner, build_kick_nlp, load_problem, solve  # noqa: E402
-from .exceptions import PediOptError, ProblemFileError, RobotModelError  # noqa: E402
-from .pipeline.solve import solve_ball_side, solve_kick  # noqa: E402
-from .problem import KickProblem, problem_from_dict  # noqa: E402
-from .solution import KickSolution, KickStatus, MotionSplines, SolveStatus  # noqa: E402
+from ._version import __version__
+from .api import KickPlanner, build_kick_nlp, load_problem, solve
+from .exceptions import PediOptError, ProblemFileError, RobotModelError
+from .pipeline.solve import solve_ball_side, solve_kick
+from .problem import KickProblem, problem_from_dict
+from .solution import KickSolution, KickStatus, MotionSplines, SolveStatus
 
 __all__ = [
     "KickNLP",

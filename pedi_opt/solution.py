@@ -296,7 +296,7 @@ def _solution_from_dict(d: dict, source: str) -> KickSolution:
 
 
 def _version() -> str:
-    from . import __version__
+    from ._version import __version__
 
     return __version__
 

@@ -22,7 +22,7 @@ STAGES = ("exceptions", "ball", "robot", "problem", "kick", "solution", "check",
 INDEPENDENT = {("check", "kick"), ("sim", "kick.nlp"), ("sim", "pipeline"), ("sim", "check"), ("plots", "pipeline"),
                ("plots", "kick.nlp")}
 #: Top-level modules that belong to a stage other than their own name.
-TOP_LEVEL = {"ipopt_options": "problem", "__init__": "api"}
+TOP_LEVEL = {"ipopt_options": "problem", "_version": "exceptions", "__init__": "api"}
 
 
 def module_name(path: Path) -> str:
