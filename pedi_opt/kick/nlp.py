@@ -930,16 +930,19 @@ class SampledDerivatives:
         hnz = ca.SX.sym("hnz", self.hess_sp.nnz(), self.ns)
         dYdx = self._scatter_jacobian(jnz)
         f, g = core(x, p, Y)
-        jac = ca.jacobian(g, x) + ca.jacobian(g, ca.vec(Y)) @ dYdx
+        xy = ca.vertcat(x, ca.vec(Y))  # l's own variables: differentiated once in (x, Y), then chained
+        Jz = ca.jacobian(g, xy)
+        jac = Jz[:, :self.nx] + ca.mtimes(Jz[:, self.nx:], dYdx)
         self.core_jac = ca.Function("core_jac", [x, p, Y, jnz], [g, jac])
         lag = lam_f * f + ca.dot(lam_g, g)
         self.core_weights = ca.Function("core_weights", [x, p, lam_f, lam_g, Y],
                                         [ca.reshape(ca.gradient(lag, ca.vec(Y)), self.ny, self.ns)])
-        # l(x + dx, Y + J dx): its Hessian in dx at 0 is the first four terms of the chain rule
-        dx = ca.SX.sym("dx", self.nx)
-        f_d, g_d = core(x + dx, p, Y + ca.reshape(dYdx @ dx, self.ny, self.ns))
-        H = ca.hessian(lam_f * f_d + ca.dot(lam_g, g_d), dx)[0]
-        H = ca.substitute(ca.triu(H), dx, ca.DM.zeros(self.nx)) + self._scatter_hessian(hnz)
+        # the first four terms of the chain rule, from the Hessian of l in (x, Y) and J
+        Hz = ca.hessian(lag, xy)[0]
+        Hxx, HxY, HYY = Hz[:self.nx, :self.nx], Hz[:self.nx, self.nx:], Hz[self.nx:, self.nx:]
+        cross = ca.mtimes(HxY, dYdx)
+        H = Hxx + cross + cross.T + ca.mtimes(dYdx.T, ca.mtimes(HYY, dYdx))
+        H = ca.triu(H) + self._scatter_hessian(hnz)
         self.core_hess = ca.Function("core_hess", [x, p, lam_f, lam_g, Y, jnz, hnz], [H])
 
     def _nlp_functions(self, mode: tuple) -> tuple[ca.Function, ca.Function]:
