@@ -59,7 +59,7 @@ from ..robot.rbd import CasadiRobot, quat_to_rot
 from ..robot.rotations import rpy_matrix
 from ..robot.model import RobotModel, impact_matrices
 from ..robot.impact import kkt_inverse_inertia
-from .constraints import (Constraint, ConstraintSet, KickContext, PhaseSamples, add_constraints,
+from .constraints import (Constraint, ConstraintSet, KickContext, PhaseSamples, _sp, add_constraints,
                           default_constraints)
 from .splines import BSplineBasis, constraint_grid
 
@@ -94,17 +94,14 @@ IPOPT_WARM_OPTIONS = {f"ipopt.{k}": 1e-9 for k in ("mu_init", "warm_start_bound_
 tightening re-solve, a re-plan): start at the end of the central path, barely off the bounds."""
 GAMMA_SUCCESS = 1e-6
 """gamma at or below this counts as every ball goal attained [-]."""
+NO_BACKOFF = {"zmp": 0.0, "friction": 0.0, "torque": 0.0}
+"""The back-off of the sampled constraints when none is asked for (:meth:`KickNLP.set_backoff`)."""
 
 
 def _quat_from_rotation(R):
     """Quaternion [x, y, z, w] of a rotation of less than 180 deg (base kept upright)."""
     w = 0.5 * ca.sqrt(1 + R[0, 0] + R[1, 1] + R[2, 2])
     return ca.vertcat((R[2, 1] - R[1, 2]) / (4 * w), (R[0, 2] - R[2, 0]) / (4 * w), (R[1, 0] - R[0, 1]) / (4 * w), w)
-
-
-def _sp(A: np.ndarray) -> ca.DM:
-    """Numeric matrix with its zeros structural, so Jacobians stay sparse."""
-    return ca.sparsify(ca.DM(A))
 
 
 def _unskew(S):
@@ -209,7 +206,7 @@ class KickNLP:
         # added to the ZMP margin, ``friction`` [-] the fraction taken off the support sole's friction
         # coefficient in its wrench cone, ``torque`` [-] the fraction taken off the joint torque
         # limits (see robot_side's tightening loop).
-        self.backoff = {"zmp": 0.0, "friction": 0.0, "torque": 0.0, **(backoff or {})}
+        self.backoff = {**NO_BACKOFF, **(backoff or {})}
         self.problem, self.robot = problem, robot
         self._last: NLPResult | None = None
         self._warm_cost_scale: float | None = None

@@ -19,7 +19,7 @@ from ..exceptions import PediOptError
 from ..robot.impact_law import required_toe_velocity
 from ..robot.impact_pose import solve_impact_configuration
 from ..kick.constraints import ConstraintSet, default_constraints
-from ..kick.nlp import GAMMA_SUCCESS, KickNLP
+from ..kick.nlp import GAMMA_SUCCESS, NO_BACKOFF, KickNLP
 from ..problem import KickProblem
 from ..robot.model import RobotModel
 from ..robot.impact import effective_mass, toe_velocity, velocity_jump
@@ -310,7 +310,7 @@ def _nlp(problem, sol, robot, q_ik, warm_start, t0, progress: bool = False,
     refinements, tightenings = [], []
     # a warm start from a plan that needed tightening starts with its back-off
     prior = ((warm_start or {}).get("nlp_state") or {}).get("backoff") if isinstance(warm_start, dict) else None
-    backoff = {"zmp": 0.0, "friction": 0.0, "torque": 0.0, **(prior or {})}
+    backoff = {**NO_BACKOFF, **(prior or {})}
     warm_fit = None
     nlp = cache.get(problem, constraints) if cache is not None else None
     reused = nlp is not None
