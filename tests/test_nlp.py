@@ -173,3 +173,24 @@ def test_sampled_derivatives_match_casadi_ad(robot):
     sig = nlp._problem_signature()
     o.subject_to(nlp.var["T_kick"] <= 0.5)
     assert nlp._problem_signature() != sig
+
+
+def test_backoff_resolve_reuses_the_derived_derivatives(robot):
+    """Moving the back-off and solving again keeps the built solver's SampledDerivatives (the
+    NLP's signature is stable between two reads of ``Opti.g``), and a user constraint still
+    changes it."""
+    from pedi_opt.kick.nlp import KickNLP
+    from pedi_opt.pipeline.solve import solve_ball_side
+
+    sol = solve_ball_side(PAPER)
+    nlp = KickNLP(PAPER, robot, sol.ball, sol.impact, None)
+    assert nlp._problem_signature() == nlp._problem_signature()
+    nlp.solve({"max_iter": 2, "print_level": 0})
+    sd = nlp._sampled[1]
+    nlp.set_backoff(zmp=1e-3)
+    nlp.warm_start_from_last()
+    nlp.solve({"max_iter": 2, "print_level": 0})
+    assert nlp._sampled[1] is sd
+    sig = nlp._problem_signature()
+    nlp.opti.subject_to(nlp.var["T_kick"] <= 0.5)
+    assert nlp._problem_signature() != sig

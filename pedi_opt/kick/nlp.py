@@ -167,6 +167,24 @@ class NLPResult:
     stats: dict = field(default_factory=dict)
 
 
+class _Signature:
+    """The NLP's sizes and objective, and its constraint vector compared node by node.
+
+    ``Opti.g`` is a new ``vertcat`` at every access, so its ``hash`` changes between two reads of
+    the same constraints; two reads are equal here when their rows are the same expressions
+    (``casadi.is_equal`` one level down)."""
+
+    def __init__(self, sizes: tuple, g: ca.MX):
+        self.sizes, self.g = sizes, g
+
+    def __eq__(self, other) -> bool:
+        return (isinstance(other, _Signature) and self.sizes == other.sizes
+                and bool(ca.is_equal(self.g, other.g, 1)))
+
+    def __ne__(self, other) -> bool:
+        return not self == other
+
+
 class KickNLP:
     """Builder of the whole-kick NLP as a CasADi ``Opti`` with named variables.
 
@@ -608,7 +626,7 @@ class KickNLP:
             opts.update(IPOPT_WARM_OPTIONS)
         for k, v in (ipopt_options or {}).items():
             opts[k if "." in k or k in ("print_time", "expand") else f"ipopt.{k}"] = v
-        key = repr(sorted(opts.items())) + repr(self._problem_signature())
+        key = (repr(sorted(opts.items())), self._problem_signature())
         if key != getattr(self, "_solver_key", None):
             _single_threaded_blas()
             self.opti.solver("ipopt", {**opts, **self._derivative_options(opts)})
@@ -658,10 +676,10 @@ class KickNLP:
                   np.abs(np.ravel(values["spin_residuals"])) / wts]
         return float(max(np.max(r) for r in ratios))
 
-    def _problem_signature(self) -> tuple:
+    def _problem_signature(self) -> "_Signature":
         """Identity of the current objective and constraints (changes when a user adds either)."""
         o = self.opti
-        return int(o.nx), int(o.ng), int(o.np), hash(o.f), hash(o.g)
+        return _Signature((int(o.nx), int(o.ng), int(o.np), hash(o.f)), o.g)
 
     def _derivative_options(self, opts: dict) -> dict:
         """``jac_g`` and ``hess_lag`` Functions for nlpsol (see :class:`SampledDerivatives`), or ``{}``
