@@ -82,6 +82,9 @@ IPOPT_OPTIONS = {
     # is then re-checked with Pinocchio anyway
     "ipopt.acceptable_tol": 1e-5, "ipopt.acceptable_constr_viol_tol": 1e-8, "ipopt.acceptable_iter": 10,
     "ipopt.mu_strategy": "adaptive", "ipopt.linear_solver": "mumps",
+    # METIS ordering: MUMPS's automatic choice orders the GR-001 KKT matrix with 3x the factorisation
+    # time (94 against 31 ms an iteration), the same iterates (docs/benchmarks.md)
+    "ipopt.mumps_pivot_order": 5,
     "ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-6,
     "ipopt.warm_start_mult_bound_push": 1e-6,
 }
