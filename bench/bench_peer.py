@@ -15,7 +15,10 @@ Two comparisons, each printed as per-run rows, medians and the ratio of the medi
 
 Every run is its own Python process (neither side warms the other's caches), the two sides take
 turns (A B A B ...) after ``--warmup`` uncounted runs of each, and the 1- and 5-minute load averages
-are printed before and after, since the machine may be shared. The pedi_opt rows carry the IPOPT
+are printed before and after, since the machine may be shared. With ``--compile auto`` (the
+default) a first, uncounted run compiles the multibody sample functions into the user cache
+(``pedi_opt.kick.compiled``: once per robot, as a user's first solve starts it) and every counted
+run loads them; ``--compile never`` times CasADi's VM instead. The pedi_opt rows carry the IPOPT
 iteration count, the objective IPOPT minimised and the unscaled motion cost (the integral of the
 squared joint accelerations, eq. 36's motion term) so that a faster but worse plan shows; the peer
 rows carry FDDP's iterations and cost.
@@ -80,6 +83,7 @@ def _instrument_nlp_solves(record: list) -> None:
             "cost_scale": getattr(self, "cost_scale", None),
             "nx": int(self.opti.nx), "ng": int(self.opti.ng),
             "callbacks": _callback_times(self.opti.stats()), "structure": _structure(self),
+            "sample_functions": getattr(self, "sample_library", None),
         })
         return res
 
@@ -113,10 +117,17 @@ def _structure(nlp) -> dict:
     if not sampled:
         return {}
     sd = sampled[1]
+
+    def instructions(fn):  # a compiled (external) function has no VM instructions to count
+        try:
+            return int(fn.n_instructions())
+        except RuntimeError:
+            return "compiled"
+
     return {"samples": int(sd.ns), "sample_inputs": int(sd.nz), "sample_outputs": int(sd.ny),
-            "sample_instructions": int(sd.sample.n_instructions()),
-            "sample_jac_instructions": int(sd.sample_jac.n_instructions()),
-            "sample_hess_instructions": int(sd.sample_hess.n_instructions()),
+            "sample_instructions": instructions(sd.sample),
+            "sample_jac_instructions": instructions(sd.sample_jac),
+            "sample_hess_instructions": instructions(sd.sample_hess),
             "sample_hess_nnz": int(sd.hess_sp.nnz()), "sample_jac_nnz": int(sd.jac_sp.nnz()),
             "jac_g_nnz": int(sd.jac_g.sparsity_out(1).nnz()), "hess_nnz": int(sd.hess_lag.sparsity_out(0).nnz())}
 
@@ -337,7 +348,8 @@ def compare_peer(args) -> dict:
               f"status {sorted({r['code'] for r in a})}")
         print(f"          median IPOPT time {statistics.median(s['ipopt_s'] for s in last):.2f} s, NLP build "
               f"{statistics.median(s['build_s'] for s in last):.2f} s, derivatives "
-              f"{statistics.median(s['derive_s'] for s in last):.2f} s (last NLP solve of each run)")
+              f"{statistics.median(s['derive_s'] for s in last):.2f} s (last NLP solve of each run); sample "
+              f"functions {sorted({str(s.get('sample_functions')) for s in last})}")
     print(f"crocoddyl: iterations {sorted({r['iterations'] for r in b})}, "
           f"cost {sorted({round(r['cost'], 5) for r in b})}")
     return {"pedi_opt": a, "peer": b, "ratio_of_medians": ma / mb, "ratio_process": pa / pb, "pairwise_median": pair}
@@ -384,6 +396,10 @@ def main() -> int:
                     help="Python of the peer's venv (crocoddyl 3.2.1, pin 4.0.0; env CROC_PYTHON)")
     ap.add_argument("--peer-args", nargs=argparse.REMAINDER, default=[],
                     help="the rest of the command line goes to kick_talos.py (e.g. --nthreads 1)")
+    ap.add_argument("--compile", choices=("auto", "never"), default="auto",
+                    help="pedi_opt's multibody sample functions (PEDI_OPT_COMPILE of the children): auto = the "
+                         "compiled library from the user cache, compiled first (outside the timed runs) if it is not "
+                         "there, as every solve after a robot's first one runs; never = CasADi's VM")
     ap.add_argument("--json", default=None, help="write every run's figures to this file")
     ap.add_argument("--child-pedi", help=argparse.SUPPRESS)
     ap.add_argument("--child-method", default=None, help=argparse.SUPPRESS)
@@ -405,13 +421,20 @@ def main() -> int:
 
     args.problem = args.problem or str(code_root() / "problems" / "talos_free_kick.yaml")
     args.gr001_problem = args.gr001_problem or str(code_root() / "problems" / "gr001_paper.yaml")
+    if args.compile == "auto":  # the compiled sample functions into the cache, outside the clock
+        os.environ["PEDI_OPT_COMPILE"] = "wait"
+        for path in ([args.problem] if "peer" in args.compare else []) + \
+                ([args.gr001_problem] if "sequential" in args.compare else []):
+            print(f"compiled sample functions for {Path(path).name}: ", end="", flush=True)
+            print(sorted({s["sample_functions"] for s in run_pedi(Path(path), None)["nlp_solves"]}), flush=True)
+    os.environ["PEDI_OPT_COMPILE"] = args.compile
 
     import pedi_opt
 
     print(f"machine: {_cpu_model()}, {os.cpu_count()} CPUs, {platform.platform()}; "
           f"python {platform.python_version()}, pedi_opt {getattr(pedi_opt, '__version__', '?')}, casadi "
           f"{casadi.__version__}, pinocchio {pinocchio.__version__}; PEDI_OPT_THREADS="
-          f"{os.environ.get('PEDI_OPT_THREADS', 'default')}")
+          f"{os.environ.get('PEDI_OPT_THREADS', 'default')}, PEDI_OPT_COMPILE={args.compile}")
     print(f"code: {code_state()}")
     out = {"machine": {"cpus": os.cpu_count(), "platform": platform.platform()}, "code": code_state()}
     if "peer" in args.compare:

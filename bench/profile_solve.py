@@ -238,8 +238,13 @@ def main() -> int:
     ap.add_argument("--drop-sample-hessian", action="store_true",
                     help="experiment: leave the multibody samples' second-order term out of the Lagrangian Hessian")
     ap.add_argument("--method", choices=("nlp", "sequential"), default=None, help="override solver.method")
+    ap.add_argument("--compile", choices=("auto", "wait", "never"), default=None,
+                    help="the multibody sample functions compiled (wait: compile now if not cached) or on CasADi's VM "
+                         "(never); default: the problem's solver.compile and PEDI_OPT_COMPILE")
     ap.add_argument("--json", default=None, help="write every figure to this file")
     args = ap.parse_args()
+    if args.compile:
+        os.environ["PEDI_OPT_COMPILE"] = args.compile
     res = profile(args.problem, dict(args.ipopt), args.method, dict(args.solver_option), args.drop_sample_hessian)
     a1, a5, _ = os.getloadavg()
     print(report(res))

@@ -212,6 +212,11 @@ class SolverSpec(_Strict):
     ipopt: dict[str, Any] = Field(default_factory=dict, description="IPOPT options, e.g. {max_iter: 500, tol: 1e-8}")
     sequential_tolerance: PositiveFloat = Field(1e-4, description="waist convergence of the sequential loop [m]")
     sequential_max_iterations: Annotated[Int, Field(ge=1, le=100)] = 10
+    compile: Literal["auto", "wait", "never"] = Field(
+        "auto", description="the multibody sample function and its derivatives as C code compiled once per robot "
+        "into the user cache (about 8x faster to evaluate than CasADi's VM, the same numbers): auto = use it when "
+        "cached, else compile it in the background for the next solve; wait = compile now if needed; never = "
+        "CasADi's VM only (env PEDI_OPT_COMPILE replaces auto)")
     time_limit: Optional[PositiveFloat] = Field(
         None, description="wall-clock limit of the solve [s]: each IPOPT solve stops after it (its max_wall_time, "
         "unless solver.ipopt sets one) and a solve that took longer ends with status code time_limit; none by default")

@@ -17,3 +17,11 @@ def gr001_paper_solution():
     import pedi_opt
 
     return pedi_opt.solve("problems/gr001_paper.yaml")
+
+
+def pytest_configure(config):
+    """Tests run the sample functions on CasADi's VM unless they ask otherwise (tests/test_compiled.py):
+    no background compiler while the suite runs, and no user cache touched."""
+    import os
+
+    os.environ.setdefault("PEDI_OPT_COMPILE", "never")

@@ -59,6 +59,7 @@ from ..robot.rbd import CasadiRobot, quat_to_rot
 from ..robot.rotations import rpy_matrix
 from ..robot.model import RobotModel, impact_matrices
 from ..robot.impact import kkt_inverse_inertia
+from . import compiled
 from .constraints import (Constraint, ConstraintSet, KickContext, PhaseSamples, _sp, add_constraints,
                           default_constraints)
 from .splines import BSplineBasis, constraint_grid
@@ -237,6 +238,7 @@ class KickNLP:
         self.derivatives = derivatives
         self._sampled: tuple | None = None  # (problem signature, SampledDerivatives)
         self.derivative_time_s = 0.0  # time spent deriving SampledDerivatives [s]
+        self.sample_library = "vm"  # the sample functions: compiled library status (pedi_opt.kick.compiled)
         rs, mo, b = problem.robot, problem.motion, problem.ball
         d = robot.description
         # -- reduced model: legs only --------------------------------------------------------------
@@ -694,11 +696,13 @@ class KickNLP:
         if self._sampled is None or self._sampled[0] != sig:
             o = self.opti
             try:
-                sd = SampledDerivatives(o.x, o.p, o.f, o.g, self.sample_fn, self._sample_calls, map_mode=_map_mode())
+                sd = SampledDerivatives(o.x, o.p, o.f, o.g, self.sample_fn, self._sample_calls, map_mode=_map_mode(),
+                                        compile=self.problem.solver.compile)
             except ValueError:  # sample inputs rewritten by the caller: CasADi's own AD still applies
                 return {}
             self._sampled = sig, sd
             self.derivative_time_s = sd.construction_time_s
+            self.sample_library = sd.library.status
         sd = self._sampled[1]
         out = {"jac_g": sd.jac_g}
         if opts.get("ipopt.hessian_approximation", "exact") == "exact":
@@ -874,15 +878,20 @@ class SampledDerivatives:
         calls: ``(inputs, outputs)`` of each ``sample_fn.map(N)`` call inside ``f`` and ``g``;
             every input must be a matrix of decision variables, one column per sample.
         map_mode: ``Function.map`` arguments for the sample evaluations.
+        compile: ``auto``, ``wait`` or ``never``: the sample function and its derivatives as
+            compiled C code from the user cache (:mod:`pedi_opt.kick.compiled`), or CasADi's VM.
 
     Attributes:
         hess_lag, jac_g: The functions for ``nlpsol``'s options of the same names.
         construction_time_s: Time to derive them [s] (about 1 s for GR-001).
+        library: The :class:`~pedi_opt.kick.compiled.SampleLibrary` of the sample functions
+            (``library.status`` says whether the compiled code is in use).
     """
 
     def __init__(self, x: ca.MX, p: ca.MX, f: ca.MX, g: ca.MX, sample_fn: ca.Function, calls: list,
-                 map_mode: tuple = ("serial",)):
+                 map_mode: tuple = ("serial",), compile: str = "never"):
         t0 = time.perf_counter()
+        self.compile_mode = compiled.compile_mode(compile)
         self._derive(x, p, f, g, sample_fn, calls)
         self.map_mode = map_mode
         self.hess_lag, self.jac_g = self._nlp_functions(map_mode)
@@ -910,6 +919,33 @@ class SampledDerivatives:
         self._core_functions(core)
 
     def _sample_functions(self, fn: ca.Function) -> None:
+        """``s(z)`` with one stacked input and output, its Jacobian and its weighted Hessian: the
+        compiled library from the cache, or derived in SX (and compiled, by :attr:`compile_mode`)."""
+        mode = self.compile_mode
+        key = compiled.sample_key(fn) if mode != "never" and compiled.compiler() else None
+        lib = compiled.load(key) if key else None
+        if lib is not None:
+            m = lib.meta
+            self.nz, self.ny = int(m["nz"]), int(m["ny"])
+            self.jac_sp, self.hess_sp = (ca.Sparsity.deserialize(m["jac_sp"]), ca.Sparsity.deserialize(m["hess_sp"]))
+            self.sample, self.sample_jac, self.sample_hess = (lib.functions[k] for k in compiled.FUNCTIONS)
+            self.library = lib
+            return
+        self._derive_sample_functions(fn)
+        if key is None:
+            why = "vm" if mode == "never" else "unavailable: no C compiler (gcc) found"
+            self.library = compiled.SampleLibrary("", why)
+            return
+        funcs = dict(zip(compiled.FUNCTIONS, (self.sample, self.sample_jac, self.sample_hess)))
+        meta = {"nz": self.nz, "ny": self.ny, "jac_sp": self.jac_sp.serialize(), "hess_sp": self.hess_sp.serialize()}
+        if mode == "wait":
+            self.library = compiled.compile_now(key, funcs, meta)
+            if self.library.usable:
+                self.sample, self.sample_jac, self.sample_hess = (self.library.functions[k] for k in compiled.FUNCTIONS)
+        else:
+            self.library = compiled.compile_in_background(key, funcs, meta)
+
+    def _derive_sample_functions(self, fn: ca.Function) -> None:
         """``s(z)`` with one stacked input and output, its Jacobian and its weighted Hessian (SX)."""
         ins = [ca.SX.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(fn.n_in())]
         z = ca.vertcat(*[ca.vec(v) for v in ins])
