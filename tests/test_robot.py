@@ -291,3 +291,22 @@ def test_models_are_independent_copies():
     assert a.collision_model is not None and all(
         g.parentJoint < a.model.njoints for g in a.collision_model.geometryObjects
     )
+
+
+@pytest.mark.parametrize("name", ["talos", "talos_legs"])
+def test_example_robot_data_geometry_as_example_robot_data_loads_it(name):
+    """A solve reads an example_robot_data robot's collision geometry only; its visual meshes are
+    read on first use, and both equal what ``example_robot_data.load`` builds (Pinocchio's own
+    URDF parser, all geometry at once)."""
+    import example_robot_data
+
+    robot = load_robot(name)
+    ref = example_robot_data.load(name)
+    assert robot._visual_model is None  # not read yet
+    for ours, theirs in ((robot.collision_model, ref.collision_model), (robot.visual_model, ref.visual_model)):
+        kept = [g for g in theirs.geometryObjects if g.parentJoint < robot.model.njoints]
+        assert [g.name for g in ours.geometryObjects] == [g.name for g in kept]
+        for a, b in zip(ours.geometryObjects, kept):
+            np.testing.assert_allclose(a.placement.homogeneous, b.placement.homogeneous, atol=0)
+            assert str(a.meshPath) == str(b.meshPath)
+    assert robot.visual_model.ngeoms > 0

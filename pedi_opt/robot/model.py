@@ -11,11 +11,12 @@ leg supports.  Units: m, kg, rad, s, N.m.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
 import os
-from collections.abc import Mapping
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -71,7 +72,9 @@ class RobotModel:
         model: Pinocchio model (free-flyer root joint ``root_joint``).
         data: A Pinocchio data for ``model`` (scratch space; not thread safe).
         collision_model: Collision geometry, or ``None`` if it could not be built.
-        visual_model: Visual geometry, or ``None`` if it could not be built.
+        visual_model: Visual geometry (meshes for drawing), or ``None`` if it could not be built;
+            an ``example_robot_data`` robot loads it on first use (Talos' meshes take about 1 s,
+            which a solve does not need).
         urdf_path: URDF the model comes from (``None`` if unknown).  For
             ``talos_legs`` this is the full Talos URDF (the model is reduced in memory).
     """
@@ -80,8 +83,17 @@ class RobotModel:
     model: pin.Model
     data: pin.Data
     collision_model: pin.GeometryModel | None = None
-    visual_model: pin.GeometryModel | None = None
+    _visual_model: pin.GeometryModel | None = None
     urdf_path: Path | None = None
+    _visual_loader: Callable[[], pin.GeometryModel | None] | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def visual_model(self) -> pin.GeometryModel | None:
+        """Visual geometry, or ``None`` (loaded on first use; see the class docstring)."""
+        if self._visual_model is None and self._visual_loader is not None:
+            object.__setattr__(self, "_visual_model", self._visual_loader())
+            object.__setattr__(self, "_visual_loader", None)
+        return self._visual_model
 
     # ---- sizes and names ----
     @property
@@ -281,17 +293,44 @@ class RobotModel:
 # --------------------------------------------------------------------------------------
 
 @functools.lru_cache(maxsize=8)
-def _erd_robot(name: str):
-    """example_robot_data.load(name), cached (loading meshes takes ~1-2 s)."""
+def _erd_robot(name: str, visual: bool = False):
+    """example_robot_data.load(name), cached; without ``visual`` its visual meshes are not read
+    (an empty visual model: they take most of the load, 1.3 s of 1.5 s for Talos)."""
     try:
         import example_robot_data
     except ImportError as exc:  # pragma: no cover - depends on the installation
         raise RobotModelError(f"example_robot_data is not installed ({exc})") from None
     try:
-        return example_robot_data.load(name)
+        if visual:
+            return example_robot_data.load(name)
+        with _collision_geometry_only():
+            return example_robot_data.load(name)
+    except RobotModelError:
+        raise
     except Exception as exc:  # erd raises ValueError or others for unknown names
         msg = " ".join(str(exc).split())
         raise RobotModelError(f"example_robot_data cannot load '{name}': {msg}") from None
+
+
+@contextlib.contextmanager
+def _collision_geometry_only():
+    """Within: Pinocchio's ``RobotWrapper.initFromURDF`` (what example_robot_data's loaders call)
+    reads the URDF's collision geometry only and gives an empty visual model."""
+    from pinocchio.robot_wrapper import RobotWrapper
+    from pinocchio.shortcuts import buildModelsFromUrdf
+
+    original = RobotWrapper.initFromURDF
+
+    def init_collision_only(self, filename, *args, **kwargs):
+        kwargs["geometry_types"] = [pin.GeometryType.COLLISION]
+        model, collision = buildModelsFromUrdf(filename, *args, **kwargs)
+        RobotWrapper.__init__(self, model=model, collision_model=collision, visual_model=pin.GeometryModel())
+
+    RobotWrapper.initFromURDF = init_collision_only
+    try:
+        yield
+    finally:
+        RobotWrapper.initFromURDF = original
 
 
 def _copy_geometry(geom: pin.GeometryModel | None, njoints: int) -> pin.GeometryModel | None:
@@ -327,7 +366,7 @@ def load_robot(name_or_path: str | os.PathLike, models_dir: str | os.PathLike | 
     def err(fld: str, msg: str) -> RobotModelError:
         return RobotModelError(f"{where}: field '{fld}': {msg}")
 
-    collision = visual = None
+    collision = visual = visual_loader = None
     if desc.urdf is not None:
         urdf_path = desc.urdf
         try:
@@ -351,7 +390,10 @@ def load_robot(name_or_path: str | os.PathLike, models_dir: str | os.PathLike | 
         if model.njoints < 2 or model.joints[1].shortname() != "JointModelFreeFlyer":
             raise err("example_robot_data", f"model '{desc.example_robot_data}' has no free-flyer root joint")
         collision = _copy_geometry(getattr(erd, "collision_model", None), model.njoints)
-        visual = _copy_geometry(getattr(erd, "visual_model", None), model.njoints)
+        erd_name, njoints = desc.example_robot_data, model.njoints
+
+        def visual_loader():
+            return _copy_geometry(getattr(_erd_robot(erd_name, visual=True), "visual_model", None), njoints)
         urdf = getattr(erd, "urdf", None)
         urdf_path = Path(urdf).resolve() if urdf else None
 
@@ -440,8 +482,9 @@ def load_robot(name_or_path: str | os.PathLike, models_dir: str | os.PathLike | 
         model=model,
         data=model.createData(),
         collision_model=collision,
-        visual_model=visual,
+        _visual_model=visual,
         urdf_path=urdf_path,
+        _visual_loader=visual_loader,
     )
 
     _snap_toe(robot)
