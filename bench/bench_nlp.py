@@ -25,6 +25,7 @@ Run: ``python bench/bench_nlp.py [--runs 5] [--problems gr001_paper talos_free_k
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import time
@@ -50,7 +51,9 @@ def _timed(record: list, problem, planner=None, **kwargs) -> dict:
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     nlp = record[start:]
     return {"sol": sol, "wall": wall, "cpu": cpu, "iters": "+".join(str(s["iterations"]) for s in nlp) or "-",
-            "build": sum(s["build_s"] or 0.0 for s in nlp), "derive": sum(s["derive_s"] or 0.0 for s in nlp),
+            # a tightening re-solve reuses the built NLP and its derivatives: count each NLP once
+            "build": sum({(s["nx"], s["ng"], s["build_s"]): s["build_s"] or 0.0 for s in nlp}.values()),
+            "derive": sum({(s["nx"], s["ng"], s["derive_s"]): s["derive_s"] or 0.0 for s in nlp}.values()),
             "motion_cost": nlp[-1]["motion_cost"] if nlp else None, "ok": bool(sol.status.success)}
 
 
@@ -72,7 +75,17 @@ def main() -> None:
     ap.add_argument("--problems", nargs="+", default=["gr001_paper"], help="problem names under problems/")
     ap.add_argument("--no-sequential", action="store_true", help="skip the sequential baseline")
     ap.add_argument("--no-warm", action="store_true", help="skip the re-plan after moving the goal 1 cm")
+    ap.add_argument("--compile", choices=("auto", "never"), default="auto",
+                    help="the multibody sample functions: auto = compiled, from the user cache (compiled first, "
+                         "outside the clock, if not there); never = CasADi's VM (pedi_opt.kick.compiled)")
     args = ap.parse_args()
+    if args.compile == "auto":
+        from pedi_opt import build_kick_nlp
+
+        os.environ["PEDI_OPT_COMPILE"] = "wait"
+        for name in args.problems:
+            build_kick_nlp(ROOT / "problems" / f"{name}.yaml")._derivative_options({})
+    os.environ["PEDI_OPT_COMPILE"] = args.compile
     record: list = []
     _instrument_nlp_solves(record)
     rows = []

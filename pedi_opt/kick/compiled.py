@@ -30,6 +30,7 @@ import functools
 import hashlib
 import json
 import os
+import platform
 import shutil
 import subprocess
 import sys
@@ -83,9 +84,10 @@ def compiler() -> str | None:
 
 def sample_key(fn: ca.Function) -> str:
     """The library name of a sample function: a hash of its serialization, CasADi's version,
-    the compiler and :data:`CFLAGS` (20 hex digits)."""
+    the compiler, :data:`CFLAGS` and the machine's architecture (20 hex digits)."""
     h = hashlib.sha256()
-    for part in (fn.serialize(), ca.__version__, compiler() or "", " ".join(CFLAGS)):
+    for part in (fn.serialize(), ca.__version__, compiler() or "", " ".join(CFLAGS), platform.machine(),
+                 platform.system()):
         h.update(part.encode())
         h.update(b"\0")
     return h.hexdigest()[:20]
