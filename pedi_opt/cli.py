@@ -63,6 +63,11 @@ def _parser() -> argparse.ArgumentParser:
                    help="override solver.method of the problem: 'nlp' (one IPOPT problem for the whole "
                    "kick), 'sequential' (the paper's pipeline) or 'impact' (robot configuration and toe "
                    "velocity at the impact only)")
+    s.add_argument("--compile", choices=["auto", "wait", "never"], default=None,
+                   help="override solver.compile: the robot's multibody sample functions as C code compiled once "
+                   "into the user cache ($PEDI_OPT_CACHE_DIR, else ~/.cache/pedi_opt). auto (the default): use "
+                   "them when cached, else solve on CasADi's VM and compile them in the background for the next "
+                   "solve; wait: compile first if needed (1-4 min, once); never: CasADi's VM only")
     s.add_argument("--ball-only", action="store_true",
                    help="stop after the ball side (launch, impulse, impact point) even if a robot is given")
     s.add_argument("--warm-start", metavar="SOLUTION.json", default=None,
@@ -304,6 +309,8 @@ def _cmd_solve(args) -> int:
     problem = load_problem(args.problem)
     if args.method:
         problem = problem.with_updates({"solver.method": args.method})
+    if args.compile:
+        problem = problem.with_updates({"solver.compile": args.compile})
     robot_motion = problem.robot is not None and not args.ball_only and problem.solver.method != "impact"
     if (args.warm_start or args.atlas) and not (robot_motion and problem.solver.method == "nlp"):
         raise PediOptError(f"{'--warm-start' if args.warm_start else '--atlas'}: only the whole-kick NLP starts "

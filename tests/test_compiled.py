@@ -117,24 +117,34 @@ def test_problem_field_rejects_an_unknown_mode():
 
 
 @pytest.mark.slow
-def test_nlp_derivatives_equal_with_the_compiled_samples(cache):
-    """GR-001's whole-kick NLP: the Jacobian and Lagrangian Hessian IPOPT gets are the same with
-    the compiled sample library (compiled here, about 1-2 min) as with CasADi's VM."""
+def test_nlp_adopts_the_background_compiled_samples_with_the_same_derivatives(cache):
+    """GR-001's whole-kick NLP, in an empty cache with the default ``auto``: its first solve runs on
+    the VM while gcc compiles in the background (about 1-2 min); the next solve of the same NLP
+    switches to the compiled library, whose Jacobian and Lagrangian Hessian equal the VM's, and a
+    new NLP of the robot loads it without deriving the sample functions."""
     from pedi_opt import build_kick_nlp
     from pedi_opt.kick.nlp import SampledDerivatives
 
     nlp = build_kick_nlp("problems/gr001_paper.yaml")
+    nlp.solve({"max_iter": 1})
+    assert nlp.sample_library == "compiling"
+    sd = nlp._sampled[1]
+    hess_vm, jac_vm = sd.hess_lag, sd.jac_g
+    deadline = time.monotonic() + 900
+    while compiled.load(sd.library.key) is None and time.monotonic() < deadline:
+        time.sleep(1.0)
+    nlp.solve({"max_iter": 1})
+    assert nlp.sample_library == "loaded" and nlp._sampled[1] is sd
     o = nlp.opti
-    args = (o.x, o.p, o.f, o.g, nlp.sample_fn, nlp._sample_calls)
-    vm = SampledDerivatives(*args, compile="never")
-    cc = SampledDerivatives(*args, compile="wait")
-    assert vm.library.status == "vm" and cc.library.status == "compiled", cc.library.status
-    assert SampledDerivatives(*args, compile="auto").library.status == "loaded"
     rng = np.random.default_rng(3)
     x0 = np.array(o.debug.value(o.x, o.initial())).ravel() * (1 + 0.01 * rng.standard_normal(o.nx))
     p0, lam = np.array(o.value(o.p)).ravel(), rng.standard_normal(o.ng)
-    h_vm, h_cc = (np.array(ca.densify(sd.hess_lag(x0, p0, 0.7, lam))) for sd in (vm, cc))
+    h_vm, h_cc = (np.array(ca.densify(h(x0, p0, 0.7, lam))) for h in (hess_vm, sd.hess_lag))
     np.testing.assert_allclose(h_cc, h_vm, rtol=1e-13, atol=1e-13 * np.abs(h_vm).max())
-    (g_vm, j_vm), (g_cc, j_cc) = vm.jac_g(x0, p0), cc.jac_g(x0, p0)
+    (g_vm, j_vm), (g_cc, j_cc) = jac_vm(x0, p0), sd.jac_g(x0, p0)
     np.testing.assert_allclose(np.array(g_cc), np.array(g_vm), rtol=1e-13, atol=1e-13)
     np.testing.assert_allclose(np.array(ca.densify(j_cc)), np.array(ca.densify(j_vm)), rtol=1e-13, atol=1e-13)
+    again = SampledDerivatives(o.x, o.p, o.f, o.g, nlp.sample_fn, nlp._sample_calls, compile="auto")
+    assert again.library.status == "loaded"
+    assert SampledDerivatives(o.x, o.p, o.f, o.g, nlp.sample_fn, nlp._sample_calls,
+                              compile="never").library.status == "vm"

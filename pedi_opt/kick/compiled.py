@@ -166,12 +166,15 @@ def _gcc_command(source: Path, target: Path) -> list[str]:
     return [compiler().split(" ")[0], *CFLAGS, str(source), "-o", str(target), "-lm"]
 
 
-def compile_now(key: str, functions: dict, meta: dict) -> SampleLibrary:
-    """Compile ``functions`` into the cache (blocking) and load them."""
+def compile_now(key: str, functions: dict, meta: dict, notify: bool = False) -> SampleLibrary:
+    """Compile ``functions`` into the cache (blocking) and load them; ``notify``: say so on stderr."""
     if compiler() is None:
         return SampleLibrary(key, "unavailable: no C compiler (gcc) found")
     p = _paths(key)
     p["dir"].mkdir(parents=True, exist_ok=True)
+    if notify:
+        print(f"pedi_opt: compiling this robot's multibody sample derivatives (once; about 1-3 min) into {p['so']}",
+              file=sys.stderr, flush=True)
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(dir=p["dir"]) as tmp:
         src = _write_sources(key, functions, meta, Path(tmp))
@@ -195,7 +198,7 @@ def _lock_is_fresh(lock: Path) -> bool:
         return False
 
 
-def compile_in_background(key: str, functions: dict, meta: dict, notify: bool = True) -> SampleLibrary:
+def compile_in_background(key: str, functions: dict, meta: dict, notify: bool = False) -> SampleLibrary:
     """Write the C code now and leave ``gcc`` running in a detached process that moves the
     library into the cache when done (one per key at a time: a lock file marks it)."""
     if compiler() is None:

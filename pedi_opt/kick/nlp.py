@@ -632,9 +632,12 @@ class KickNLP:
         for k, v in (ipopt_options or {}).items():
             opts[k if "." in k or k in ("print_time", "expand") else f"ipopt.{k}"] = v
         key = (repr(sorted(opts.items())), self._problem_signature())
+        if self._sampled is not None and self._sampled[1].adopt_compiled():
+            self.sample_library = self._sampled[1].library.status
+            self._solver_key = None  # the solver's derivative functions changed: build it again
         if key != getattr(self, "_solver_key", None):
             _single_threaded_blas()
-            self.opti.solver("ipopt", {**opts, **self._derivative_options(opts)})
+            self.opti.solver("ipopt", {**opts, **self._derivative_options(opts, progress)})
             self._solver_key = key
         t0 = time.perf_counter()
         if progress:
@@ -686,10 +689,11 @@ class KickNLP:
         o = self.opti
         return _Signature((int(o.nx), int(o.ng), int(o.np), hash(o.f)), o.g)
 
-    def _derivative_options(self, opts: dict) -> dict:
+    def _derivative_options(self, opts: dict, progress: bool = False) -> dict:
         """``jac_g`` and ``hess_lag`` Functions for nlpsol (see :class:`SampledDerivatives`), or ``{}``
         to let CasADi differentiate the NLP itself (``derivatives="casadi"``, ``expand``, or
-        derivative functions passed by the caller)."""
+        derivative functions passed by the caller). ``progress``: say on stderr when the sample
+        functions start compiling in the background."""
         if self.derivatives != "sampled" or opts.get("expand") or "jac_g" in opts or "hess_lag" in opts:
             return {}
         sig = self._problem_signature()
@@ -697,7 +701,7 @@ class KickNLP:
             o = self.opti
             try:
                 sd = SampledDerivatives(o.x, o.p, o.f, o.g, self.sample_fn, self._sample_calls, map_mode=_map_mode(),
-                                        compile=self.problem.solver.compile)
+                                        compile=self.problem.solver.compile, notify=progress)
             except ValueError:  # sample inputs rewritten by the caller: CasADi's own AD still applies
                 return {}
             self._sampled = sig, sd
@@ -880,6 +884,7 @@ class SampledDerivatives:
         map_mode: ``Function.map`` arguments for the sample evaluations.
         compile: ``auto``, ``wait`` or ``never``: the sample function and its derivatives as
             compiled C code from the user cache (:mod:`pedi_opt.kick.compiled`), or CasADi's VM.
+        notify: Say on stderr when a background compilation starts.
 
     Attributes:
         hess_lag, jac_g: The functions for ``nlpsol``'s options of the same names.
@@ -889,13 +894,27 @@ class SampledDerivatives:
     """
 
     def __init__(self, x: ca.MX, p: ca.MX, f: ca.MX, g: ca.MX, sample_fn: ca.Function, calls: list,
-                 map_mode: tuple = ("serial",), compile: str = "never"):
+                 map_mode: tuple = ("serial",), compile: str = "never", notify: bool = False):
         t0 = time.perf_counter()
-        self.compile_mode = compiled.compile_mode(compile)
+        self.compile_mode, self._notify = compiled.compile_mode(compile), notify
         self._derive(x, p, f, g, sample_fn, calls)
         self.map_mode = map_mode
         self.hess_lag, self.jac_g = self._nlp_functions(map_mode)
         self.construction_time_s = time.perf_counter() - t0
+
+    def adopt_compiled(self) -> bool:
+        """Switch to the compiled sample library if its background compilation (``auto``) has
+        finished since: the same numbers, faster. True when it switched (``hess_lag`` and
+        ``jac_g`` are then new Functions, for a new solver)."""
+        if self.library.status != "compiling":
+            return False
+        lib = compiled.load(self.library.key)
+        if lib is None:
+            return False
+        self.sample, self.sample_jac, self.sample_hess = (lib.functions[k] for k in compiled.FUNCTIONS)
+        self.library = lib
+        self.hess_lag, self.jac_g = self._nlp_functions(self.map_mode)
+        return True
 
     def _derive(self, x, p, f, g, sample_fn, calls) -> None:
         """Differentiate the sample function and the rest of the NLP (about 1 s for GR-001)."""
@@ -939,11 +958,11 @@ class SampledDerivatives:
         funcs = dict(zip(compiled.FUNCTIONS, (self.sample, self.sample_jac, self.sample_hess)))
         meta = {"nz": self.nz, "ny": self.ny, "jac_sp": self.jac_sp.serialize(), "hess_sp": self.hess_sp.serialize()}
         if mode == "wait":
-            self.library = compiled.compile_now(key, funcs, meta)
+            self.library = compiled.compile_now(key, funcs, meta, notify=self._notify)
             if self.library.usable:
                 self.sample, self.sample_jac, self.sample_hess = (self.library.functions[k] for k in compiled.FUNCTIONS)
         else:
-            self.library = compiled.compile_in_background(key, funcs, meta)
+            self.library = compiled.compile_in_background(key, funcs, meta, notify=self._notify)
 
     def _derive_sample_functions(self, fn: ca.Function) -> None:
         """``s(z)`` with one stacked input and output, its Jacobian and its weighted Hessian (SX)."""
