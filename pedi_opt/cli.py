@@ -106,6 +106,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="robustness trials: N more runs with perturbed physics; prints the landing mean and 95 %% "
                    "ellipse and writes sim_landing_spread.png (default 0)")
     m.add_argument("--seed", type=int, default=0, help="random seed of the trials (default 0)")
+    m.add_argument("--jobs", type=int, default=1, metavar="J",
+                   help="run the trials in J processes, >= 1 (the same trials and figures for any J; default 1)")
     m.add_argument("--sigma-e", type=float, default=0.02, metavar="S",
                    help="trials: standard deviation of the restitution e, >= 0 (default 0.02)")
     m.add_argument("--sigma-mu", type=float, default=0.1, metavar="S",
@@ -484,6 +486,8 @@ def _cmd_simulate(args) -> int:
         val = getattr(args, flag)
         if not (math.isfinite(val) and val >= 0):
             raise PediOptError(f"--{flag.replace('_', '-')}: must be a finite number >= 0 (got {val})")
+    if args.jobs < 1 or args.jobs > 64:
+        raise PediOptError(f"--jobs: must be an integer from 1 to 64 (got {args.jobs})")
     src = Path(args.solution)
     if not src.exists():
         raise PediOptError(f"{src}: no such solution file")
@@ -501,7 +505,7 @@ def _cmd_simulate(args) -> int:
     rep = simulate_solution(src, outdir, kp=args.kp, kd=args.kd, timestep=args.timestep,
                             feedforward=not args.no_feedforward, progress=not args.quiet,
                             kicking_foot_floor=not args.no_kicking_foot_floor, tolerance=args.tolerance,
-                            trials=args.trials, spread=spread, seed=args.seed)
+                            trials=args.trials, spread=spread, seed=args.seed, jobs=args.jobs)
     if not args.quiet:
         print(format_simulation_report(rep))  # names each file it wrote
     if _simulation_failed(rep):

@@ -316,3 +316,17 @@ def test_an_unknown_simulator_option_is_named():
     with pytest.raises(TypeError, match="'kp_gain'"):
         simulate_solution(_tiny_solution(), kp_gain=3.0)
     assert SimSettings.of(None, kp=3.0).kp == 3.0 and SimSettings.of(SimSettings(kd=2.0), kp=3.0).kd == 2.0
+
+
+@pytest.mark.slow
+def test_trials_in_two_processes_are_the_trials_of_one(gr001_plan):
+    """``jobs=2`` runs the same trials as ``jobs=1``: the perturbations are drawn in order before
+    any runs, and each MuJoCo run is deterministic (two trials each way; a few minutes)."""
+    from pedi_opt.sim.judge import run_trials
+
+    one = run_trials(gr001_plan, 2, seed=3, jobs=1)
+    two = run_trials(gr001_plan, 2, seed=3, jobs=2)
+    assert [r["restitution"] for r in one["trials"]] == [r["restitution"] for r in two["trials"]]
+    np.testing.assert_allclose([r["landing_point"] for r in two["trials"]],
+                               [r["landing_point"] for r in one["trials"]], rtol=0, atol=1e-12)
+    assert one["passed"] == two["passed"] and one["fallen"] == two["fallen"]

@@ -109,6 +109,7 @@ def simulate_solution(
     trials: int = 0,
     spread: TrialSpread | None = None,
     seed: int = 0,
+    jobs: int = 1,
     _prepared=None,
     **options,
 ) -> dict:
@@ -138,6 +139,7 @@ def simulate_solution(
             verdict stays the nominal run's.
         spread: :class:`TrialSpread` of the trials (default: its documented defaults).
         seed: Random seed of the trials.
+        jobs: Processes that run the trials (the same trials for any number).
         **options: Fields of ``settings`` to replace (``kp=30.0``, ``timestep=1e-6`` ...).
 
     Returns:
@@ -319,6 +321,7 @@ def simulate_solution(
             nominal=rep,
             _prepared=(sol, src, robot, plan, problem),
             settings=st,
+            jobs=jobs,
         )
     files = []
     if outdir is not None:
@@ -366,10 +369,14 @@ def run_trials(
     progress: bool = False,
     nominal: dict | None = None,
     settings: SimSettings | None = None,
+    jobs: int = 1,
     _prepared=None,
     **options,
 ) -> dict:
     """Robustness trials: ``n_trials`` simulations of one plan with perturbed physics.
+
+    ``jobs`` > 1 runs them in that many processes; the perturbations are drawn in order from
+    ``seed`` first, so the trials and their figures are the same for any ``jobs``.
 
     Each trial draws a :class:`Perturbation` from ``spread`` (e, mu_s, floor friction, ball
     mass, every robot body's mass and inertia, every joint's servo gains, a servo delay)
@@ -394,20 +401,11 @@ def run_trials(
     bp = problem["ball"]
     mu_floor = float(problem.get("motion", {}).get("ground_friction", 0.7))
     goal = np.asarray(problem["goal"]["position"], float)
+    # every trial's physics is drawn here, in order, so that trial i is the same whatever the jobs
+    perts = [spread.draw(rng, float(bp["restitution"]), float(bp["friction"]), mu_floor, float(bp["mass"]),
+                         len(links), len(plan["joint_names"])) for _ in range(int(n_trials))]
     trials = []
-    for i in range(int(n_trials)):
-        pert = spread.draw(
-            rng,
-            float(bp["restitution"]),
-            float(bp["friction"]),
-            mu_floor,
-            float(bp["mass"]),
-            len(links),
-            len(plan["joint_names"]),
-        )
-        rep = simulate_solution(
-            sol, None, settings, plots=False, tolerance=tolerance, perturbation=pert, _prepared=_prepared, **options
-        )
+    for i, (pert, rep) in enumerate(_trial_reports(sol, settings, tolerance, perts, _prepared, jobs, options)):
         row = {
             "restitution": pert.restitution,
             "ball_friction": pert.ball_friction,
@@ -457,6 +455,37 @@ def run_trials(
             plot_landing_spread(out, np.asarray(bp["position"], float), Path(outdir) / "sim_landing_spread.png")
         ]
     return out
+
+
+_WORKER_STATE: dict = {}
+
+
+def _trial_worker_init(sol, src, settings, tolerance, options) -> None:
+    """A trial process: the plan, robot and settings prepared once."""
+    robot, plan, problem = plan_from_solution(sol, src)
+    _WORKER_STATE.update(args=(sol, settings, tolerance, options), prepared=(sol, src, robot, plan, problem))
+
+
+def _trial_worker_run(pert: Perturbation) -> dict:
+    sol, settings, tolerance, options = _WORKER_STATE["args"]
+    return simulate_solution(sol, None, settings, plots=False, tolerance=tolerance, perturbation=pert,
+                             _prepared=_WORKER_STATE["prepared"], **options)
+
+
+def _trial_reports(sol, settings, tolerance, perts, prepared, jobs: int, options):
+    """``(perturbation, report)`` of each trial, in order: in this process, or in ``jobs`` processes."""
+    if jobs <= 1 or len(perts) <= 1:
+        for pert in perts:
+            yield pert, simulate_solution(sol, None, settings, plots=False, tolerance=tolerance, perturbation=pert,
+                                          _prepared=prepared, **options)
+        return
+    import concurrent.futures
+    import multiprocessing
+
+    ctx = multiprocessing.get_context("spawn")  # MuJoCo and OpenMP state are not fork-safe
+    with concurrent.futures.ProcessPoolExecutor(max_workers=int(jobs), mp_context=ctx, initializer=_trial_worker_init,
+                                                initargs=(sol, prepared[1], settings, tolerance, options)) as pool:
+        yield from zip(perts, pool.map(_trial_worker_run, perts))
 
 
 def _kick_restitution(rep, normal):
