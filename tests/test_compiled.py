@@ -99,6 +99,25 @@ def test_background_compilation_lands_in_the_cache_once(cache):
     assert not list(cache.glob("build-*")), "the build folder is removed"
 
 
+def test_a_failed_compilation_is_said_and_not_retried_in_the_background(cache, monkeypatch):
+    """A failing gcc (here: an unknown linker flag) leaves no library; the background path marks it
+    and does not start gcc again; ``wait`` tries again and names gcc's output."""
+    monkeypatch.setattr(compiled, "CFLAGS", (*compiled.CFLAGS, "-Wl,--no-such-linker-flag"))
+    funcs, meta = _small_functions(7.0)
+    key = compiled.sample_key(funcs["sample"])
+    assert compiled.compile_in_background(key, funcs, meta).status == "compiling"
+    deadline = time.monotonic() + 120
+    while (cache / f"samples-{key}.lock").exists() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert compiled.load(key) is None
+    assert (cache / f"samples-{key}.failed").exists()
+    again = compiled.compile_in_background(key, funcs, meta)
+    assert again.status.startswith("unavailable: its compilation failed") and not again.usable
+    now = compiled.compile_now(key, funcs, meta)
+    assert now.status.startswith("unavailable: gcc failed")
+    assert "no-such-linker-flag" in (cache / f"samples-{key}.log").read_text()
+
+
 def test_mode_never_and_the_environment(cache, monkeypatch):
     assert compiled.compile_mode("auto") == "auto"
     monkeypatch.setenv("PEDI_OPT_COMPILE", "never")

@@ -123,7 +123,8 @@ class SampleLibrary:
 def _paths(key: str) -> dict:
     d = cache_dir()
     return {"dir": d, "so": d / f"samples-{key}.so", "meta": d / f"samples-{key}.json",
-            "lock": d / f"samples-{key}.lock", "log": d / f"samples-{key}.log"}
+            "lock": d / f"samples-{key}.lock", "log": d / f"samples-{key}.log",
+            "failed": d / f"samples-{key}.failed"}
 
 
 def function_names(key: str) -> dict:
@@ -181,7 +182,9 @@ def compile_now(key: str, functions: dict, meta: dict, notify: bool = False) -> 
         so = Path(tmp) / p["so"].name
         out = subprocess.run(_gcc_command(src, so), capture_output=True, text=True)
         if out.returncode != 0:
-            return SampleLibrary(key, f"unavailable: gcc failed ({out.stderr.strip().splitlines()[-1:]})")
+            p["log"].write_text(out.stdout + out.stderr)
+            return SampleLibrary(key, f"unavailable: gcc failed (its output: {p['log']})")
+        p["failed"].unlink(missing_ok=True)
         os.replace(Path(tmp) / p["meta"].name, p["meta"])
         os.replace(so, p["so"])  # the library last: its presence means the pair is complete
     lib = load(key)
@@ -205,6 +208,8 @@ def compile_in_background(key: str, functions: dict, meta: dict, notify: bool = 
         return SampleLibrary(key, "unavailable: no C compiler (gcc) found")
     p = _paths(key)
     p["dir"].mkdir(parents=True, exist_ok=True)
+    if p["failed"].exists():  # not again in the background: `wait` retries, and says why
+        return SampleLibrary(key, f"unavailable: its compilation failed (gcc's output: {p['log']})")
     if _lock_is_fresh(p["lock"]):
         return SampleLibrary(key, "compiling")
     try:
@@ -216,8 +221,8 @@ def compile_in_background(key: str, functions: dict, meta: dict, notify: bool = 
     src = _write_sources(key, functions, meta, tmp)
     so_tmp = tmp / p["so"].name
     gcc = " ".join(f"'{a}'" for a in _gcc_command(src, so_tmp))
-    script = (f"{gcc} && mv '{tmp / p['meta'].name}' '{p['meta']}' && mv '{so_tmp}' '{p['so']}'; "
-              f"rm -rf '{tmp}' '{p['lock']}'")
+    script = (f"if {gcc}; then mv '{tmp / p['meta'].name}' '{p['meta']}' && mv '{so_tmp}' '{p['so']}'; "
+              f"else touch '{p['failed']}'; fi; rm -rf '{tmp}' '{p['lock']}'")
     with open(p["log"], "w") as log:
         subprocess.Popen(["sh", "-c", script], stdout=log, stderr=log, stdin=subprocess.DEVNULL,
                          start_new_session=True)
