@@ -149,16 +149,11 @@ def load(key: str) -> SampleLibrary | None:
 def _write_sources(key: str, functions: dict, meta: dict, where: Path) -> Path:
     """C code of ``functions`` (renamed to :func:`function_names`) in ``where``; returns the .c path."""
     names = function_names(key)
-    cwd = os.getcwd()
-    os.chdir(where)  # CasADi's CodeGenerator takes a bare file name
-    try:
-        cg = ca.CodeGenerator(f"samples_{key}.c")
-        for name in FUNCTIONS:
-            f = functions[name]
-            cg.add(ca.Function(names[name], f.sx_in(), f.call(f.sx_in()), f.name_in(), f.name_out()))
-        cg.generate()
-    finally:
-        os.chdir(cwd)
+    cg = ca.CodeGenerator(f"samples_{key}.c")  # a bare file name; generate() puts it under a prefix
+    for name in FUNCTIONS:
+        f = functions[name]
+        cg.add(ca.Function(names[name], f.sx_in(), f.call(f.sx_in()), f.name_in(), f.name_out()))
+    cg.generate(str(where) + os.sep)
     (where / f"samples-{key}.json").write_text(json.dumps(meta))
     return where / f"samples_{key}.c"
 
