@@ -20,8 +20,10 @@ Modes (``solver.compile`` of a problem; env ``PEDI_OPT_COMPILE`` replaces the de
 
 The cache is ``$PEDI_OPT_CACHE_DIR``, else ``$XDG_CACHE_HOME/pedi_opt``, else
 ``~/.cache/pedi_opt``. A library is named by a hash of the serialized sample function, the
-CasADi version, the compiler's version and flags; a library that cannot be built or loaded is
-skipped (the VM is used) and the reason kept in :attr:`SampleLibrary.status`.
+CasADi version, the compiler's version and flags and the machine's architecture; a library that
+cannot be built or loaded is skipped (the VM is used) and the reason kept in
+:attr:`SampleLibrary.status`. A background compilation that failed leaves a ``.failed`` marker
+and is not started again in the background; ``wait`` tries again.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ import hashlib
 import json
 import os
 import platform
+import shlex
 import shutil
 import subprocess
 import sys
@@ -215,9 +218,11 @@ def compile_in_background(key: str, functions: dict, meta: dict, notify: bool = 
     tmp = Path(tempfile.mkdtemp(prefix=f"build-{key}-", dir=p["dir"]))
     src = _write_sources(key, functions, meta, tmp)
     so_tmp = tmp / p["so"].name
-    gcc = " ".join(f"'{a}'" for a in _gcc_command(src, so_tmp))
-    script = (f"if {gcc}; then mv '{tmp / p['meta'].name}' '{p['meta']}' && mv '{so_tmp}' '{p['so']}'; "
-              f"else touch '{p['failed']}'; fi; rm -rf '{tmp}' '{p['lock']}'")
+    q = shlex.quote
+    gcc = " ".join(q(a) for a in _gcc_command(src, so_tmp))
+    script = (f"if {gcc}; then mv {q(str(tmp / p['meta'].name))} {q(str(p['meta']))} && "
+              f"mv {q(str(so_tmp))} {q(str(p['so']))}; else touch {q(str(p['failed']))}; fi; "
+              f"rm -rf {q(str(tmp))} {q(str(p['lock']))}")
     with open(p["log"], "w") as log:
         subprocess.Popen(["sh", "-c", script], stdout=log, stderr=log, stdin=subprocess.DEVNULL,
                          start_new_session=True)
