@@ -15,6 +15,7 @@ import contextlib
 import functools
 import math
 import os
+import threading
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -292,6 +293,9 @@ class RobotModel:
 # Loader
 # --------------------------------------------------------------------------------------
 
+_ERD_LOCK = threading.Lock()
+
+
 @functools.lru_cache(maxsize=8)
 def _erd_robot(name: str, visual: bool = False):
     """example_robot_data.load(name), cached; without ``visual`` its visual meshes are not read
@@ -301,10 +305,11 @@ def _erd_robot(name: str, visual: bool = False):
     except ImportError as exc:  # pragma: no cover - depends on the installation
         raise RobotModelError(f"example_robot_data is not installed ({exc})") from None
     try:
-        if visual:
-            return example_robot_data.load(name)
-        with _collision_geometry_only():
-            return example_robot_data.load(name)
+        with _ERD_LOCK:  # the collision-only load patches a Pinocchio class: one load at a time
+            if visual:
+                return example_robot_data.load(name)
+            with _collision_geometry_only():
+                return example_robot_data.load(name)
     except RobotModelError:
         raise
     except Exception as exc:  # erd raises ValueError or others for unknown names
