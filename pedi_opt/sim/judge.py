@@ -466,10 +466,16 @@ def _trial_worker_init(sol, src, settings, tolerance, options) -> None:
     _WORKER_STATE.update(args=(sol, settings, tolerance, options), prepared=(sol, src, robot, plan, problem))
 
 
+_TRIAL_FIELDS = ("landed", "landing_point", "landing_error_pct", "apex_ratio", "toe_velocity_error_pct", "upright",
+                 "verdict")
+"""What a trial's row keeps of its run's report (a trial process sends only these back)."""
+
+
 def _trial_worker_run(pert: Perturbation) -> dict:
     sol, settings, tolerance, options = _WORKER_STATE["args"]
-    return simulate_solution(sol, None, settings, plots=False, tolerance=tolerance, perturbation=pert,
-                             _prepared=_WORKER_STATE["prepared"], **options)
+    rep = simulate_solution(sol, None, settings, plots=False, tolerance=tolerance, perturbation=pert,
+                            _prepared=_WORKER_STATE["prepared"], **options)
+    return {k: rep[k] for k in _TRIAL_FIELDS}
 
 
 def _trial_reports(sol, settings, tolerance, perts, prepared, jobs: int, options):
