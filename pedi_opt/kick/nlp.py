@@ -185,9 +185,6 @@ class _Signature:
         return (isinstance(other, _Signature) and self.sizes == other.sizes
                 and bool(ca.is_equal(self.g, other.g, 1)))
 
-    def __ne__(self, other) -> bool:
-        return not self == other
-
 
 class KickNLP:
     """Builder of the whole-kick NLP as a CasADi ``Opti`` with named variables.
@@ -238,7 +235,6 @@ class KickNLP:
         self.derivatives = derivatives
         self._sampled: tuple | None = None  # (problem signature, SampledDerivatives)
         self.derivative_time_s = 0.0  # time spent deriving SampledDerivatives [s]
-        self.sample_library = "vm"  # the sample functions: compiled library status (pedi_opt.kick.compiled)
         rs, mo, b = problem.robot, problem.motion, problem.ball
         d = robot.description
         # -- reduced model: legs only --------------------------------------------------------------
@@ -633,7 +629,6 @@ class KickNLP:
             opts[k if "." in k or k in ("print_time", "expand") else f"ipopt.{k}"] = v
         key = (repr(sorted(opts.items())), self._problem_signature())
         if self._sampled is not None and self._sampled[1].adopt_compiled():
-            self.sample_library = self._sampled[1].library.status
             self._solver_key = None  # the solver's derivative functions changed: build it again
         if key != getattr(self, "_solver_key", None):
             _single_threaded_blas()
@@ -684,6 +679,12 @@ class KickNLP:
                   np.abs(np.ravel(values["spin_residuals"])) / wts]
         return float(max(np.max(r) for r in ratios))
 
+    @property
+    def sample_library(self) -> str:
+        """Which sample functions the derivatives use: the :class:`~pedi_opt.kick.compiled.SampleLibrary`
+        status (``loaded``, ``compiled``, ``compiling``, ``vm``, ``unavailable: ...``)."""
+        return self._sampled[1].library.status if self._sampled is not None else "vm"
+
     def _problem_signature(self) -> "_Signature":
         """Identity of the current objective and constraints (changes when a user adds either)."""
         o = self.opti
@@ -706,7 +707,6 @@ class KickNLP:
                 return {}
             self._sampled = sig, sd
             self.derivative_time_s = sd.construction_time_s
-            self.sample_library = sd.library.status
         sd = self._sampled[1]
         out = {"jac_g": sd.jac_g}
         if opts.get("ipopt.hessian_approximation", "exact") == "exact":
@@ -911,10 +911,14 @@ class SampledDerivatives:
         lib = compiled.load(self.library.key)
         if lib is None:
             return False
-        self.sample, self.sample_jac, self.sample_hess = (lib.functions[k] for k in compiled.FUNCTIONS)
-        self.library = lib
+        self._use_library(lib)
         self.hess_lag, self.jac_g = self._nlp_functions(self.map_mode)
         return True
+
+    def _use_library(self, lib: "compiled.SampleLibrary") -> None:
+        """Evaluate the sample function and its derivatives with ``lib``'s compiled code."""
+        self.sample, self.sample_jac, self.sample_hess = (lib.functions[k] for k in compiled.FUNCTIONS)
+        self.library = lib
 
     def _derive(self, x, p, f, g, sample_fn, calls) -> None:
         """Differentiate the sample function and the rest of the NLP (about 1 s for GR-001)."""
@@ -947,8 +951,7 @@ class SampledDerivatives:
             m = lib.meta
             self.nz, self.ny = int(m["nz"]), int(m["ny"])
             self.jac_sp, self.hess_sp = (ca.Sparsity.deserialize(m["jac_sp"]), ca.Sparsity.deserialize(m["hess_sp"]))
-            self.sample, self.sample_jac, self.sample_hess = (lib.functions[k] for k in compiled.FUNCTIONS)
-            self.library = lib
+            self._use_library(lib)
             return
         self._derive_sample_functions(fn)
         if key is None:
@@ -958,9 +961,11 @@ class SampledDerivatives:
         funcs = dict(zip(compiled.FUNCTIONS, (self.sample, self.sample_jac, self.sample_hess)))
         meta = {"nz": self.nz, "ny": self.ny, "jac_sp": self.jac_sp.serialize(), "hess_sp": self.hess_sp.serialize()}
         if mode == "wait":
-            self.library = compiled.compile_now(key, funcs, meta, notify=self._notify)
-            if self.library.usable:
-                self.sample, self.sample_jac, self.sample_hess = (self.library.functions[k] for k in compiled.FUNCTIONS)
+            lib = compiled.compile_now(key, funcs, meta, notify=self._notify)
+            if lib.usable:
+                self._use_library(lib)
+            else:
+                self.library = lib
         else:
             self.library = compiled.compile_in_background(key, funcs, meta, notify=self._notify)
 

@@ -463,27 +463,30 @@ _WORKER_STATE: dict = {}
 def _trial_worker_init(sol, src, settings, tolerance, options) -> None:
     """A trial process: the plan, robot and settings prepared once."""
     robot, plan, problem = plan_from_solution(sol, src)
-    _WORKER_STATE.update(args=(sol, settings, tolerance, options), prepared=(sol, src, robot, plan, problem))
+    _WORKER_STATE.update(args=(settings, tolerance, options), prepared=(sol, src, robot, plan, problem))
 
 
 _TRIAL_FIELDS = ("landed", "landing_point", "landing_error_pct", "apex_ratio", "toe_velocity_error_pct", "upright",
                  "verdict")
-"""What a trial's row keeps of its run's report (a trial process sends only these back)."""
+"""What a trial's row keeps of its run's report (all a trial process sends back)."""
+
+
+def _trial_run(pert: Perturbation, prepared, settings, tolerance, options) -> dict:
+    """One trial: the plan simulated with ``pert``'s physics; the fields of its row."""
+    rep = simulate_solution(prepared[0], None, settings, plots=False, tolerance=tolerance, perturbation=pert,
+                            _prepared=prepared, **options)
+    return {k: rep[k] for k in _TRIAL_FIELDS}
 
 
 def _trial_worker_run(pert: Perturbation) -> dict:
-    sol, settings, tolerance, options = _WORKER_STATE["args"]
-    rep = simulate_solution(sol, None, settings, plots=False, tolerance=tolerance, perturbation=pert,
-                            _prepared=_WORKER_STATE["prepared"], **options)
-    return {k: rep[k] for k in _TRIAL_FIELDS}
+    return _trial_run(pert, _WORKER_STATE["prepared"], *_WORKER_STATE["args"])
 
 
 def _trial_reports(sol, settings, tolerance, perts, prepared, jobs: int, options):
     """``(perturbation, report)`` of each trial, in order: in this process, or in ``jobs`` processes."""
     if jobs <= 1 or len(perts) <= 1:
         for pert in perts:
-            yield pert, simulate_solution(sol, None, settings, plots=False, tolerance=tolerance, perturbation=pert,
-                                          _prepared=prepared, **options)
+            yield pert, _trial_run(pert, prepared, settings, tolerance, options)
         return
     import concurrent.futures
     import multiprocessing
