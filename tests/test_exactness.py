@@ -166,6 +166,65 @@ def test_cone_with_a_cop_margin_is_the_whole_soles_cone_and_the_cop_in_the_shrun
     assert min(seen.values()) > 10, seen  # admitted, refused for the CoP only, refused by the LP
 
 
+def _transmittable(w_local, sole, mu):
+    """Whether four corner forces in their friction pyramids give exactly the whole wrench (one
+    feasibility LP with all six equalities, written here apart from the re-check's yaw range)."""
+    from scipy.optimize import linprog
+
+    corners = [(x, y) for x in (sole.x_min, sole.x_max) for y in (sole.y_min, sole.y_max)]
+    A = np.zeros((6, 12))
+    for i, (x, y) in enumerate(corners):
+        A[0:3, 3 * i:3 * i + 3] = np.eye(3)
+        A[3:6, 3 * i:3 * i + 3] = [[0, 0, y], [0, 0, -x], [-y, x, 0]]  # (x, y, 0) x f
+    mp = mu / np.sqrt(2.0)
+    G = np.zeros((16, 12))
+    for i in range(4):
+        for k, (a, sgn) in enumerate(((0, 1), (0, -1), (1, 1), (1, -1))):
+            G[4 * i + k, 3 * i + a], G[4 * i + k, 3 * i + 2] = sgn, -mp
+    res = linprog(np.zeros(12), A_ub=G, b_ub=np.zeros(16), A_eq=A, b_eq=w_local,
+                  bounds=[(None, None), (None, None), (0, None)] * 4, method="highs")
+    return res.status == 0
+
+
+def test_yaw_ratio_is_at_most_one_exactly_for_transmittable_wrenches():
+    """The re-check's yaw ratio is <= 1 exactly when the corners can transmit the whole wrench,
+    also when a tangential force applied off the sole's origin shifts the feasible yaw range to one
+    side of zero (the wrench of a GR-001 plan just before the hit, which the ratio once called
+    infinite, is one of them)."""
+    from pedi_opt.check.validation import _yaw_ratios, yaw_ratio_in_range
+
+    sole = SoleRectangle(-0.03048, 0.03048, -0.017, 0.017)
+    mu = 0.7
+    hit = np.array([2.03318107, 1.56203181, 11.19761464, -0.10707745, -0.26627418, 0.0916021])
+    out = wrench_cone_lp(hit, np.eye(3), sole, mu)
+    assert 0.0 < out["tau_z_min"] < out["tau_z"] < out["tau_z_max"]  # a range above zero, the moment inside
+    assert out["yaw_ratio"] <= 1.0 and _transmittable(hit, sole, mu)
+    rng = np.random.default_rng(21)
+    seen = {"inside, range off zero": 0, "outside, range off zero": 0, "inside": 0, "outside": 0}
+    wrenches = []
+    for _ in range(400):
+        fz = rng.uniform(2.0, 20.0)
+        f = np.r_[rng.uniform(-0.45, 0.45, 2) * fz, fz]
+        cop = rng.uniform([sole.x_min, sole.y_min], [sole.x_max, sole.y_max]) * 0.95
+        tau = np.r_[cop[1] * fz, -cop[0] * fz, rng.normal(0.0, 0.05) * fz]
+        w = np.r_[f, tau]
+        r = wrench_cone_lp(w, np.eye(3), sole, mu)
+        assert r["tau_z_min"] is not None
+        ok = _transmittable(w, sole, mu)
+        assert (r["yaw_ratio"] <= 1.0) == ok, (w, r)
+        off = r["tau_z_min"] > 0.0 or r["tau_z_max"] < 0.0
+        seen[("inside" if ok else "outside") + (", range off zero" if off else "")] += 1
+        wrenches.append(w)
+    assert min(seen.values()) >= 5, seen
+    batch = _yaw_ratios(np.array(wrenches), [np.eye(3)] * len(wrenches), sole, mu, 0.0)
+    assert np.all((batch <= 1.0) == np.array([_transmittable(w, sole, mu) for w in wrenches]))
+    # the ratio's cases: both signs of a range about zero, a range above and one below zero, a point
+    assert yaw_ratio_in_range(0.5, -2.0, 1.0) == 0.5 and yaw_ratio_in_range(-1.0, -2.0, 1.0) == 0.5
+    assert yaw_ratio_in_range(2.0, 1.0, 4.0) == 0.5 and yaw_ratio_in_range(0.5, 1.0, 4.0) == 2.0
+    assert yaw_ratio_in_range(-2.0, -4.0, -1.0) == 0.5 and yaw_ratio_in_range(1.0, -4.0, -1.0) == np.inf
+    assert yaw_ratio_in_range(0.0, 0.0, 0.0) == 0.0 and yaw_ratio_in_range(1e-3, 0.0, 0.0) == np.inf
+
+
 def test_batched_yaw_lp_equals_one_lp_per_wrench():
     """The re-check's yaw ratios of a whole plan come from one pair of block LPs; they equal the
     per-wrench LPs, also when one wrench leaves the shrunk sole (the batch then falls back)."""

@@ -310,13 +310,34 @@ def _corner_force_lp(sole, margin: float, mu: float):
     return A_eq, A_ub, yaw
 
 
+def yaw_ratio_in_range(tau_z: float, t_min: float, t_max: float) -> float:
+    """How much of the range ``[t_min, t_max]`` [N m] that the corners can produce a yaw moment
+    ``tau_z`` [N m] uses [-]: at most 1 exactly when it lies inside.
+
+    With zero inside the range it is ``tau_z / t_max`` or ``tau_z / t_min``, the fraction of the
+    bound on its side. A tangential force applied away from the sole's origin can shift the whole
+    range to one side of zero (just before a GR-001 hit the support sole can produce only between
+    +0.004 and +0.16 N m); the ratio is then the larger of ``tau_z / t_max`` and ``t_min / tau_z``
+    (mirrored for a range below zero), and ``inf`` for a moment of the other sign. A range of one
+    point (zero normal force) admits only zero."""
+    scale = max(abs(t_min), abs(t_max), 1e-300)
+    tiny = 1e-12 * scale
+    if t_max - t_min <= tiny:
+        return 0.0 if abs(tau_z) <= tiny else math.inf
+    if t_min < 0.0 < t_max:
+        return tau_z / t_max if tau_z >= 0 else tau_z / t_min
+    if t_max <= 0.0:
+        return yaw_ratio_in_range(-tau_z, -t_max, -t_min)
+    if tau_z <= 0.0:  # 0 <= t_min < t_max
+        return 0.0 if t_min <= tiny and tau_z >= -tiny else math.inf
+    return max(tau_z / t_max, t_min / tau_z)
+
+
 def _yaw_range_result(out: dict, t_min: float, t_max: float) -> dict:
     """``out`` completed with the yaw range [t_min, t_max] the corners can produce [N m]."""
     tz = out["tau_z"]
     scale = max(abs(t_min), abs(t_max), 1e-300)
-    ratio = tz / t_max if tz >= 0 else tz / t_min
-    if t_max <= 0 or t_min >= 0:  # a degenerate range (zero normal force): ratio by the range's size
-        ratio = math.inf if abs(tz) > 1e-12 * scale else 0.0
+    ratio = yaw_ratio_in_range(tz, t_min, t_max)
     out.update(tau_z_min=t_min, tau_z_max=t_max, yaw_ratio=float(ratio),
                feasible=bool(t_min - 1e-9 * scale <= tz <= t_max + 1e-9 * scale))
     return out
