@@ -310,8 +310,12 @@ def test_support_impulse_cone_is_caron_2015_of_the_kkt_impulse(nlp, point):
     lam_last = _samples(nlp, point, "kick")[3][:, -1]
     impulse = v["Lam"] @ f + b.contact_time * lam_last
     scale = np.array(ca.Function("s", [nlp.opti.p], [nlp.par["impulse_scale"]])(point[1])).item()
-    ref = caron_cone(impulse, nlp.R_ws, nlp.robot.description.sole, 0.0, mo.ground_friction / np.sqrt(2)) * scale
+    sole = nlp.robot.description.sole
+    half = min(sole.x_max - sole.x_min, sole.y_max - sole.y_min) / 2  # the moment rows are over a length
+    ref = caron_cone(impulse, nlp.R_ws, sole, kc.IMPULSE_COP_TOLERANCE, mo.ground_friction / np.sqrt(2)) * scale
+    ref[1:] /= half
     np.testing.assert_allclose(_cone_maxima(rows(nlp, point, "support_impulse_cone"))[0], ref, atol=1e-12)
+    assert 0 < kc.IMPULSE_COP_TOLERANCE < 1e-5
 
 
 # -- ball side ------------------------------------------------------------------------------------

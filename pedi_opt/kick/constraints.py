@@ -42,6 +42,7 @@ from ..robot.contact_wrench import contact_wrench_cone, sole_wrench
 from .splines import BSplineBasis
 
 __all__ = [
+    "IMPULSE_COP_TOLERANCE",
     "TANGENT_TOLERANCE",
     "MIN_NORMAL_FORCE_RATIO",
     "BallClearance",
@@ -79,6 +80,10 @@ __all__ = [
 
 MIN_NORMAL_FORCE_RATIO = 0.1
 """Support normal force must stay above this fraction of the robot's weight [-]."""
+IMPULSE_COP_TOLERANCE = 1e-6
+"""How far [m] inside the whole support sole the NLP keeps the centre of pressure of the support
+impulse at the impact: the re-check asks for it inside the sole, and a row at its bound would
+otherwise sit within the solver's tolerance of it, on either side."""
 TANGENT_TOLERANCE = 1e-9
 """How far [m] a point of the kicking foot's geometry may come ahead of the ball's tangent plane at
 the toe (mesh vertices near a flat front face sit within this of the plane through the toe)."""
@@ -759,8 +764,14 @@ class PostImpactVelocity(Constraint):
 @dataclass(repr=False)
 class SupportImpulseCone(Constraint):
     """The support foot's impulse at the impact (the KKT multipliers times the impulse, plus the
-    pre-impact wrench over ``ball.contact_time``) in the whole support sole's contact wrench cone,
-    in units of the ball's launch momentum (parameter ``impulse_scale``) [-]."""
+    pre-impact wrench over ``ball.contact_time``) in the whole support sole's contact wrench cone
+    (its centre of pressure :data:`IMPULSE_COP_TOLERANCE` inside the sole) [-].
+
+    The friction rows are in units of the ball's launch momentum (parameter ``impulse_scale``),
+    the centre-of-pressure and yaw rows in that momentum times the sole's smaller half-size: the
+    support impulse is a few % of the ball's momentum (GR-001: 4e-4 of 0.015 N s, its yaw moment
+    8e-7 N m s), and rows in N m s over the momentum would let the solver's tolerance (1e-9) leave
+    the yaw moment 2e-5 of its bound outside the cone."""
 
     name: ClassVar[str] = "support_impulse_cone"
 
@@ -769,7 +780,9 @@ class SupportImpulseCone(Constraint):
         b = ctx.problem.ball
         total = ctx.support_impulse + b.contact_time * ctx.var["lam_kick"][:, ctx.samples - 1]
         w_imp, X_imp, Y_imp = sole_wrench(total, ctx.R_ws, ctx.description.sole, 0.0)
-        return ctx.par["impulse_scale"] * contact_wrench_cone(w_imp, X_imp, Y_imp, ctx.impulse_friction)
+        rows = contact_wrench_cone(w_imp, X_imp, Y_imp, ctx.impulse_friction, cop_margin=IMPULSE_COP_TOLERANCE)
+        per_length = ca.DM([1.0] * 4 + [1.0 / min(X_imp, Y_imp)] * 12)  # moment rows over a length
+        return ctx.par["impulse_scale"] * per_length * rows
 
 
 # -----------------------------------------------------------------------------------------------

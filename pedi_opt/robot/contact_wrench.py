@@ -86,8 +86,8 @@ def contact_wrench_cone(w_centre, X: float, Y: float, mu: float, cop_margin=0.0)
             what its corners can transmit.
 
     Returns:
-        Shape (16,): rows 0-3 friction, 4-7 centre of pressure, 8-11 ``tau_z <= tau_max``,
-        12-15 ``tau_z >= tau_min``; in N (or N s for an impulse).
+        Shape (16,): rows 0-3 friction [N], 4-7 centre of pressure, 8-11 ``tau_z <= tau_max``,
+        12-15 ``tau_z >= tau_min`` [N m] (N s and N m s for an impulse).
     """
     fx, fy, fz, tx, ty, tz = (w_centre[i] for i in range(6))
     rows = [fx - mu * fz, -fx - mu * fz, fy - mu * fz, -fy - mu * fz,
