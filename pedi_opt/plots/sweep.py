@@ -190,11 +190,17 @@ def _frontier(records, path, title):
 
     rows = reachable_frontier(records)
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
-    for ang in sorted({r["approach_angle"] for r in rows}):
+    # distinct markers and line styles: frontiers that coincide (both at the grid's edge) stay visible
+    styles = [("o", "-", 7), ("s", "--", 5), ("^", ":", 4), ("D", "-.", 3)]
+    for i, ang in enumerate(sorted({r["approach_angle"] for r in rows})):
         rr = [r for r in rows if r["approach_angle"] == ang]
         d = [math.degrees(r["direction"]) for r in rr]
         m = [r["max_distance"] if r["max_distance"] is not None else np.nan for r in rr]
-        ax.plot(d, m, marker="o", label=f"approach {math.degrees(ang):.1f} deg")
+        label = f"approach {math.degrees(ang):.1f} deg"
+        if all(np.isnan(m)):
+            label += ": no goal reachable"
+        marker, line, size = styles[i % len(styles)]
+        ax.plot(d, m, marker=marker, linestyle=line, markersize=size, label=label)
     ax.set_xlabel("direction from the ball [deg]")
     ax.set_ylabel("farthest reachable goal [m]")
     ax.grid(alpha=0.3)
