@@ -768,7 +768,8 @@ class SupportImpulseCone(Constraint):
     (its centre of pressure :data:`IMPULSE_COP_TOLERANCE` inside the sole) [-].
 
     The friction rows are in units of the ball's launch momentum (parameter ``impulse_scale``),
-    the centre-of-pressure and yaw rows in that momentum times the sole's smaller half-size: the
+    the centre-of-pressure and yaw rows in units of that momentum times the sole's smaller
+    half-size [m] (moment over length, so both kinds of row are forces over the momentum): the
     support impulse is a few % of the ball's momentum (GR-001: 4e-4 of 0.015 N s, its yaw moment
     8e-7 N m s), and rows in N m s over the momentum would let the solver's tolerance (1e-9) leave
     the yaw moment 2e-5 of its bound outside the cone."""
