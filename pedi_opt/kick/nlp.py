@@ -685,6 +685,12 @@ class KickNLP:
         status (``loaded``, ``compiled``, ``compiling``, ``vm``, ``unavailable: ...``)."""
         return self._sampled[1].library.status if self._sampled is not None else "vm"
 
+    @property
+    def core_library(self) -> str:
+        """Which derivative functions of the rest of the NLP are in use: the ``core``
+        :class:`~pedi_opt.kick.compiled.SampleLibrary` status (as :attr:`sample_library`)."""
+        return self._sampled[1].core_library.status if self._sampled is not None else "vm"
+
     def _problem_signature(self) -> "_Signature":
         """Identity of the current objective and constraints (changes when a user adds either)."""
         o = self.opti
@@ -891,6 +897,8 @@ class SampledDerivatives:
         construction_time_s: Time to derive them [s] (about 1 s for GR-001).
         library: The :class:`~pedi_opt.kick.compiled.SampleLibrary` of the sample functions
             (``library.status`` says whether the compiled code is in use).
+        core_library: The same for the rest of the NLP's derivatives (kind ``core``: compiled
+            once per problem structure; loaded, the derivation of about 1 s is skipped).
     """
 
     def __init__(self, x: ca.MX, p: ca.MX, f: ca.MX, g: ca.MX, sample_fn: ca.Function, calls: list,
@@ -903,22 +911,33 @@ class SampledDerivatives:
         self.construction_time_s = time.perf_counter() - t0
 
     def adopt_compiled(self) -> bool:
-        """Switch to the compiled sample library if its background compilation (``auto``) has
-        finished since: the same numbers, faster. True when it switched (``hess_lag`` and
-        ``jac_g`` are then new Functions, for a new solver)."""
-        if self.library.status != "compiling":
-            return False
-        lib = compiled.load(self.library.key)
-        if lib is None:
-            return False
-        self._use_library(lib)
-        self.hess_lag, self.jac_g = self._nlp_functions(self.map_mode)
-        return True
+        """Switch to the compiled sample (or ``core``) library if its background compilation
+        (``auto``) has finished since: the same numbers, faster. True when it switched
+        (``hess_lag`` and ``jac_g`` are then new Functions, for a new solver)."""
+        changed = False
+        if self.library.status == "compiling":
+            lib = compiled.load(self.library.key)
+            if lib is not None:
+                self._use_library(lib)
+                changed = True
+        if self.core_library.status == "compiling":
+            lib = compiled.load(self.core_library.key, "core")
+            if lib is not None:
+                self._use_core_library(lib)
+                changed = True
+        if changed:
+            self.hess_lag, self.jac_g = self._nlp_functions(self.map_mode)
+        return changed
 
     def _use_library(self, lib: "compiled.SampleLibrary") -> None:
         """Evaluate the sample function and its derivatives with ``lib``'s compiled code."""
         self.sample, self.sample_jac, self.sample_hess = (lib.functions[k] for k in compiled.FUNCTIONS)
         self.library = lib
+
+    def _use_core_library(self, lib: "compiled.SampleLibrary") -> None:
+        """Evaluate the rest of the NLP's derivatives with ``lib``'s compiled code."""
+        self.core_jac, self.core_weights, self.core_hess = (lib.functions[k] for k in compiled.CORE_FUNCTIONS)
+        self.core_library = lib
 
     def _derive(self, x, p, f, g, sample_fn, calls) -> None:
         """Differentiate the sample function and the rest of the NLP (about 1 s for GR-001)."""
@@ -939,7 +958,35 @@ class SampledDerivatives:
             col += N
         f_y, g_y = ca.graph_substitute([f, g], old, new)
         core = ca.Function("nlp_core", [x, p, Y], [f_y, g_y]).expand()
+        self._core_library(core)
+
+    def _core_library(self, core: ca.Function) -> None:
+        """The rest of the NLP's derivative functions: the compiled ``core`` library of this
+        structure from the cache, or derived in SX (and compiled, by :attr:`compile_mode`)."""
+        mode = self.compile_mode
+        key = None
+        if mode != "never" and compiled.compiler():
+            key = compiled.core_key(core, np.ascontiguousarray(self.idx, dtype=np.int64).tobytes(),
+                                    self.jac_sp.serialize(), self.hess_sp.serialize())
+        lib = compiled.load(key, "core") if key else None
+        meta = {"nx": self.nx, "np": self.np, "ng": self.ng, "ny": self.ny, "ns": self.ns}
+        if lib is not None and lib.meta == meta:
+            self._use_core_library(lib)
+            return
         self._core_functions(core)
+        if key is None:
+            why = "vm" if mode == "never" else "unavailable: no C compiler (gcc) found"
+            self.core_library = compiled.SampleLibrary("", why, kind="core")
+            return
+        funcs = {"core_jac": self.core_jac, "core_weights": self.core_weights, "core_hess": self.core_hess}
+        if mode == "wait":
+            lib = compiled.compile_now(key, funcs, meta, notify=self._notify, kind="core")
+            if lib.usable:
+                self._use_core_library(lib)
+            else:
+                self.core_library = lib
+        else:
+            self.core_library = compiled.compile_in_background(key, funcs, meta, notify=self._notify, kind="core")
 
     def _sample_functions(self, fn: ca.Function) -> None:
         """``s(z)`` with one stacked input and output, its Jacobian and its weighted Hessian: the

@@ -392,7 +392,7 @@ def _nlp_once(problem, sol, robot, q_ik, warm_start, t0, progress, ball, impact,
     out = _finish(sol, robot, problem, traj, "nlp", res.iterations, t0, res.success, res.return_status,
                   v["v0"], res.gamma, max(violations.values()))
     out.status.extra.update({"ipopt_status": res.return_status, "build_time_s": nlp.build_time_s,
-                             "sample_functions": nlp.sample_library,
+                             "sample_functions": nlp.sample_library, "core_functions": nlp.core_library,
                              "nlp_violations": violations,
                              "warm_start_fit": bool(warm_start and nlp.layout() == (warm_start.get("nlp_state") or {})
                                                     .get("layout")),
