@@ -426,7 +426,7 @@ def test_a_swapped_and_an_added_constraint_build_the_nlp_they_say(nlp):
     w = R @ np.r_[0.0, 0.0, fz, 0.0, -x_cop * fz, 0.0]  # fz at (x_cop, 0) of the sole, about its origin
     for n_, inside in ((nlp, True), (other, False)):
         phase = n_.context.phases["kick"]
-        g = n_.constraints["support_wrench_cone"].phase_parts(n_.context, phase)[0]  # the first sample's rows
+        g = n_.constraints["support_wrench_cone"].phase_parts(n_.context, phase)[0][:, 0]  # the first sample's rows
         f = ca.Function("g", [n_.opti.x, n_.opti.p], [g])
         idx = np.array(ca.Function("i", [n_.opti.x], [phase.lam[:, 0]])(np.arange(n_.opti.nx)), float).ravel()
         x = np.zeros(n_.opti.nx)

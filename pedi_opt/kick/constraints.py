@@ -572,12 +572,10 @@ class SupportWrenchCone(PhaseConstraint):
         """One phase's rows; see the class docstring."""
         mo = ctx.problem.motion
         sole = self.sole if self.sole is not None else ctx.description.sole
-        out = []
-        for k in range(ctx.samples):
-            w_c, X, Y = sole_wrench(phase.lam[:, k], ctx.R_ws, sole, 0.0)
-            out.append(contact_wrench_cone(w_c, X, Y, ctx.support_friction,
-                                           cop_margin=mo.zmp_margin + ctx.par["zmp_backoff"]) / ctx.weight)
-        return out
+        # every sample at once, a column each: the rows of sample 0, then of sample 1, ... once vectorised
+        w_c, X, Y = sole_wrench(phase.lam, ctx.R_ws, sole, 0.0)
+        return [contact_wrench_cone(w_c, X, Y, ctx.support_friction,
+                                    cop_margin=mo.zmp_margin + ctx.par["zmp_backoff"]) / ctx.weight]
 
 
 @dataclass(repr=False)

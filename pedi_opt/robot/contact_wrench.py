@@ -48,24 +48,25 @@ def sole_wrench(wrench_world, R_ws, sole, margin: float = 0.0):
 
     Args:
         wrench_world: ``[f; tau]`` on the robot at the sole frame's origin, world axes
-            [N, N m] (or an impulse [N s, N m s]). Shape (6,).
+            [N, N m] (or an impulse [N s, N m s]). Shape (6,); a CasADi matrix may hold one
+            wrench per column, shape (6, N).
         R_ws: Rotation of the sole frame in the world. Shape (3, 3).
         sole: Rectangle with ``x_min, x_max, y_min, y_max`` in the sole frame [m].
         margin: Distance [m] by which every edge is moved inwards.
 
     Returns:
-        ``(w, X, Y)``: the wrench ``[f; tau]`` at the rectangle's centre in sole axes, and the
-        half-length and half-width [m] of the shrunk rectangle.
+        ``(w, X, Y)``: the wrench ``[f; tau]`` at the rectangle's centre in sole axes (the shape
+        of ``wrench_world``), and the half-length and half-width [m] of the shrunk rectangle.
     """
     R = np.asarray(R_ws, float)
     cx, cy = 0.5 * (sole.x_min + sole.x_max), 0.5 * (sole.y_min + sole.y_max)
     X = 0.5 * (sole.x_max - sole.x_min) - margin
     Y = 0.5 * (sole.y_max - sole.y_min) - margin
-    if _casadi(wrench_world):
-        f = ca.DM(R.T) @ wrench_world[0:3]
-        t = ca.DM(R.T) @ wrench_world[3:6]
+    if _casadi(wrench_world):  # one column per wrench
+        f = ca.DM(R.T) @ wrench_world[0:3, :]
+        t = ca.DM(R.T) @ wrench_world[3:6, :]
         # moment about the centre c: tau_c = tau_o - c x f
-        tc = ca.vertcat(t[0] - cy * f[2], t[1] + cx * f[2], t[2] - cx * f[1] + cy * f[0])
+        tc = ca.vertcat(t[0, :] - cy * f[2, :], t[1, :] + cx * f[2, :], t[2, :] - cx * f[1, :] + cy * f[0, :])
         return ca.vertcat(f, tc), X, Y
     w = np.asarray(wrench_world, float)
     f, t = R.T @ w[:3], R.T @ w[3:]
@@ -77,7 +78,8 @@ def contact_wrench_cone(w_centre, X: float, Y: float, mu: float, cop_margin=0.0)
     r"""The 16 rows ``g(w) <= 0`` of the rectangular contact wrench cone (module docstring).
 
     Args:
-        w_centre: ``[f; tau]`` at the rectangle's centre, sole axes [N, N m]. Shape (6,).
+        w_centre: ``[f; tau]`` at the rectangle's centre, sole axes [N, N m]. Shape (6,); a
+            CasADi matrix may hold one wrench per column, shape (6, N).
         X, Y: Half-length and half-width of the rectangle [m] (> 0).
         mu: Pyramidal friction coefficient of the corners [-] (see
             :func:`inscribed_pyramid_friction`).
@@ -86,10 +88,11 @@ def contact_wrench_cone(w_centre, X: float, Y: float, mu: float, cop_margin=0.0)
             what its corners can transmit.
 
     Returns:
-        Shape (16,): rows 0-3 friction [N], 4-7 centre of pressure, 8-11 ``tau_z <= tau_max``,
-        12-15 ``tau_z >= tau_min`` [N m] (N s and N m s for an impulse).
+        Shape (16,) (CasADi: (16, N), a column per wrench): rows 0-3 friction [N], 4-7 centre of
+        pressure, 8-11 ``tau_z <= tau_max``, 12-15 ``tau_z >= tau_min`` [N m] (N s and N m s for
+        an impulse).
     """
-    fx, fy, fz, tx, ty, tz = (w_centre[i] for i in range(6))
+    fx, fy, fz, tx, ty, tz = (w_centre[i, :] if _casadi(w_centre) else w_centre[i] for i in range(6))
     rows = [fx - mu * fz, -fx - mu * fz, fy - mu * fz, -fy - mu * fz,
             tx - (Y - cop_margin) * fz, -tx - (Y - cop_margin) * fz,
             ty - (X - cop_margin) * fz, -ty - (X - cop_margin) * fz]
