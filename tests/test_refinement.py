@@ -9,6 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from pedi_opt.problem import load_problem, problem_from_dict
 from pedi_opt.robot.model import load_robot
@@ -67,3 +68,35 @@ def _zmp_margin_pinocchio(robot, traj, support_frame, sole) -> float:
         worst = min(worst, margin)
     return float(worst)
 
+
+
+def test_sample_backoff_makes_the_rows_around_a_bulge_bind():
+    """A ratio that peaks 0.25 % over its limit between two samples at 0.97 and 0.95 of it: a
+    back-off by the shortfall leaves those samples' rows inactive, the one from the samples makes
+    them bind, and if the motion keeps its shape as they are pushed in (the curve scaled until its
+    largest sample value is the backed-off limit) the peak ends half its shortfall inside the
+    limit. The ZMP margin is the same with shifts instead of scalings; samples that already bind
+    give no floor."""
+    from pedi_opt.pipeline.robot_side import TIGHTEN_FACTOR, _sample_backoffs
+
+    t = np.linspace(0.0, 1.0, 201)
+    samples = np.linspace(0.0, 1.0, 11)  # every 0.1 s; the peak at 0.53 s sits between two
+    bump = np.exp(-((t - 0.53) / 0.03) ** 2)
+    ratio = 0.9 + 0.1025 * bump
+    at = np.interp(samples, t, ratio)
+    assert 0.9 < at.max() < 0.98 and ratio.max() == pytest.approx(1.0025)
+    series = {"t": t, "yaw": ratio, "torque": ratio, "zmp_margin": 0.004 - 0.0025 * bump}
+    short = {"friction": 1 - 1 / ratio.max(), "torque": 1 - 1 / ratio.max(), "zmp": 0.002 - series["zmp_margin"].min()}
+    b = _sample_backoffs(series, samples, short, 0.002, {"zmp": 0.0, "friction": 0.0, "torque": 0.0})
+    assert b["friction"] > TIGHTEN_FACTOR * short["friction"]  # more than the shortfall rule
+    r_s = np.interp(samples[[5, 6]], t, ratio).max()  # the samples on either side of 0.53 s
+    pushed = ratio * (1 - b["friction"]) / r_s
+    assert pushed.max() == pytest.approx(1 - (TIGHTEN_FACTOR - 1) * (ratio.max() - 1), rel=1e-12)
+    assert b["torque"] == b["friction"]
+    m = series["zmp_margin"]
+    m_s = np.interp(samples[[5, 6]], t, m).min()
+    shifted = m + (0.002 + b["zmp"] - m_s)  # the samples around the dip pushed to the backed-off margin
+    assert shifted.min() == pytest.approx(0.002 + (TIGHTEN_FACTOR - 1) * short["zmp"], rel=1e-9)
+    # samples already at the backed-off bound: nothing more from them
+    bound = _sample_backoffs(series, samples, short, 0.002, {"zmp": m_s, "friction": 1 - r_s, "torque": 0.5})
+    assert bound == {"zmp": 0.0, "friction": 0.0, "torque": 0.0}

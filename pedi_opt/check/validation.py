@@ -604,6 +604,8 @@ def evaluate_trajectory(
         "max_support_friction_ratio": float(fric.max()),
         "max_support_yaw_ratio": float(yaw[ky]),
         "max_support_yaw_ratio_time": float(t[ky]),
+        "support_yaw_ratio": yaw.tolist(),
+        "joint_torque_ratio": tratio.max(axis=1).tolist(),
         "support_foot_drift": float(drift.max()),
         "support_foot_drift_angle": float(drift_ang.max()),
         "support_foot_max_velocity": float(foot_vel.max()),

@@ -667,6 +667,11 @@ class KickNLP:
         )
         return self._last
 
+    def sample_times(self, T_kick: float, T_rec: float) -> np.ndarray:
+        """Times [s] of the constraint samples of both phases, for phase durations ``T_kick``, ``T_rec`` [s]."""
+        T = {"kick": (0.0, float(T_kick)), "rec": (float(T_kick), float(T_rec))}
+        return np.concatenate([T[ph][0] + T[ph][1] * np.asarray(gb.s, float) for *_, gb, _C, _T, ph in self._lifts])
+
     def attained_gamma(self, values: dict) -> float:
         """The goal-attain factor the plan achieves [-]: the largest goal error over its weight.
 

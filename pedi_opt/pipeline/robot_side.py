@@ -200,10 +200,16 @@ violation (in each block's unit) is below this and the Pinocchio re-check passes
 
 def _finish(sol: KickSolution, robot, problem, traj: dict, method: str, iterations: int, t0: float,
             solver_ok: bool, solver_message: str, v0: np.ndarray, gamma: float,
-            nlp_violation: float | None = None) -> KickSolution:
+            nlp_violation: float | None = None, series: dict | None = None) -> KickSolution:
+    """Re-check ``traj`` and fill ``sol``'s status; ``series``, when given, receives the re-check's
+    time series of the sampled constraints (for :func:`_shortfalls`)."""
     from ..check.validation import evaluate_trajectory
 
     report = evaluate_trajectory(robot, traj, problem, sol.impact, v0=v0)
+    if series is not None:
+        series.update(t=np.asarray(traj["t"], float), zmp_margin=np.asarray(report["zmp_margin"], float),
+                      yaw=np.asarray(report["support_yaw_ratio"], float),
+                      torque=np.asarray(report["joint_torque_ratio"], float))
     sol.trajectory = traj
     q_imp = traj["q"][traj["impact_index"]]
     _set_impact_fields(sol, robot, q_imp, problem)
@@ -304,6 +310,60 @@ def _shortfalls(ex: dict) -> dict:
     return out
 
 
+def _sample_backoffs(series: dict, sample_times: np.ndarray, short: dict, zmp_required: float,
+                     backoff: dict) -> dict:
+    """The back-off that makes the NLP's rows bind at the samples around a violation between them.
+
+    A back-off moves the rows at the samples; when the samples on either side of the worst point
+    are themselves inside the back-off's bound, the rows there are not active and a back-off by the
+    shortfall alone leaves the bulge between them where it was (one tightening after another). If
+    the motion keeps its shape near the worst point as the samples are pushed in, the back-off that
+    puts the worst point at ``TIGHTEN_FACTOR - 1`` times its shortfall inside the limit is:
+
+    * ZMP margin (``m``, required ``m_req``, smallest sample margin around the worst point ``m_s``):
+      ``m_s - m* + delta`` [m] with ``delta = 0.5 (m_req - m*)``;
+    * yaw ratio and torque ratio (``r``, largest sample ratio around the worst point ``r_s``):
+      ``1 - r_s (1 - delta) / r*`` [-] with ``delta = 0.5 (r* - 1)``.
+
+    Args:
+        series: The re-check's time series: ``t`` [s], ``zmp_margin`` [m], ``yaw``, ``torque`` [-].
+        sample_times: The NLP's constraint sample times [s], both phases.
+        short: :func:`_shortfalls` (which quantities fell short).
+        zmp_required: The problem's ZMP margin [m].
+        backoff: The back-off of the solve that fell short.
+
+    Returns:
+        For each quantity in ``short``: the back-off from the samples' values (0 when the samples
+        around the worst point already bind).
+    """
+    t = series["t"]
+    S = np.sort(np.asarray(sample_times, float))
+    out = {}
+    for key, name in (("zmp", "zmp_margin"), ("friction", "yaw"), ("torque", "torque")):
+        if key not in short:
+            continue
+        y = series[name]
+        k = int(np.argmin(y) if key == "zmp" else np.argmax(y))
+        worst, tk = float(y[k]), float(t[k])
+        around = [S[S <= tk][-1:], S[S >= tk][:1]]
+        around = np.concatenate(around)
+        if not around.size or not np.isfinite(worst):
+            out[key] = 0.0
+            continue
+        at = np.interp(around, t, y)
+        if key == "zmp":
+            m_s = float(at.min())
+            delta = (TIGHTEN_FACTOR - 1.0) * (zmp_required - worst)
+            need = m_s - worst + delta
+            out[key] = need if m_s > zmp_required + backoff["zmp"] else 0.0
+        else:
+            r_s = float(at.max())
+            delta = (TIGHTEN_FACTOR - 1.0) * (worst - 1.0)
+            need = 1.0 - r_s * (1.0 - delta) / worst
+            out[key] = need if r_s < 1.0 - backoff[key] else 0.0
+    return out
+
+
 def _nlp(problem, sol, robot, q_ik, warm_start, t0, progress: bool = False,
          cache: NLPCache | None = None, constraints=None) -> KickSolution:
     ball, impact = sol.ball, sol.impact
@@ -318,8 +378,9 @@ def _nlp(problem, sol, robot, q_ik, warm_start, t0, progress: bool = False,
         nlp.restart(problem, ball, impact, q_ik, warm_start=warm_start, q_rest_guess=rest_configuration(robot, problem),
                     backoff=backoff)
     while True:
+        series: dict = {}
         out, nlp = _nlp_once(problem, sol, robot, q_ik, warm_start, t0, progress, ball, impact, backoff, nlp,
-                             constraints)
+                             constraints, series)
         ex = out.status.extra
         if warm_fit is None:
             warm_fit = ex["warm_start_fit"]
@@ -329,10 +390,16 @@ def _nlp(problem, sol, robot, q_ik, warm_start, t0, progress: bool = False,
         short = _shortfalls(ex)
         if between_samples and violated <= TIGHTENABLE and short and len(tightenings) < MAX_TIGHTENINGS:
             # the optimiser re-saturates the backed-off rows at the samples, so the bulge between them can
-            # persist: each further tightening of one solve backs off twice as hard
+            # persist: each further tightening of one solve backs off twice as hard; and where a back-off
+            # was already in force (a further tightening, or a re-plan that started with its neighbour's)
+            # and the rows still fall short, at least as hard as makes the rows at the samples around the
+            # worst point bind
             factor = TIGHTEN_FACTOR * 2.0 ** len(tightenings)
+            at_samples = _sample_backoffs(series, nlp.sample_times(ex["kick_duration"], ex["recovery_duration"]),
+                                          short, problem.motion.zmp_margin, backoff)
             for k, val in short.items():
-                backoff[k] = min(backoff[k] + factor * val, backoff[k] + 0.01 if k == "zmp" else 0.5)
+                floor = at_samples[k] if (tightenings or backoff[k] > 0.0) else 0.0
+                backoff[k] = min(max(backoff[k] + factor * val, floor), backoff[k] + 0.01 if k == "zmp" else 0.5)
             tightenings.append({"violated": sorted(violated), "backoff": dict(backoff)})
             warm_start = {"nlp_state": out.nlp_state}
             nlp.set_backoff(**backoff)  # the same NLP, its back-off parameters moved, from its last solution
@@ -367,9 +434,9 @@ def _nlp(problem, sol, robot, q_ik, warm_start, t0, progress: bool = False,
 
 
 def _nlp_once(problem, sol, robot, q_ik, warm_start, t0, progress, ball, impact, backoff=None,
-              nlp: KickNLP | None = None, constraints=None) -> tuple[KickSolution, KickNLP]:
+              nlp: KickNLP | None = None, constraints=None, series: dict | None = None) -> tuple[KickSolution, KickNLP]:
     """One NLP solve: of a new NLP, or of ``nlp`` as it was set up (the built solver and its
-    derivatives reused)."""
+    derivatives reused); ``series`` receives the re-check's time series (:func:`_finish`)."""
     sol.ball, sol.impact = ball, impact
     if nlp is None:
         nlp = KickNLP(problem, robot, sol.ball, sol.impact, q_ik, warm_start=warm_start,
@@ -390,7 +457,7 @@ def _nlp_once(problem, sol, robot, q_ik, warm_start, t0, progress, ball, impact,
     sol.splines = MotionSplines.from_nlp(nlp, v)  # the motion itself, for KickSolution.sample(t)
     violations = nlp.violations()
     out = _finish(sol, robot, problem, traj, "nlp", res.iterations, t0, res.success, res.return_status,
-                  v["v0"], res.gamma, max(violations.values()))
+                  v["v0"], res.gamma, max(violations.values()), series)
     out.status.extra.update({"ipopt_status": res.return_status, "build_time_s": nlp.build_time_s,
                              "sample_functions": nlp.sample_library, "core_functions": nlp.core_library,
                              "nlp_violations": violations,
