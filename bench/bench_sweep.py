@@ -8,14 +8,17 @@ paper's), the median over ``--runs`` runs of:
 - the re-solve of a moved goal from the sweep's atlas (``pedi_opt.sweep.atlas.atlas_solve``) against a
   cold solve of the same goal (``solve_kick``), over ``--goals`` random goals inside the swept area.
 
-Ratios are against the baselines measured in the same process. Run:
-``python bench/bench_sweep.py [--runs 3] [--goals 4] [--sweep tests/data/sweep_small.yaml]``.
+Ratios are against the baselines measured in the same process. With ``--compile auto`` (the
+default) the compiled sample and core libraries of the sweep's structure (``pedi_opt.kick.compiled``)
+are built first, outside the clock, as a user's first solve starts them; ``never`` times CasADi's VM.
+Run: ``python bench/bench_sweep.py [--runs 3] [--goals 4] [--sweep tests/data/sweep_small.yaml]``.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import statistics
 import tempfile
 import time
@@ -80,8 +83,17 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=3, help="runs of each sweep configuration (median reported)")
     ap.add_argument("--goals", type=int, default=4, help="random goals for the atlas vs cold comparison")
     ap.add_argument("--seed", type=int, default=0, help="seed of the random atlas goals")
+    ap.add_argument("--compile", choices=("auto", "never"), default="auto",
+                    help="the derivative functions: auto = compiled, from the user cache (compiled first, outside "
+                         "the clock, if not there); never = CasADi's VM (pedi_opt.kick.compiled)")
     args = ap.parse_args()
     sweep = load_sweep(args.sweep)
+    if args.compile == "auto":
+        from pedi_opt import build_kick_nlp
+
+        os.environ["PEDI_OPT_COMPILE"] = "wait"
+        build_kick_nlp(sweep.base)._derivative_options({})
+    os.environ["PEDI_OPT_COMPILE"] = args.compile  # the workers inherit it
     n = len(sweep.cases)
     rows = []
     for label, workers, warm in (("cold, 1 worker (baseline)", 1, False), ("warm tree, 1 worker", 1, True),
