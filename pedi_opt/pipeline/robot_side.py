@@ -202,7 +202,7 @@ def _finish(sol: KickSolution, robot, problem, traj: dict, method: str, iteratio
             solver_ok: bool, solver_message: str, v0: np.ndarray, gamma: float,
             nlp_violation: float | None = None, series: dict | None = None) -> KickSolution:
     """Re-check ``traj`` and fill ``sol``'s status; ``series``, when given, receives the re-check's
-    time series of the sampled constraints (for :func:`_shortfalls`)."""
+    time series of the sampled constraints (for :func:`_sample_backoffs`)."""
     from ..check.validation import evaluate_trajectory
 
     report = evaluate_trajectory(robot, traj, problem, sol.impact, v0=v0)
@@ -345,8 +345,7 @@ def _sample_backoffs(series: dict, sample_times: np.ndarray, short: dict, zmp_re
         y = series[name]
         k = int(np.argmin(y) if key == "zmp" else np.argmax(y))
         worst, tk = float(y[k]), float(t[k])
-        around = [S[S <= tk][-1:], S[S >= tk][:1]]
-        around = np.concatenate(around)
+        around = np.concatenate([S[S <= tk][-1:], S[S >= tk][:1]])  # the samples on either side
         if not around.size or not np.isfinite(worst):
             out[key] = 0.0
             continue
