@@ -366,8 +366,10 @@ def _yaw_ratios(wrenches_world, rotations, sole, mu: float, margin: float) -> np
     b_eq = np.hstack([local[:, 0:3], local[:, 3:5]]).ravel()
     c = np.tile(yaw1, K)
     bounds = [(None, None), (None, None), (0, None)] * (4 * K)
-    lo = linprog(c, A_ub=A_ub, b_ub=np.zeros(16 * K), A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs")
-    hi = linprog(-c, A_ub=A_ub, b_ub=np.zeros(16 * K), A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs")
+    # HiGHS's dual simplex: on the block-diagonal LP of a dense grid (GR-001: 199 wrenches) it takes 0.7
+    # of the time of HiGHS's own choice, with the same optimum
+    lo = linprog(c, A_ub=A_ub, b_ub=np.zeros(16 * K), A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs-ds")
+    hi = linprog(-c, A_ub=A_ub, b_ub=np.zeros(16 * K), A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs-ds")
     if lo.status != 0 or hi.status != 0:
         return np.array([_yaw_ratio(w, R, sole, mu, margin) for w, R in zip(W, Rs, strict=True)])
     t_min = lo.x.reshape(K, 12) @ yaw1
