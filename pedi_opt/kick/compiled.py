@@ -13,10 +13,10 @@ problem's numbers, so one compiled library serves every solve of that robot.
 
 The rest of the NLP (everything but the samples: the impact model, the ball side, the splines, the
 limits) is differentiated once per built NLP in SX (:meth:`~pedi_opt.kick.nlp.SampledDerivatives._core_functions`):
-0.6 s for GR-001's paper problem and 1.5 s for Talos' free kick, a quarter of a cold solve. Its
+0.6 s for GR-001's paper problem and 1.5 s for Talos' free kick, a sixth to a quarter of a cold solve. Its
 three functions (``core_jac``, ``core_weights``, ``core_hess``) depend on the problem's numbers but
 not on its goal, which is a parameter (a sweep over goals shares one). A second library kind,
-``core``, keeps them compiled by ``gcc -O0`` (:data:`CORE_CFLAGS`; about 1 min for GR-001, 2.3 min
+``core``, keeps them compiled by ``gcc -O0`` (:data:`CORE_CFLAGS`; about 1 min for GR-001, 2 min
 for Talos): a later NLP of the same structure loads them in milliseconds instead of deriving
 them, and evaluates them as fast as the VM or faster. The cache keeps the :data:`CORE_KEEP` most
 recently used, and compiles one at a time in the background.
@@ -67,7 +67,8 @@ upper-triangle nonzeros (:meth:`~pedi_opt.kick.nlp.SampledDerivatives._sample_fu
 CORE_CFLAGS = ("-O0", "-fPIC", "-shared")
 """gcc flags of a ``core`` library: its functions are large (GR-001: 15 MB of C) and few calls
 per iteration; ``-O0`` compiles in about a fifth of ``-O1``'s time (GR-001: 50 s against 233 s)
-and evaluates within 1.5x of it. What it buys is the derivation skipped."""
+and evaluates within 1.7x of it (GR-001's Jacobian 3.1 against 1.8 ms). What it buys is the
+derivation skipped."""
 CORE_FUNCTIONS = ("core_jac", "core_weights", "core_hess")
 """The functions of a ``core`` library (:meth:`~pedi_opt.kick.nlp.SampledDerivatives._core_functions`)."""
 KINDS = ("samples", "core")
