@@ -303,3 +303,16 @@ def compile_in_background(key: str, functions: dict, meta: dict, notify: bool = 
               f"about 1-3 min) into {p['so']}; this solve uses CasADi's VM, later ones the compiled code "
               f"(PEDI_OPT_COMPILE=never switches this off)", file=sys.stderr)
     return SampleLibrary(key, "compiling", kind=kind)
+
+
+def build(key: str | None, functions: dict, meta: dict, mode: str, notify: bool = False,
+          kind: str = "samples") -> SampleLibrary:
+    """The library of functions just derived, by ``mode`` (:func:`compile_mode`): compiled now
+    (``wait``), compiling in the background (``auto``), or why there is none (``key`` None: mode
+    ``never`` or no compiler). ``usable`` says whether its functions are there to use now."""
+    if key is None:
+        why = "vm" if mode == "never" else "unavailable: no C compiler (gcc) found"
+        return SampleLibrary("", why, kind=kind)
+    if mode == "wait":
+        return compile_now(key, functions, meta, notify=notify, kind=kind)
+    return compile_in_background(key, functions, meta, notify=notify, kind=kind)

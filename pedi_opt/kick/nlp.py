@@ -979,19 +979,12 @@ class SampledDerivatives:
             self._use_core_library(lib)
             return
         self._core_functions(core)
-        if key is None:
-            why = "vm" if mode == "never" else "unavailable: no C compiler (gcc) found"
-            self.core_library = compiled.SampleLibrary("", why, kind="core")
-            return
         funcs = {"core_jac": self.core_jac, "core_weights": self.core_weights, "core_hess": self.core_hess}
-        if mode == "wait":
-            lib = compiled.compile_now(key, funcs, meta, notify=self._notify, kind="core")
-            if lib.usable:
-                self._use_core_library(lib)
-            else:
-                self.core_library = lib
+        lib = compiled.build(key, funcs, meta, mode, self._notify, kind="core")
+        if lib.usable:
+            self._use_core_library(lib)
         else:
-            self.core_library = compiled.compile_in_background(key, funcs, meta, notify=self._notify, kind="core")
+            self.core_library = lib
 
     def _sample_functions(self, fn: ca.Function) -> None:
         """``s(z)`` with one stacked input and output, its Jacobian and its weighted Hessian: the
@@ -1006,20 +999,13 @@ class SampledDerivatives:
             self._use_library(lib)
             return
         self._derive_sample_functions(fn)
-        if key is None:
-            why = "vm" if mode == "never" else "unavailable: no C compiler (gcc) found"
-            self.library = compiled.SampleLibrary("", why)
-            return
         funcs = dict(zip(compiled.FUNCTIONS, (self.sample, self.sample_jac, self.sample_hess)))
         meta = {"nz": self.nz, "ny": self.ny, "jac_sp": self.jac_sp.serialize(), "hess_sp": self.hess_sp.serialize()}
-        if mode == "wait":
-            lib = compiled.compile_now(key, funcs, meta, notify=self._notify)
-            if lib.usable:
-                self._use_library(lib)
-            else:
-                self.library = lib
+        lib = compiled.build(key, funcs, meta, mode, self._notify)
+        if lib.usable:
+            self._use_library(lib)
         else:
-            self.library = compiled.compile_in_background(key, funcs, meta, notify=self._notify)
+            self.library = lib
 
     def _derive_sample_functions(self, fn: ca.Function) -> None:
         """``s(z)`` with one stacked input and output, its Jacobian and its weighted Hessian (SX)."""
