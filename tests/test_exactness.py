@@ -225,15 +225,51 @@ def test_yaw_ratio_is_at_most_one_exactly_for_transmittable_wrenches():
     assert yaw_ratio_in_range(0.0, 0.0, 0.0) == 0.0 and yaw_ratio_in_range(1e-3, 0.0, 0.0) == np.inf
 
 
-def test_batched_yaw_lp_equals_one_lp_per_wrench():
-    """The re-check's yaw ratios of a whole plan come from one pair of block LPs; they equal the
-    per-wrench LPs, also when one wrench leaves the shrunk sole (the batch then falls back)."""
-    from pedi_opt.check.validation import _yaw_ratio, _yaw_ratios
+def test_corner_yaw_range_is_the_optimum_of_the_corner_lp():
+    """The re-check's yaw range comes from the corner LP solved by its structure
+    (``corner_yaw_range``); HiGHS on the LP itself gives the same range wrench by wrench: centres
+    of pressure over the whole sole (its edges and corners included), tangential forces up to the
+    friction pyramid, a sole off its frame's origin, an edge margin and a yawed sole. Where no corner
+    forces exist (centre of pressure outside, tangential force beyond the pyramid, no normal
+    force), both say so."""
+    from pedi_opt.check.validation import _yaw_ratio, _yaw_ratios, corner_yaw_range
 
     sole = SoleRectangle(-0.03, 0.05, -0.02, 0.025)
     rng = np.random.default_rng(5)
     R = pin.rpy.rpyToMatrix(0.0, 0.0, 0.3)
-    mu, margin = 0.7, 0.002
+    mu, mu_p = 0.7, 0.7 / np.sqrt(2.0)
+    for margin in (0.0, 0.002):
+        xa, xb, ya, yb = sole.x_min + margin, sole.x_max - margin, sole.y_min + margin, sole.y_max - margin
+        local, lp_lo, lp_hi = [], [], []
+        for k in range(300):
+            fz = rng.uniform(2.0, 20.0)
+            cop = rng.uniform([xa, ya], [xb, yb])
+            if k % 10 == 0:  # on an edge or a corner
+                cop = np.array([xa if k % 20 else xb, cop[1] if k % 30 else yb])
+            ft = rng.uniform(-1.0, 1.0, 2) * mu_p * fz * (1.0 if k % 7 else 0.999999)
+            w = np.r_[ft, fz, cop[1] * fz, -cop[0] * fz, 0.0]
+            r = wrench_cone_lp(np.r_[R @ w[:3], R @ w[3:]], R, sole, mu, margin)
+            assert r["tau_z_min"] is not None, w
+            local.append(w)
+            lp_lo.append(r["tau_z_min"])
+            lp_hi.append(r["tau_z_max"])
+        t_min, t_max, feasible = corner_yaw_range(np.array(local), sole, mu, margin)
+        assert feasible.all()
+        scale = mu_p * 20.0 * 0.1
+        np.testing.assert_allclose(t_min, lp_lo, rtol=0, atol=1e-8 * scale)
+        np.testing.assert_allclose(t_max, lp_hi, rtol=0, atol=1e-8 * scale)
+        assert np.all(np.array(lp_hi) - np.array(lp_lo) >= 0.0)
+    # no corner forces: centre of pressure 1 mm outside, tangential force 1 % over the pyramid, pulling
+    bad = [np.r_[0.0, 0.0, 10.0, 0.0, -10.0 * (sole.x_max + 0.001), 0.0],
+           np.r_[0.0, 0.0, 10.0, 10.0 * (sole.y_min - 0.001), 0.0, 0.0],
+           np.r_[1.01 * mu_p * 10.0, 0.0, 10.0, 0.0, 0.0, 0.0],
+           np.r_[0.0, -1.01 * mu_p * 10.0, 10.0, 0.0, 0.0, 0.0],
+           np.r_[0.0, 0.0, -1.0, 0.0, 0.0, 0.0]]
+    _, _, feasible = corner_yaw_range(np.array(bad), sole, mu)
+    assert not feasible.any()
+    assert all(wrench_cone_lp(w, np.eye(3), sole, mu)["tau_z_min"] is None for w in bad)
+    # the ratios of a whole plan equal the per-wrench LPs', also with a wrench that leaves the shrunk sole
+    margin = 0.002
     wrenches = []
     while len(wrenches) < 40:
         f = np.r_[rng.normal(0, 1.0, 2), rng.uniform(5.0, 20.0)]
@@ -241,14 +277,11 @@ def test_batched_yaw_lp_equals_one_lp_per_wrench():
         w = np.r_[R @ f, R @ tau]
         if wrench_cone_lp(w, R, sole, mu, margin)["tau_z_min"] is not None:
             wrenches.append(w)
-    one = np.array([_yaw_ratio(w, R, sole, mu, margin) for w in wrenches])
-    assert np.any(one > 1.0) and np.any(one < 1.0)  # both inside and outside the yaw bound
-    np.testing.assert_allclose(_yaw_ratios(wrenches, [R] * len(wrenches), sole, mu, margin), one, rtol=1e-9, atol=1e-12)
-    # a centre of pressure beyond the shrunk sole: the joint LP is infeasible, every wrench its own
     off = np.r_[R @ np.array([0.0, 0.0, 10.0]), R @ np.array([0.0, -10.0 * 0.049, 0.0])]
-    mixed = wrenches[:5] + [off]
-    np.testing.assert_allclose(_yaw_ratios(mixed, [R] * 6, sole, mu, margin),
-                               [_yaw_ratio(w, R, sole, mu, margin) for w in mixed], rtol=1e-9, atol=1e-12)
+    mixed = wrenches + [off]
+    one = np.array([_yaw_ratio(w, R, sole, mu, margin) for w in mixed])
+    assert np.any(one > 1.0) and np.any(one < 1.0)  # both inside and outside the yaw bound
+    np.testing.assert_allclose(_yaw_ratios(mixed, [R] * len(mixed), sole, mu, margin), one, rtol=1e-7, atol=1e-9)
 
 
 def test_robot_dynamics_use_the_problems_gravity(gr001):

@@ -54,6 +54,7 @@ from ..robot.zmp import finite_differences, rectangle_signed_distance
 
 __all__ = [
     "DEFAULT_TOLERANCES",
+    "corner_yaw_range",
     "evaluate_trajectory",
     "fly_ball",
     "format_status",
@@ -343,39 +344,71 @@ def _yaw_range_result(out: dict, t_min: float, t_max: float) -> dict:
     return out
 
 
-def _yaw_ratios(wrenches_world, rotations, sole, mu: float, margin: float) -> np.ndarray:
-    """:func:`_yaw_ratio` of many wrenches [-], by one pair of LPs over all of them.
+def corner_yaw_range(local_wrenches, sole, mu: float, margin: float = 0.0):
+    r"""The yaw-moment range of the corner LP of :func:`wrench_cone_lp`, solved by its structure.
 
-    The corner forces of different wrenches share no constraint, so the LP of the summed yaw
-    moments is optimal exactly when every wrench's own LP is: two HiGHS calls instead of two per
-    wrench. When the joint LP is infeasible (some wrench leaves the shrunk sole or its friction
-    pyramids), each wrench gets its own LPs, as :func:`_yaw_ratio` handles those cases.
+    With the corners in the sole plane (z = 0) the LP decouples. The normal forces enter only the
+    force and the roll/pitch moments, so the sums over the two corners at each ``x`` (``N_a``,
+    ``N_b``) and at each ``y`` (``M_a``, ``M_b``) are fixed by the centre of pressure
+    :math:`c = (-\tau_y, \tau_x) / f_z`: :math:`N_a = f_z (x_b - c_x) / (x_b - x_a)`, ... (and
+    some non-negative corner forces have them exactly when :math:`c` is inside). The yaw moment
+    :math:`\sum_i x_i f_{y,i} - y_i f_{x,i}` then splits into two one-dimensional problems, each
+    corner's tangential force within its pyramid, :math:`|f_{y,i}| \le \mu_p n_i` with
+    :math:`\mu_p = \mu / \sqrt 2`. The largest moment puts as much of ``f_y`` as the corners
+    allow at the larger ``x`` and as much of ``f_x`` at the smaller ``y``:
+
+    .. math::
+
+        \tau_{z,\max} = x_a f_y + (x_b - x_a) \min(\mu_p N_b, f_y + \mu_p N_a)
+                       - y_a f_x - (y_b - y_a) \max(-\mu_p M_b, f_x - \mu_p M_a),
+
+    and :math:`\tau_{z,\min}` likewise. ``tests/test_exactness.py`` checks it against HiGHS on
+    the LP itself, wrench by wrench.
+
+    Args:
+        local_wrenches: ``[f; tau]`` on the robot at the sole frame's origin, sole axes. Shape (K, 6).
+        sole: Sole rectangle (``x_min`` ...) in the sole frame [m].
+        mu: Coulomb friction coefficient [-].
+        margin: Inward shift of every edge [m].
+
+    Returns:
+        ``(t_min, t_max, feasible)``: the yaw range [N m] (NaN where infeasible) and whether
+        corner forces give the force and roll/pitch moment at all (normal force positive, centre
+        of pressure in the shrunk rectangle, tangential force within the pyramid). Shape (K,) each.
     """
-    import scipy.sparse as sp
-    from scipy.optimize import linprog
+    w = np.atleast_2d(np.asarray(local_wrenches, float))
+    fx, fy, fz, tx, ty = w[:, 0], w[:, 1], w[:, 2], w[:, 3], w[:, 4]
+    xa, xb = sole.x_min + margin, sole.x_max - margin
+    ya, yb = sole.y_min + margin, sole.y_max - margin
+    mu_p = mu / math.sqrt(2.0)
+    tol = 1e-9  # relative: a centre of pressure on an edge, a force on the pyramid, up to rounding
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cx, cy = -ty / fz, tx / fz
+        na = np.clip(fz * (xb - cx) / (xb - xa), 0.0, fz)
+        ma = np.clip(fz * (yb - cy) / (yb - ya), 0.0, fz)
+    nb, mb = fz - na, fz - ma
+    ex, ey = tol * (xb - xa), tol * (yb - ya)
+    feasible = ((fz > 0.0) & (xa - ex <= cx) & (cx <= xb + ex) & (ya - ey <= cy) & (cy <= yb + ey)
+                & (np.abs(fx) <= (1.0 + tol) * mu_p * fz) & (np.abs(fy) <= (1.0 + tol) * mu_p * fz))
+    t_max = (xa * fy + (xb - xa) * np.minimum(mu_p * nb, fy + mu_p * na)
+             - ya * fx - (yb - ya) * np.maximum(-mu_p * mb, fx - mu_p * ma))
+    t_min = (xa * fy + (xb - xa) * np.maximum(-mu_p * nb, fy - mu_p * na)
+             - ya * fx - (yb - ya) * np.minimum(mu_p * mb, fx + mu_p * ma))
+    return np.where(feasible, t_min, np.nan), np.where(feasible, t_max, np.nan), feasible
 
+
+def _yaw_ratios(wrenches_world, rotations, sole, mu: float, margin: float) -> np.ndarray:
+    """:func:`_yaw_ratio` of many wrenches [-]: the corner LP's yaw range by
+    :func:`corner_yaw_range` (vectorised; the LP's own optimum), and for a wrench that leaves the
+    shrunk sole or its friction pyramids, :func:`_yaw_ratio` (its LPs handle those cases)."""
     W = np.atleast_2d(np.asarray(wrenches_world, float))
     Rs = [np.asarray(R, float) for R in rotations]
-    K = W.shape[0]
-    if K == 0:
+    if W.shape[0] == 0:
         return np.zeros(0)
-    A_eq1, A_ub1, yaw1 = _corner_force_lp(sole, margin, mu)
     local = np.array([np.r_[R.T @ w[:3], R.T @ w[3:]] for w, R in zip(W, Rs, strict=True)])
-    A_eq = sp.block_diag([A_eq1] * K, format="csr")
-    A_ub = sp.block_diag([A_ub1] * K, format="csr")
-    b_eq = np.hstack([local[:, 0:3], local[:, 3:5]]).ravel()
-    c = np.tile(yaw1, K)
-    bounds = [(None, None), (None, None), (0, None)] * (4 * K)
-    # HiGHS's dual simplex: on the block-diagonal LP of a dense grid (GR-001: 199 wrenches) it takes 0.7
-    # of the time of HiGHS's own choice, with the same optimum
-    lo = linprog(c, A_ub=A_ub, b_ub=np.zeros(16 * K), A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs-ds")
-    hi = linprog(-c, A_ub=A_ub, b_ub=np.zeros(16 * K), A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs-ds")
-    if lo.status != 0 or hi.status != 0:
-        return np.array([_yaw_ratio(w, R, sole, mu, margin) for w, R in zip(W, Rs, strict=True)])
-    t_min = lo.x.reshape(K, 12) @ yaw1
-    t_max = hi.x.reshape(K, 12) @ yaw1
+    t_min, t_max, feasible = corner_yaw_range(local, sole, mu, margin)
     return np.array([_yaw_range_result({"tau_z": float(local[k, 5])}, float(t_min[k]), float(t_max[k]))["yaw_ratio"]
-                     for k in range(K)])
+                     if feasible[k] else _yaw_ratio(W[k], Rs[k], sole, mu, margin) for k in range(W.shape[0])])
 
 
 def _yaw_ratio(wrench_world, R_ws, sole, mu: float, margin: float) -> float:
