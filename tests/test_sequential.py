@@ -12,7 +12,6 @@ import pytest
 from pedi_opt.problem import load_problem
 from pedi_opt.robot.model import load_robot
 from pedi_opt.pipeline.sequential import ZMPPreviewController, interpolating_spline, solve_sequential
-from pedi_opt.robot.impact_law import required_toe_velocity
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -114,18 +113,35 @@ def test_toe_at_impact_point_at_impact_sample(result, robot, problem):
 
 
 def test_toe_velocity_at_impact_matches_the_impact_model(result, robot, problem):
+    """The toe velocity the pipeline plans (eqs 29-33) sends the ball to the goal when the
+    collision is resolved forward (numeric Pinocchio: impulsive dynamics of the robot with its
+    support sole held, Newton's restitution and sticking at the toe), and the planned post-impact
+    velocity is the pre-impact one plus that collision's velocity jump."""
+    from pedi_opt.check.validation import fly_ball, resolve_impact_forward
+
     i = result["impact_index"]
-    req = required_toe_velocity(robot, result["q"][i], problem, None)  # fixed-support model, numerically
-    np.testing.assert_allclose(result["v_RP"], req["v_RP"], rtol=1e-8)  # sequential uses floating base
-    toe_vel = req["J_toe"] @ result["v"][i]
-    assert np.linalg.norm(toe_vel - req["v_RP"]) / np.linalg.norm(req["v_RP"]) < 0.02  # finite differences
+    q, v = result["q"][i], result["v"][i]
+    model, data = robot.model, robot.model.createData()
+    pin.computeJointJacobians(model, data, q)
+    pin.framesForwardKinematics(model, data, q)
+    J_toe = pin.getFrameJacobian(model, data, robot.toe_frame_id, pin.LOCAL_WORLD_ALIGNED)[:3]
+    v_rp = np.asarray(result["v_RP"], float)
+    # the trajectory's own toe velocity is the planned one to its finite differences
+    assert np.linalg.norm(J_toe @ v - v_rp) / np.linalg.norm(v_rp) < 0.02
     assert result["toe_velocity_error_at_impact"] < 0.02
-    # post-impact velocity = pre-impact + the velocity jump, support sole still
-    dv = result["v_post_impact"] - result["v"][i]
-    J_c = req["J_c"]
-    assert np.abs(J_c @ dv).max() < 1e-9
-    np.testing.assert_allclose(req["J_toe"] @ result["v_post_impact"] - toe_vel,
-                               np.array(result["toe_post_impact_velocity"]) - np.array(result["v_RP"]), atol=1e-9)
+    # the toe arriving at exactly v_RP (only the toe's velocity enters the impulse: any joint
+    # velocities that give it will do)
+    v_pre = v + np.linalg.lstsq(J_toe, v_rp - J_toe @ v, rcond=None)[0]
+    b = problem.ball
+    fwd = resolve_impact_forward(model, q, v_pre, robot.description.toe_frame, robot.description.support_foot_frame,
+                                 b.position, b.mass, b.radius, b.rho, b.restitution)
+    assert fwd["gap"] < 1e-6
+    # ... and the ball it launches lands on the goal (its flight integrated)
+    goal = np.asarray(problem.goal.position, float)
+    landing = fly_ball(b.position, fwd["v_ball"], goal[2], problem.gravity)["landing_point"]
+    np.testing.assert_allclose(landing[:2], goal[:2], rtol=0, atol=1e-6)
+    # the planned post-impact velocity: the same velocity jump, the support sole still
+    np.testing.assert_allclose(result["v_post_impact"] - v, fwd["v_post"] - v_pre, rtol=0, atol=1e-6)
 
 
 def test_balance_and_report(result):
@@ -141,9 +157,8 @@ def test_balance_and_report(result):
     # re-check resolves forward happens there, with another normal, and the ball lands elsewhere;
     # the re-check must say why
     rows = {r["name"]: r for r in rep["constraints"]}
-    assert np.isfinite(rep["landing_error"])
-    if rep["landing_error"] > 0.01:
-        assert rows["ball clearance at impact"]["ok"] is False or rows["contact point at impact"]["ok"] is False
+    assert rep["landing_error"] > 0.01
+    assert rows["ball clearance at impact"]["ok"] is False or rows["contact point at impact"]["ok"] is False
     names = [r["name"] for r in rep["constraints"]]
     assert "joint speed" in names and "ZMP margin" in names
 
