@@ -248,12 +248,14 @@ def test_planner_replans_a_moved_goal_with_the_built_nlp():
     planner = pedi_opt.KickPlanner(PAPER)
     first = planner.solve()
     assert first.status.success and first.status.extra["nlp_reused"] is False
+    (built,) = planner._cache._items.values()
     goal = np.asarray(first.problem["goal"]["position"], float) + [0.01, 0.0, 0.0]
     moved = planner.solve(goal=goal)
     ex = moved.status.extra
     assert moved.status.success, moved.status.message
     assert ex["nlp_reused"] is True
-    assert ex["build_time_s"] == first.status.extra["build_time_s"]  # the same NLP object, not a new build
+    (again,) = planner._cache._items.values()
+    assert again is built  # the same NLP object, not a new build
     assert moved.status.iterations < first.status.iterations
     assert ex["landing_error"] <= 1e-7
     np.testing.assert_allclose(moved.problem["goal"]["position"], goal)

@@ -39,12 +39,22 @@ def test_random_goals_land_on_goal_at_approach_angle(seed):
     assert b.speed * np.sin(b.launch_angle) == pytest.approx(b.v0[2], rel=1e-12)
 
 
-def test_casadi_function_matches_numeric():
+def test_casadi_function_lands_on_the_goal_at_the_approach_angle():
+    """The CasADi launch function (the NLP's ballistics): its v0 and flight time, flown forward, end
+    on the goal at the approach angle, for goals above, below and level with the ball."""
     f = launch_velocity_function()
-    b = solve_launch([0, 0, 0.1], [0.3, -2.0, 0.5], -0.3, gravity=9.81)
-    v0, T, th0, phi = f([0, 0, 0.1], [0.3, -2.0, 0.5], -0.3, 9.81)
-    np.testing.assert_allclose(np.array(v0).ravel(), b.v0, rtol=1e-14)
-    assert float(T) == pytest.approx(b.flight_time, rel=1e-14)
+    rng = np.random.default_rng(11)
+    for _ in range(10):
+        p0 = rng.uniform(-1, 1, 3)
+        heading, dist = rng.uniform(-np.pi, np.pi), rng.uniform(0.1, 5.0)
+        goal = p0 + np.r_[dist * np.cos(heading), dist * np.sin(heading), rng.uniform(-1, 1)]
+        g = rng.uniform(3.0, 12.0)
+        approach = rng.uniform(-np.pi / 2 + 0.05, line_of_sight_angle(p0, goal) - 0.02)
+        v0, T, _th0, _phi = f(p0, goal, approach, g)
+        v0, T = np.array(v0, float).ravel(), float(T)
+        p_end, v_end = _fly(p0, v0, g, T)
+        np.testing.assert_allclose(p_end, goal, atol=1e-9 * max(1, dist))
+        assert np.arctan2(v_end[2], np.hypot(v_end[0], v_end[1])) == pytest.approx(approach, abs=1e-9)
 
 
 @pytest.mark.parametrize(

@@ -447,26 +447,27 @@ def test_nlp_cache_keeps_nlps_of_other_constraints_apart(nlp):
     assert cache.get(nlp.problem, kc.default_constraints().append(ViaPoint(0.05))) is None
 
 
-class _Built(Exception):
-    pass
+def test_solve_and_the_planner_plan_with_the_constraints_given(nlp):
+    """pedi_opt.solve and KickPlanner solve with their constraint set: the added row is in the NLP
+    they solved (its violation reported) and holds in the plan, by Pinocchio forward kinematics of
+    the toe at the kick phase's middle sample."""
+    import pinocchio as pin
 
+    from pedi_opt.robot.model import load_robot
 
-def test_solve_and_the_planner_build_the_nlp_with_the_constraints_given(monkeypatch):
-    """pedi_opt.solve and KickPlanner hand their constraint set to the KickNLP they build."""
-    from pedi_opt.pipeline import robot_side
-
-    seen = []
-
-    def fake_nlp(*args, constraints=None, **kwargs):
-        seen.append(constraints)
-        raise _Built
-
-    monkeypatch.setattr(robot_side, "KickNLP", fake_nlp)
-    cons = kc.default_constraints().append(ViaPoint(0.05))
-    with pytest.raises(_Built):
-        pedi_opt.solve(PAPER, constraints=cons)
-    with pytest.raises(_Built):
-        pedi_opt.KickPlanner(PAPER, constraints=cons).solve()
-    with pytest.raises(_Built):
-        pedi_opt.solve(PAPER)
-    assert seen == [cons, cons, None]
+    height = 0.04
+    cons = kc.default_constraints().append(ViaPoint(height))
+    phase = nlp.context.phases["kick"]
+    s_mid = float(phase.grid.s[phase.toe.shape[1] // 2])
+    robot = load_robot("gr001")
+    toe = robot.frame_id(robot.description.toe_frame)
+    for sol in (pedi_opt.solve(PAPER, constraints=cons), pedi_opt.KickPlanner(PAPER, constraints=cons).solve()):
+        assert sol.status.success, sol.status.message
+        assert "via_point" in sol.status.extra["nlp_violations"]
+        q = sol.sample(s_mid * sol.splines.kick_duration).q
+        pin.framesForwardKinematics(robot.model, robot.data, q)
+        assert robot.data.oMf[toe].translation[2] >= height - 1e-7
+    default = pedi_opt.solve(PAPER)  # without it the toe passes lower: the row changed the plan
+    assert "via_point" not in default.status.extra["nlp_violations"]
+    pin.framesForwardKinematics(robot.model, robot.data, default.sample(s_mid * default.splines.kick_duration).q)
+    assert robot.data.oMf[toe].translation[2] < height - 1e-3

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pin = pytest.importorskip("pinocchio")
+import pinocchio as pin  # noqa: E402
 
 from pedi_opt.robot.model import load_robot  # noqa: E402
 

@@ -65,8 +65,6 @@ def _synthetic_model() -> pin.Model:
 
 def _load_model(name: str) -> pin.Model:
     if name == "gr001":
-        if not os.path.exists(GR001_URDF):
-            pytest.skip("models/gr001/gr001.urdf not there yet")
         return pin.buildModelFromUrdf(GR001_URDF, pin.JointModelFreeFlyer())
     if name == "synthetic":
         return _synthetic_model()

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import numpy as np
@@ -28,10 +27,7 @@ def robot():
 
 @pytest.fixture(scope="module")
 def result(problem, robot):
-    t0 = time.perf_counter()
-    out = solve_sequential(problem, robot)
-    out["_wall_time"] = time.perf_counter() - t0
-    return out
+    return solve_sequential(problem, robot)
 
 
 def independent_joint_speeds(q, t, impact_index):
@@ -52,7 +48,7 @@ def independent_joint_speeds(q, t, impact_index):
     return np.abs(np.vstack([kick, rec[1:]]))
 
 
-def test_runs_to_completion_fast(result):
+def test_runs_to_completion(result):
     assert result["method"] == "sequential"
     assert result["run_time_s"] > 0.0  # reported (how long it takes is bench/'s business, not a test's)
     n = len(result["t"])

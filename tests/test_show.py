@@ -89,8 +89,13 @@ def test_ball_positions_reach_apex_and_goal(solution):
                        b["flight_time"], g)
     np.testing.assert_allclose(p[0], solution["problem"]["ball"]["position"], atol=1e-12)
     np.testing.assert_allclose(p[1], b["start"], atol=1e-12)
-    np.testing.assert_allclose(p[2], b["apex"], atol=1e-9)
-    np.testing.assert_allclose(p[3], b["goal"], atol=1e-6)
+    # the apex and the landing point written out from v0 and gravity alone
+    start, v0 = np.asarray(b["start"], float), np.asarray(b["v0"], float)
+    ta = v0[2] / g
+    np.testing.assert_allclose(p[2], start + v0 * ta - 0.5 * g * ta**2 * np.array([0, 0, 1.0]), atol=1e-12)
+    np.testing.assert_allclose(p[2], b["apex"], atol=1e-9)  # the solution's own apex agrees
+    goal = np.asarray(solution["problem"]["goal"]["position"], float)
+    np.testing.assert_allclose(p[3], goal, atol=1e-6)
     np.testing.assert_allclose(p[4], p[3], rtol=0, atol=1e-15)  # held at the goal after the flight
 
 
@@ -282,9 +287,11 @@ def test_page_in_headless_chromium(browser, kick_dir, solution, tmp_path):
     b, t_i, g = solution["ball"], solution["impact"]["time"], solution["problem"]["gravity"]
     t_apex = t_i + b["v0"][2] / g
     d.execute_script(f"pediSeek({t_apex})")
-    np.testing.assert_allclose(_world(d, "ball"), b["apex"], atol=2e-4)
+    ta = b["v0"][2] / g
+    apex = np.asarray(b["start"]) + np.asarray(b["v0"]) * ta - 0.5 * g * ta**2 * np.array([0, 0, 1.0])
+    np.testing.assert_allclose(_world(d, "ball"), apex, atol=2e-4)
     sim = np.array(_world(d, "sim_ball"))
-    np.testing.assert_allclose(sim - b["apex"], [0.0, SIDEWAYS, 0.0], atol=2e-3)
+    np.testing.assert_allclose(sim - apex, [0.0, SIDEWAYS, 0.0], atol=2e-3)
     assert "ball in flight" in d.find_element("id", "pedi-time-label").text
 
     # play runs the clock, pause stops it; the slider seeks

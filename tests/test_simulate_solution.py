@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("mujoco")
-pytest.importorskip("pinocchio")
+import mujoco  # noqa: E402,F401  (hard dependencies: a missing install fails)
+import pinocchio  # noqa: E402,F401
 
 from pedi_opt.exceptions import PediOptError  # noqa: E402
 from pedi_opt.sim.judge import simulate_solution
@@ -220,7 +220,7 @@ def test_landing_ellipse_holds_95_percent():
     pts = rng.multivariate_normal([0.29, 0.01], cov, size=4000)
     el = landing_ellipse(pts)
     lam = np.linalg.eigvalsh(cov)[::-1]
-    np.testing.assert_allclose(el["semi_axes"], np.sqrt(5.991464547107979 * lam), rtol=0.05)
+    np.testing.assert_allclose(el["semi_axes"], np.sqrt(-2.0 * np.log(0.05) * lam), rtol=0.05)
     np.testing.assert_allclose(el["mean"], [0.29, 0.01], atol=1e-4)
     fresh = rng.multivariate_normal([0.29, 0.01], cov, size=20000) - el["mean"]
     a, b = el["semi_axes"]
@@ -273,7 +273,6 @@ def test_toe_and_sole_frames_in_their_links(name):
 def test_sole_boxes_lie_on_the_sole_rectangles(name):
     """The MuJoCo sole box's bottom face is the description's sole rectangle: its centre is the
     Pinocchio sole frame times the rectangle centre, its normal the frame's z (any posture)."""
-    import mujoco
     import pinocchio as pin
 
     from pedi_opt.robot.model import load_robot

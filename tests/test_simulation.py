@@ -7,7 +7,7 @@ import os
 import numpy as np
 import pytest
 
-pytest.importorskip("mujoco")
+import mujoco  # noqa: F401  (a hard dependency: a missing install fails, not skips)
 
 from pedi_opt.ball.ballistics import solve_launch  # noqa: E402
 from pedi_opt.exceptions import PediOptError  # noqa: E402
@@ -30,7 +30,7 @@ TALOS_TOE = (0.1, 0.0, 0.006)  # front edge of the right sole box
 
 @pytest.fixture(scope="module")
 def talos():
-    erd = pytest.importorskip("example_robot_data")
+    import example_robot_data as erd
     return erd.load("talos")
 
 
@@ -104,9 +104,8 @@ def test_talos_standing_still_stays_upright(talos):
     assert rep["ball_drift_before_impact"] < 1e-5
 
 
-@pytest.mark.skipif(not os.path.isfile(GR001_URDF), reason="GR-001 URDF not written yet")
 def test_gr001_standing_still():
-    pin = pytest.importorskip("pinocchio")
+    import pinocchio as pin
     m = pin.buildModelFromUrdf(GR001_URDF, pin.JointModelFreeFlyer())
     d = m.createData()
     q0 = pin.neutral(m)
@@ -138,6 +137,9 @@ def test_synthetic_kick_launches_the_ball_forward(talos_kick):
         assert key in rep, key
     assert abs(rep["impact_time_offset"]) < 0.02
     assert rep["toe_velocity_error_pct"] < 10
+    # Newton's restitution on the contact's normal row: relative normal velocity out over in is the
+    # ball's calibrated e (0.74), within the step-phase band of a contact of about 25 steps
+    assert rep["kick_row_restitution"]["cor"] == pytest.approx(0.74, abs=0.03)
     text = format_report(rep)
     assert "landing point" in text and "min ZMP margin" in text
 
@@ -149,7 +151,12 @@ def test_plots(talos_kick, tmp_path):
     flight = simulate_ball_flight(launch.start, launch.v0 * 0.98)
     p1 = plot_ball_comparison(planned, flight["p"], tmp_path / "ball.png")
     p2 = plot_toe_comparison(plan["toe"], rep["toe"]["p"], rep["toe_position_at_impact"], tmp_path / "toe.png")
-    assert os.path.getsize(p1) > 1000 and os.path.getsize(p2) > 1000
+    import matplotlib.image as mpimg
+
+    for path in (p1, p2):  # a drawn figure: a few hundred pixels a side, not blank
+        img = mpimg.imread(path)[..., :3]
+        assert min(img.shape[:2]) > 200
+        assert 0.005 < np.mean(img.min(axis=2) < 0.6) < 0.5  # dark pixels: lines, axes, text
 
 
 def test_clear_errors(talos, tmp_path):
@@ -174,12 +181,9 @@ def test_clear_errors(talos, tmp_path):
     assert issubclass(UrdfLoadError, PediOptError)
 
 
-@pytest.mark.skipif(not os.path.isfile(GR001_URDF), reason="GR-001 URDF not written yet")
 def test_sticking_toe_ball_pairs_and_digital_servos():
     """The toe-ball friction option makes explicit pairs (own solreffriction) and excludes the
     dynamic contacts of those bodies with the ball; digital servos are plain torque motors."""
-    import mujoco
-
     from pedi_opt.sim.model import build_kick_model
 
     km = build_kick_model(GR001_URDF, ["r_knee_joint"], ball=SimBall(), ball_position=(0.2, 0.0, None),
@@ -211,8 +215,6 @@ def _gr001_kick_model(**kw):
 def _spins(torque, friction, condim, solref, solimp, cop, length, width, mass, dt=2e-4, hold=1.0):
     """A rigid block with the judge's sole-floor contact parameters, a constant yaw couple
     ``torque`` [N m] applied for ``hold`` s: its yaw angle at the end [rad]."""
-    import mujoco
-
     fr = " ".join(repr(float(x)) for x in friction)
     sr = " ".join(repr(float(x)) for x in solref)
     si = " ".join(repr(float(x)) for x in solimp)
@@ -279,13 +281,10 @@ def _coulomb_yaw_bound(mu, weight, cop, length, width, n_sides=64):
     return -res.fun
 
 
-@pytest.mark.skipif(not os.path.isfile(GR001_URDF), reason="GR-001 URDF not written yet")
 def test_sole_floor_contact_is_coulomb_at_the_problems_friction():
     """Every sole-floor contact uses the floor's friction (the problem's mu, condim 3: no torsional
     friction), and a block with exactly those contact parameters resists a yaw moment only up to
     what Coulomb friction at its four corners allows (LP bound, independent of MuJoCo)."""
-    import mujoco
-
     km = _gr001_kick_model(floor_friction=0.7, floor_solref=(0.002, 1.0), floor_solimp=(0.999, 0.9999, 0.001, 0.5, 2.0))
     m, d = km.model, km.data
     d.qpos[2] = 0.3  # lift the robot, then lower it until the sole touches
@@ -312,12 +311,9 @@ def test_sole_floor_contact_is_coulomb_at_the_problems_friction():
         0.7 * weight * np.hypot(length / 2, width / 2), rel=2e-3)
 
 
-@pytest.mark.skipif(not os.path.isfile(GR001_URDF), reason="GR-001 URDF not written yet")
 def test_foot_drop_test_calibrates_the_toe_ball_pairs():
     """The ball thrown at the fixed foot (no plan) sets the pairs' damping to give e; an
     independent model (a sphere against a fixed box with the pairs' parameters) measures e."""
-    import mujoco
-
     from pedi_opt.sim.foot import calibrate_foot_contact, foot_drop_test
 
     km = _gr001_kick_model(ball_robot_solreffriction=(-0.0, -1e5))
@@ -362,7 +358,6 @@ def test_foot_drop_test_calibrates_the_toe_ball_pairs():
     assert np.mean(es) == pytest.approx(0.74, abs=5e-4), es
 
 
-@pytest.mark.skipif(not os.path.isfile(GR001_URDF), reason="GR-001 URDF not written yet")
 @pytest.mark.parametrize("delay", [0, 1])
 def test_digital_servo_delay_and_mass_scale(delay):
     """A digital servo with a delay applies the PD torque computed ``delay`` ticks earlier

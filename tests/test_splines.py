@@ -20,7 +20,8 @@ def test_against_scipy(n_ctrl):
     np.testing.assert_allclose(b.evaluate(c, s, 1), ref.derivative(1)(s), atol=1e-10)
     # clamped ends: value and slope at s = 0 from the first control points
     np.testing.assert_allclose(b.B0[0] @ c, c[0], atol=1e-14)
-    np.testing.assert_allclose(b.B1[0] @ c, (b.D1 @ c)[0], atol=1e-12)
+    assert b.s[0] == 0.0 and np.all(b.knots[:4] == 0.0)
+    np.testing.assert_allclose(b.B1[0] @ c, 3.0 * (c[1] - c[0]) / b.knots[4], atol=1e-12)  # cubic, clamped
 
 
 def test_convex_hull_bounds_velocity_everywhere():

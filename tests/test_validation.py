@@ -272,7 +272,8 @@ def test_dynamic_zmp_matches_the_support_wrench(robot, problem):
         traj["a"][:, robot.v_index(jn)] = -amp * w**2 * np.sin(w * t)
     rep = evaluate_trajectory(robot, traj, problem, None)
     fid = robot.support_foot_frame_id
-    for k in range(0, n, 7):
+    peak = 0.0
+    for k in range(n):
         q, v, a = traj["q"][k], traj["v"][k], traj["a"][k]
         tau = pin.rnea(model, data, q, v, a)
         Jc = pin.computeFrameJacobian(model, data, q, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
@@ -282,4 +283,5 @@ def test_dynamic_zmp_matches_the_support_wrench(robot, problem):
         np.testing.assert_allclose(rep["zmp"][k], cop, atol=1e-10)
         # torques: the support wrench balances the unactuated rows
         tau_j = tau[6:] - Jc[:, 6:].T @ lam
-        assert np.abs(tau_j).max() <= rep["max_joint_torque"] + 1e-12
+        peak = max(peak, float(np.abs(tau_j).max()))
+    assert rep["max_joint_torque"] == pytest.approx(peak, rel=1e-9)  # the report's peak is the trajectory's
