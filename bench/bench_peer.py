@@ -29,7 +29,7 @@ crocoddyl 3.2.1 needs pin 4.0.0).
 
 Run::
 
-    python bench/bench_peer.py --runs 5 --peer-dir ../shared/peers/crocoddyl_kick --peer-python VENV/bin/python
+    python bench/bench_peer.py --runs 5 --peer-dir PEER_DIR --peer-python VENV/bin/python
     python bench/bench_peer.py --compare sequential --runs 5
     python bench/bench_peer.py --compare peer sequential --runs 5 --json out/bench_peer.json ...
 """

@@ -138,6 +138,10 @@ def bench_robot(name: str, model: pin.Model, calls: int = 2000) -> list[tuple]:
 
 
 def main() -> None:
+    """Command line (see the module docstring)."""
+    import argparse
+
+    argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter).parse_args()
     header = ("robot", "nv", "function", "build ms", "call us", "vm us", "pin us", "call/pin", "vm/pin")
     print("| " + " | ".join(header) + " |")
     print("|" + "|".join("---" for _ in header) + "|")

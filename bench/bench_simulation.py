@@ -214,9 +214,16 @@ def judge_table(solution):
         )
 
 
-if __name__ == "__main__":
-    if len(sys.argv) > 1:
-        for path in sys.argv[1:]:
+def main() -> None:
+    """Command line (see the module docstring)."""
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("solutions", nargs="*", metavar="SOLUTION.json",
+                    help="solutions to judge (each: the judge table's rows); none: the calibration measurements")
+    args = ap.parse_args()
+    if args.solutions:
+        for path in args.solutions:
             judge_table(path)
     else:
         drop_tests()
@@ -224,3 +231,7 @@ if __name__ == "__main__":
         toe_ball()
         sole_yaw_capacity()
         mesh_feet_on_floor()
+
+
+if __name__ == "__main__":
+    main()

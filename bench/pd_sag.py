@@ -18,7 +18,6 @@ Check on the way: at rest (v = a = 0) the CoP is the ground projection of the ce
 
 from __future__ import annotations
 
-import sys
 
 import numpy as np
 import pinocchio as pin
@@ -120,4 +119,11 @@ def main(path, kp=None):
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], float(sys.argv[2]) if len(sys.argv) > 2 else None)
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("solution", metavar="SOLUTION.json", help="a solution.json written by 'pedi-opt solve'")
+    ap.add_argument("kp", nargs="?", type=float, default=None,
+                    help="servo position gain [N m/rad] (default: the robot description's simulation.servo_kp)")
+    args = ap.parse_args()
+    main(args.solution, args.kp)

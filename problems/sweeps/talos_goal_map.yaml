@@ -1,6 +1,6 @@
 # Talos's reachable goals with a size-5 football: 4 distances x 5 directions x 2 approach angles = 40 kicks.
-# Each case takes about 25-60 s (24 samples per phase), so this is a job for 'pedi-opt sweep ... --executor
-# dask --scheduler tcp://HOST:PORT' on a cluster, or an overnight run on a workstation.
+# A case takes about 20 s (24 samples per phase; 46 s at most): the 40 cases finish in about 7 min with
+# 2 workers on 2 cores (docs/sweeps.md), or on a cluster with '--executor dask --scheduler tcp://HOST:PORT'.
 # Run: pedi-opt sweep problems/sweeps/talos_goal_map.yaml -o out/sweeps/talos_goal_map
 name: talos_goal_map
 description: Talos feasibility map over goals 1.5-3.0 m from the ball, +-20 deg, two approach angles
