@@ -65,7 +65,8 @@ def _parser() -> argparse.ArgumentParser:
                    "velocity at the impact only)")
     s.add_argument("--compile", choices=["auto", "wait", "never"], default=None,
                    help="override solver.compile: the robot's multibody sample functions as C code compiled once "
-                   "into the user cache ($PEDI_OPT_CACHE_DIR, else $XDG_CACHE_HOME/pedi_opt, else ~/.cache/pedi_opt). auto (the default): use "
+                   "into the user cache ($PEDI_OPT_CACHE_DIR, else $XDG_CACHE_HOME/pedi_opt, else "
+                   "~/.cache/pedi_opt). auto (the default): use "
                    "them when cached, else solve on CasADi's VM and compile them in the background for the next "
                    "solve; wait: compile first if needed (1-4 min, once); never: CasADi's VM only")
     s.add_argument("--ball-only", action="store_true",

@@ -754,10 +754,20 @@ class KickNLP:
 
         Units are those of each block (the ``unit`` of its :mod:`~pedi_opt.kick.constraints` class).
         """
-        value = value or self.opti.debug.value
+        if value is None and self._last is not None:  # the last solve's point: every block in one call
+            if getattr(self, "_blocks_fn", None) is None:
+                self._blocks_fn = ca.Function("blocks", [self.opti.x, self.opti.p],
+                                              [ca.vertcat(*[ca.vec(g) for _, g, _ in self.blocks])])
+            p = self.opti.debug.value(self.opti.p, self.opti.value_parameters()) if self.opti.np else []
+            rows = np.array(self._blocks_fn(self._last.x, p), float).ravel()
+            splits = np.cumsum([g.numel() for _, g, _ in self.blocks])[:-1]
+            values = np.split(rows, splits)
+        else:
+            value = value or self.opti.debug.value
+            values = [np.array(value(g), float).ravel() for _, g, _ in self.blocks]
         out: dict[str, float] = {}
-        for name, g, kind in self.blocks:
-            x = np.atleast_1d(np.array(value(g), float).ravel())
+        for (name, _g, kind), x in zip(self.blocks, values):
+            x = np.atleast_1d(x)
             worst = float(np.max(np.abs(x))) if kind == "==0" else float(max(0.0, np.max(x)))
             out[name] = max(out.get(name, 0.0), worst)
         return out
@@ -782,35 +792,43 @@ class KickNLP:
         full_nv = self.robot.nv
         ts, qs, vs, as_ = [], [], [], []
         v_post = None
+        states = self._base_map(len(s))  # the reduced model's (q, v, a) at every sample, in one call
         for C, T, t0, ss in ((values["C_kick"], T1, 0.0, s), (values["C_rec"], T2, T1, s)):
             Q = b.evaluate(C, ss, 0)
             dQ = b.evaluate(C, ss, 1) / T
             ddQ = b.evaluate(C, ss, 2) / T**2
+            q, v, a = (np.array(m, float).T for m in states(Q.T, dQ.T, ddQ.T))
             first = 0
             if t0 > 0:  # recovery: its s = 0 sample is the post-impact state, stored apart
-                _, vp, _ = self.numeric_state(Q[0], dQ[0], ddQ[0])
                 v_post = np.zeros(full_nv)
-                v_post[:6] = vp[:6]
-                v_post[self.full_v_index] = vp[6:]
+                v_post[:6] = v[0, :6]
+                v_post[self.full_v_index] = v[0, 6:]
                 first = 1
-            for k in range(first, len(ss)):
-                q, v, a = self.numeric_state(Q[k], dQ[k], ddQ[k])
-                qf = self.q_stand_full.copy()
-                qf[:7] = q[:7]
-                qf[self.full_q_index] = q[7:]
-                vf, af = np.zeros(full_nv), np.zeros(full_nv)
-                vf[:6], af[:6] = v[:6], a[:6]
-                vf[self.full_v_index], af[self.full_v_index] = v[6:], a[6:]
-                ts.append(t0 + T * s[k])
-                qs.append(qf)
-                vs.append(vf)
-                as_.append(af)
+            n = len(ss) - first
+            qf = np.tile(self.q_stand_full, (n, 1))
+            qf[:, :7] = q[first:, :7]
+            qf[:, self.full_q_index] = q[first:, 7:]
+            vf, af = np.zeros((n, full_nv)), np.zeros((n, full_nv))
+            vf[:, :6], af[:, :6] = v[first:, :6], a[first:, :6]
+            vf[:, self.full_v_index], af[:, self.full_v_index] = v[first:, 6:], a[first:, 6:]
+            ts.append(t0 + T * s[first:])
+            qs.append(qf)
+            vs.append(vf)
+            as_.append(af)
+        q_all = np.vstack(qs)
         return {
-            "t": np.array(ts), "q": np.array(qs), "v": np.array(vs), "a": np.array(as_),
+            "t": np.concatenate(ts), "q": q_all, "v": np.vstack(vs), "a": np.vstack(as_),
             "joint_names": list(self.robot.joint_names), "active_joints": list(self.active),
             "impact_index": samples_per_phase - 1, "impact_time": T1, "v_post_impact": v_post,
-            "base": np.array(qs)[:, :7],
+            "base": q_all[:, :7],
         }
+
+    def _base_map(self, n: int) -> ca.Function:
+        """:attr:`base` ``.function`` mapped over ``n`` samples (columns), built once per ``n``."""
+        maps = self.__dict__.setdefault("_base_maps", {})
+        if n not in maps:
+            maps[n] = self.base.function.map(n)
+        return maps[n]
 
 
 # -----------------------------------------------------------------------------------------------
