@@ -11,7 +11,9 @@ script prints, from the plan and Pinocchio alone (no MuJoCo):
   smallest distance to the sole's edges [mm] (the CoP of the support wrench that the base rows of
   RNEA ask for, in the support sole frame: p_x = -m_y / f_z, p_y = m_x / f_z);
 - the height of the kicking sole's corners above the floor in the sagged first state [mm]: below
-  zero, a PD robot standing in that state leans on its kicking foot.
+  zero, a PD robot standing in that state leans on its kicking foot;
+- where the sag of the impact state puts the toe [mm], along and across the planned contact
+  normal, and about how far the offset across it turns the normal on the ball [deg].
 
 Check on the way: at rest (v = a = 0) the CoP is the ground projection of the centre of mass.
 """
@@ -116,6 +118,28 @@ def main(path, kp=None):
         print(f"{label}: CoP edge margin, plan min {m_plan[ip] * 1e3:.2f} mm (t = {t[ip]:.3f} s), sagged min "
               f"{m_sag[isg] * 1e3:.2f} mm (t = {t[isg]:.3f} s); "
               f"the sag moves the CoP by up to {shift[sel].max() * 1e3:.2f} mm")
+    if k_imp is not None:
+        impact_sag(sol, robot, model, data, fid, q[k_imp], v[k_imp], a[k_imp], float(t[k_imp]), kp)
+
+
+def impact_sag(sol, robot, model, data, fid, q, v, a, t_imp, kp):
+    """Print where the quasi-static sag puts the toe at the impact [mm] and how far that turns the
+    contact normal on the ball [deg]: a toe offset d across the planned normal n meets a ball of
+    radius r at a point about |d| / r radians round from the planned one."""
+    toe = robot.frame_id(robot.description.toe_frame)
+    qs = sagged(model, data, fid, q, v, a, kp)
+    pin.framesForwardKinematics(model, data, q)
+    p_plan = data.oMf[toe].translation.copy()
+    pin.framesForwardKinematics(model, data, qs)
+    d = data.oMf[toe].translation - p_plan
+    n = np.asarray(sol["impact"]["normal"], float)
+    n /= np.linalg.norm(n)
+    d_t = d - (d @ n) * n
+    r = float(sol["problem"]["ball"]["radius"])
+    print(f"at the impact (t = {t_imp:.3f} s): the sag moves the toe by {np.round(d * 1e3, 2)} mm "
+          f"({np.linalg.norm(d) * 1e3:.2f} mm; {d @ n * 1e3:+.2f} mm along the planned normal, "
+          f"{np.linalg.norm(d_t) * 1e3:.2f} mm across it: on the r = {r * 1e3:.0f} mm ball the contact normal "
+          f"turns by about {np.degrees(np.linalg.norm(d_t) / r):.1f} deg)")
 
 
 if __name__ == "__main__":
