@@ -194,3 +194,32 @@ def test_backoff_resolve_reuses_the_derived_derivatives(robot):
     sig = nlp._problem_signature()
     nlp.opti.subject_to(nlp.var["T_kick"] <= 0.5)
     assert nlp._problem_signature() != sig
+
+
+def test_violations_and_trajectory_equal_their_per_block_and_per_sample_forms(robot):
+    """``violations()`` (every block in one Function at the last solve's point) equals each block
+    read through Opti; ``trajectory`` (the base function mapped over the samples) equals the
+    support-leg base function sample by sample, at a point off the solution (2 iterations)."""
+    from pedi_opt.kick.nlp import KickNLP
+    from pedi_opt.pipeline.solve import solve_ball_side
+
+    sol = solve_ball_side(PAPER)
+    nlp = KickNLP(PAPER, robot, sol.ball, sol.impact, None)
+    res = nlp.solve({"max_iter": 2, "print_level": 0})
+    fast, slow = nlp.violations(), nlp.violations(nlp.opti.debug.value)
+    assert fast.keys() == slow.keys() and max(slow.values()) > 1e-6  # not a converged point
+    for k in slow:
+        assert fast[k] == pytest.approx(slow[k], rel=1e-12, abs=1e-15), k
+    tr = nlp.trajectory(res.values, samples_per_phase=7)
+    v = res.values
+    for C, T, rows, first in ((v["C_kick"], float(v["T_kick"]), range(0, 7), 0),
+                              (v["C_rec"], float(v["T_rec"]), range(7, 13), 1)):
+        s = np.linspace(0, 1, 7)[first:]
+        Q, dQ, ddQ = (nlp.basis.evaluate(C, s, d) / T**d for d in range(3))
+        for k, row in enumerate(rows):
+            q, dq, ddq = nlp.numeric_state(Q[k], dQ[k], ddQ[k])
+            np.testing.assert_allclose(tr["q"][row, :7], q[:7], atol=1e-14)
+            np.testing.assert_allclose(tr["q"][row, nlp.full_q_index], q[7:], atol=1e-14)
+            np.testing.assert_allclose(tr["v"][row, nlp.full_v_index], dq[6:], atol=1e-12)
+            np.testing.assert_allclose(tr["v"][row, :6], dq[:6], atol=1e-12)
+            np.testing.assert_allclose(tr["a"][row, :6], ddq[:6], atol=1e-10)
