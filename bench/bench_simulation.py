@@ -270,6 +270,8 @@ def slip_drop_tests(solution):
                     last = (c.pos.copy(), (c.frame[:3] if c.geom1 != km.ball_geom else -c.frame[:3]).copy(), other)
                 elif last is not None:
                     break
+            if last is None:
+                raise RuntimeError(f"drop test v_n {v_n} v_t {v_t}: the ball never touched the foot")
             jb, jr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
             mujoco.mj_jac(m, d, jb, None, last[0], m.geom_bodyid[km.ball_geom])
             mujoco.mj_jac(m, d, jr, None, last[0], m.geom_bodyid[last[2]])

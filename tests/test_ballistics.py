@@ -44,10 +44,11 @@ def test_casadi_function_lands_on_the_goal_at_the_approach_angle():
     on the goal at the approach angle, for goals above, below and level with the ball."""
     f = launch_velocity_function()
     rng = np.random.default_rng(11)
-    for _ in range(10):
+    for k in range(12):
         p0 = rng.uniform(-1, 1, 3)
         heading, dist = rng.uniform(-np.pi, np.pi), rng.uniform(0.1, 5.0)
-        goal = p0 + np.r_[dist * np.cos(heading), dist * np.sin(heading), rng.uniform(-1, 1)]
+        dz = 0.0 if k % 3 == 0 else rng.uniform(-1, 1)  # every third goal level with the ball
+        goal = p0 + np.r_[dist * np.cos(heading), dist * np.sin(heading), dz]
         g = rng.uniform(3.0, 12.0)
         approach = rng.uniform(-np.pi / 2 + 0.05, line_of_sight_angle(p0, goal) - 0.02)
         v0, T, _th0, _phi = f(p0, goal, approach, g)

@@ -463,7 +463,7 @@ def test_solve_and_the_planner_plan_with_the_constraints_given(nlp):
     toe = robot.frame_id(robot.description.toe_frame)
     for sol in (pedi_opt.solve(PAPER, constraints=cons), pedi_opt.KickPlanner(PAPER, constraints=cons).solve()):
         assert sol.status.success, sol.status.message
-        assert "via_point" in sol.status.extra["nlp_violations"]
+        assert sol.status.extra["nlp_violations"]["via_point"] <= 1e-6
         q = sol.sample(s_mid * sol.splines.kick_duration).q
         pin.framesForwardKinematics(robot.model, robot.data, q)
         assert robot.data.oMf[toe].translation[2] >= height - 1e-7

@@ -246,7 +246,9 @@ def test_corner_yaw_range_is_the_optimum_of_the_corner_lp():
             cop = rng.uniform([xa, ya], [xb, yb])
             if k % 10 == 0:  # on an edge or a corner
                 cop = np.array([xa if k % 20 else xb, cop[1] if k % 30 else yb])
-            ft = rng.uniform(-1.0, 1.0, 2) * mu_p * fz * (1.0 if k % 7 else 0.999999)
+            ft = rng.uniform(-1.0, 1.0, 2) * mu_p * fz
+            if k % 7 == 0:  # on the pyramid's edge in x or y
+                ft[k % 2] = np.sign(ft[k % 2]) * 0.999999 * mu_p * fz
             w = np.r_[ft, fz, cop[1] * fz, -cop[0] * fz, 0.0]
             r = wrench_cone_lp(np.r_[R @ w[:3], R @ w[3:]], R, sole, mu, margin)
             assert r["tau_z_min"] is not None, w

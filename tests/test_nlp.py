@@ -210,6 +210,8 @@ def test_violations_and_trajectory_equal_their_per_block_and_per_sample_forms(ro
     assert fast.keys() == slow.keys() and max(slow.values()) > 1e-6  # not a converged point
     for k in slow:
         assert fast[k] == pytest.approx(slow[k], rel=1e-12, abs=1e-15), k
+    nlp.set_goal(np.asarray(PAPER.goal.position, float) + [0.05, 0.0, 0.0], PAPER.goal.approach_angle)  # no new solve
+    assert nlp.violations() == fast  # still the last solve's point and its own goal
     tr = nlp.trajectory(res.values, samples_per_phase=7)
     v = res.values
     for C, T, rows, first in ((v["C_kick"], float(v["T_kick"]), range(0, 7), 0),
@@ -223,3 +225,8 @@ def test_violations_and_trajectory_equal_their_per_block_and_per_sample_forms(ro
             np.testing.assert_allclose(tr["v"][row, nlp.full_v_index], dq[6:], atol=1e-12)
             np.testing.assert_allclose(tr["v"][row, :6], dq[:6], atol=1e-12)
             np.testing.assert_allclose(tr["a"][row, :6], ddq[:6], atol=1e-10)
+            np.testing.assert_allclose(tr["a"][row, nlp.full_v_index], ddq[6:], atol=1e-10)
+            assert tr["t"][row] == pytest.approx((0.0 if first == 0 else float(v["T_kick"])) + T * s[k], abs=1e-15)
+    _, v_post, _ = nlp.numeric_state(*(nlp.basis.evaluate(v["C_rec"], [0.0], d)[0] / float(v["T_rec"])**d
+                                       for d in range(3)))
+    np.testing.assert_allclose(tr["v_post_impact"][nlp.full_v_index], v_post[6:], atol=1e-12)

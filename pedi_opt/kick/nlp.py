@@ -169,6 +169,7 @@ class NLPResult:
     lam_g: np.ndarray
     gamma: float
     stats: dict = field(default_factory=dict)
+    p: np.ndarray = field(default_factory=lambda: np.zeros(0))  # the parameter vector it was solved with
 
 
 class _Signature:
@@ -664,6 +665,8 @@ class KickNLP:
             lam_g=np.array(value(self.opti.lam_g), float).ravel(),
             gamma=gamma,
             stats={k: stats.get(k) for k in ("return_status", "iter_count", "t_wall_total", "success")},
+            p=(np.array(self.opti.debug.value(self.opti.p, self.opti.value_parameters()), float).ravel()
+               if self.opti.np else np.zeros(0)),
         )
         return self._last
 
@@ -750,16 +753,16 @@ class KickNLP:
         self._warm = True
 
     def violations(self, value=None) -> dict[str, float]:
-        """Worst violation of each named constraint block at the current (or given) point.
+        """Worst violation of each named constraint block at the last solve's point and parameters
+        (a goal or back-off moved since does not enter), or at the point ``value`` reads.
 
         Units are those of each block (the ``unit`` of its :mod:`~pedi_opt.kick.constraints` class).
         """
-        if value is None and self._last is not None:  # the last solve's point: every block in one call
+        if value is None and self._last is not None:  # the last solve's point and parameters, in one call
             if getattr(self, "_blocks_fn", None) is None:
                 self._blocks_fn = ca.Function("blocks", [self.opti.x, self.opti.p],
                                               [ca.vertcat(*[ca.vec(g) for _, g, _ in self.blocks])])
-            p = self.opti.debug.value(self.opti.p, self.opti.value_parameters()) if self.opti.np else []
-            rows = np.array(self._blocks_fn(self._last.x, p), float).ravel()
+            rows = np.array(self._blocks_fn(self._last.x, self._last.p), float).ravel()
             splits = np.cumsum([g.numel() for _, g, _ in self.blocks])[:-1]
             values = np.split(rows, splits)
         else:
