@@ -215,69 +215,19 @@ def judge_table(solution):
 
 
 def slip_drop_tests(solution):
-    """The foot drop test with the ball also sliding along the foot: the CoR of the normal row
-    against the slip, on the model ``pedi-opt simulate`` builds for a plan (calibrated as it is,
-    by the head-on drop; the plan's motion is not run). Robot immobilised (the calibration's
-    masses x1e4) or free (its own masses, servos off); gravity and floor off; the CoR is the mean
-    over 4 step phases. With the contact's friction (as built, the slip decay rate of the stick
-    setting) and with almost none (mu 1e-5)."""
-    import mujoco
-
+    """The foot drop test with the ball also sliding along the foot: the CoR of the normal
+    restitution against the slip (:func:`pedi_opt.sim.foot.foot_drop_test` with ``slip``), on the
+    model ``pedi-opt simulate`` builds for a plan (calibrated as it is, by the head-on drop; the
+    plan's motion is not run). Robot immobilised (the calibration's masses x1e4) or free (its own
+    masses, servos off); gravity and floor off; the CoR is the mean over 4 step phases. With the
+    contact's friction (as built, the slip decay rate of the stick setting) and with almost none
+    (mu 1e-5)."""
     import pedi_opt.sim.foot as foot
     import pedi_opt.sim.judge as judge
     import pedi_opt.sim.kick as kick
 
     class _Built(Exception):
         pass
-
-    def drop(km, v_n, v_t, phase, heavy):
-        m = km.model
-        d = mujoco.MjData(m)
-        saved = foot._heavy_robot(km)
-        if not heavy:
-            m.body_mass[:], m.body_inertia[:], m.dof_armature[:] = saved[0], saved[1], saved[2]
-        try:
-            bq, bv, r = km.ball_qpos_adr, km.ball_qvel_adr, float(m.geom_size[km.ball_geom][0])
-            d.qpos[:] = m.qpos0
-            mujoco.mj_kinematics(m, d)
-            fwd = d.site_xmat[km.toe_site].reshape(3, 3)[:, 0]
-            d.qpos[bq:bq + 3] = d.site_xpos[km.toe_site] + (r + 0.01) * fwd + np.array([0.0, 0.0, 0.002])
-            mujoco.mj_kinematics(m, d)
-            best, ft = (np.inf, None), np.zeros(6)
-            for g in [int(g) for g in m.pair_geom1]:
-                dist = mujoco.mj_geomDistance(m, d, g, km.ball_geom, 0.05, ft)
-                if dist < best[0]:
-                    best = (dist, ft.copy())
-            dist, ft = best
-            n = (ft[3:] - ft[:3]) / np.linalg.norm(ft[3:] - ft[:3])
-            t = np.cross(n, [0.0, 1.0, 0.0])
-            t = (t - (t @ n) * n) / np.linalg.norm(t - (t @ n) * n)
-            d.qpos[bq:bq + 3] += ((1.0 + phase) * v_n * m.opt.timestep - dist) * n
-            d.qvel[:] = 0.0
-            d.qvel[bv:bv + 3] = -v_n * n + v_t * t
-            mujoco.mj_forward(m, d)
-            v_in, last, steps, cone = None, None, 0, 0
-            for _ in range(20000):
-                mujoco.mj_step(m, d)
-                cs = [c for c in d.contact[: d.ncon] if km.ball_geom in (c.geom1, c.geom2) and c.dist < 0]
-                if cs:
-                    c = cs[0]
-                    steps += 1
-                    cone += int(d.efc_state[c.efc_address] == mujoco.mjtConstraintState.mjCNSTRSTATE_CONE)
-                    if v_in is None:
-                        v_in = float(d.efc_vel[c.efc_address])
-                    other = c.geom1 if c.geom1 != km.ball_geom else c.geom2
-                    last = (c.pos.copy(), (c.frame[:3] if c.geom1 != km.ball_geom else -c.frame[:3]).copy(), other)
-                elif last is not None:
-                    break
-            if last is None:
-                raise RuntimeError(f"drop test v_n {v_n} v_t {v_t}: the ball never touched the foot")
-            jb, jr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
-            mujoco.mj_jac(m, d, jb, None, last[0], m.geom_bodyid[km.ball_geom])
-            mujoco.mj_jac(m, d, jr, None, last[0], m.geom_bodyid[last[2]])
-            return -float(last[1] @ ((jb - jr) @ d.qvel)) / v_in, steps, cone
-        finally:
-            foot._restore_robot(km, saved)
 
     def run(km, e):
         res = foot.calibrate_foot_contact(km, e)
@@ -287,12 +237,12 @@ def slip_drop_tests(solution):
         for label, mu in (("contact as built", None), ("mu 1e-5", 1e-5)):
             if mu is not None:
                 m.pair_friction[:, :2] = mu
-            for heavy in (True, False):
+            for immobile in (True, False):
                 for ratio in (0.0, 0.09, 0.26, 0.45):
-                    out = [drop(km, 3.30, ratio * 3.30, (k + 0.5) / 4, heavy) for k in range(4)]
-                    print(f"  {label:16s} robot {'immobilised' if heavy else 'free':11s} slip / approach {ratio:.2f}: "
-                          f"CoR {np.mean([o[0] for o in out]):.4f} (steps in contact {out[0][1]}, in the friction "
-                          f"cone's saturated state {out[0][2]})", flush=True)
+                    r = foot.foot_drop_test(km, 3.30, slip=ratio * 3.30, immobile=immobile)
+                    print(f"  {label:16s} robot {'immobilised' if immobile else 'free':11s} slip / approach "
+                          f"{ratio:.2f}: CoR {r.e:.4f} (steps in contact {round(r.contact_duration / m.opt.timestep)}, "
+                          f"in the friction cone's saturated state {r.cone_steps})", flush=True)
             m.pair_friction[:] = friction
         raise _Built
 
@@ -304,7 +254,6 @@ def slip_drop_tests(solution):
         pass
     finally:
         kick.calibrate_foot_contact = saved
-
 
 def main() -> None:
     """Command line (see the module docstring)."""

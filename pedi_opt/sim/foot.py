@@ -35,6 +35,8 @@ class FootDropResult:
         contact_duration: Contact duration of the first phase [s].
         damping: Damping b of the toe-ball pairs' solref (-k, -b) [1/s].
         target_e: CoR asked for (nan when only measured).
+        slip: Tangential speed of the ball along the foot at the start [m/s] (0: head-on).
+        cone_steps: Steps of the first phase's contact in the friction cone's saturated state.
     """
 
     e: float
@@ -45,6 +47,8 @@ class FootDropResult:
     contact_duration: float
     damping: float
     target_e: float = float("nan")
+    slip: float = 0.0
+    cone_steps: int = 0
 
 
 def _heavy_robot(km):
@@ -88,8 +92,9 @@ def _restore_robot(km, saved):
     m.geom_conaffinity[km.floor_geom] = ca
 
 
-def _one_foot_drop(km, d, speed, phase, max_steps):
-    """One ball-foot contact at a given step phase: (CoR, normal, geom id, duration)."""
+def _one_foot_drop(km, d, speed, phase, max_steps, slip=0.0):
+    """One ball-foot contact at a given step phase, the ball also sliding at ``slip`` [m/s] across
+    the normal: (CoR, normal, geom id, duration, steps in the friction cone's saturated state)."""
     mujoco = load_mujoco()
     m = km.model
     bq, bv = km.ball_qpos_adr, km.ball_qvel_adr
@@ -118,21 +123,19 @@ def _one_foot_drop(km, d, speed, phase, max_steps):
     n /= np.linalg.norm(n)
     gap = (1.0 + phase) * speed * m.opt.timestep
     d.qpos[bq : bq + 3] += (gap - dist) * n
-    d.qvel[bv : bv + 3] = -speed * n
-    in_contact, n_steps = False, 0
+    t = np.cross(n, [0.0, 1.0, 0.0])  # the slip's direction: across n, in the foot's sagittal plane
+    t -= (t @ n) * n
+    d.qvel[bv : bv + 3] = -speed * n + slip * t / np.linalg.norm(t)
+    in_contact, n_steps, n_cone = False, 0, 0
+    cone = mujoco.mjtConstraintState.mjCNSTRSTATE_CONE
     for _ in range(max_steps):
         mujoco.mj_step(m, d)
-        touching = (
-            any(
-                (int(c.geom1) == km.ball_geom or int(c.geom2) == km.ball_geom) and c.dist < 0
-                for c in d.contact[: d.ncon]
-            )
-            if d.ncon
-            else False
-        )
+        touching = [c for c in d.contact[: d.ncon]
+                    if (int(c.geom1) == km.ball_geom or int(c.geom2) == km.ball_geom) and c.dist < 0]
         if touching:
             in_contact = True
             n_steps += 1
+            n_cone += int(touching[0].efc_address >= 0 and d.efc_state[touching[0].efc_address] == cone)
         elif in_contact:
             break
     else:
@@ -142,10 +145,11 @@ def _one_foot_drop(km, d, speed, phase, max_steps):
     jr = np.zeros((3, m.nv))
     mujoco.mj_jac(m, d, jr, None, ft[:3], m.geom_bodyid[g])
     v_out = float((d.qvel[bv : bv + 3] - jr @ d.qvel) @ n)  # relative to the foot, along n
-    return v_out / speed, n, g, n_steps * float(m.opt.timestep)
+    return v_out / speed, n, g, n_steps * float(m.opt.timestep), n_cone
 
 
-def foot_drop_test(km: KickModel, speed: float = 1.98, phases: int = 4) -> FootDropResult:
+def foot_drop_test(km: KickModel, speed: float = 1.98, phases: int = 4, slip: float = 0.0,
+                   immobile: bool = True) -> FootDropResult:
     """Throw the ball at the kicking foot held fixed and measure the ball-foot CoR.
 
     The ball-foot counterpart of :func:`drop_test`, with nothing from a plan: the robot in
@@ -157,16 +161,22 @@ def foot_drop_test(km: KickModel, speed: float = 1.98, phases: int = 4) -> FootD
     over ``phases`` step phases (the first active step at (k + 1/2) / phases steps of
     approach of penetration), so the calibration does not depend on where one run's first
     step falls. The model is restored on return.
+
+    ``slip`` [m/s] also starts the ball sliding across the normal (the calibration's throw is
+    head-on, 0); ``immobile=False`` keeps the robot's own masses (gravity, servos and floor still
+    off), a free robot.
     """
     mujoco = load_mujoco()
     m = km.model
     d = mujoco.MjData(m)
     saved = _heavy_robot(km)
+    if not immobile:
+        m.body_mass[:], m.body_inertia[:], m.dof_armature[:] = saved[0], saved[1], saved[2]
     k_b = m.pair_solref[0] if m.npair else m.geom_solref[km.ball_geom]
     contact_time = math.pi / math.sqrt(-float(k_b[0])) if k_b[0] < 0 else 1e-3
     max_steps = int(20 * contact_time / m.opt.timestep) + 200
     try:
-        runs = [_one_foot_drop(km, d, speed, (k + 0.5) / phases, max_steps) for k in range(phases)]
+        runs = [_one_foot_drop(km, d, speed, (k + 0.5) / phases, max_steps, slip) for k in range(phases)]
     finally:
         _restore_robot(km, saved)
     e = [x[0] for x in runs]
@@ -178,6 +188,8 @@ def foot_drop_test(km: KickModel, speed: float = 1.98, phases: int = 4) -> FootD
         geom=mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, runs[0][2]) or str(runs[0][2]),
         contact_duration=runs[0][3],
         damping=-float(k_b[1]),
+        slip=float(slip),
+        cone_steps=runs[0][4],
     )
 
 
