@@ -25,7 +25,6 @@ Run: ``python bench/bench_nlp.py [--runs 5] [--problems gr001_paper talos_free_k
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
 import sys
 import time
@@ -34,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_peer import _instrument_nlp_solves  # noqa: E402
+from bench_peer import _instrument_nlp_solves, compile_first  # noqa: E402
 
 from pedi_opt.api import KickPlanner  # noqa: E402
 from pedi_opt.problem import load_problem  # noqa: E402
@@ -79,13 +78,7 @@ def main() -> None:
                     help="the multibody sample functions: auto = compiled, from the user cache (compiled first, "
                          "outside the clock, if not there); never = CasADi's VM (pedi_opt.kick.compiled)")
     args = ap.parse_args()
-    if args.compile == "auto":
-        from pedi_opt import build_kick_nlp
-
-        os.environ["PEDI_OPT_COMPILE"] = "wait"
-        for name in args.problems:
-            build_kick_nlp(ROOT / "problems" / f"{name}.yaml")._derivative_options({})
-    os.environ["PEDI_OPT_COMPILE"] = args.compile
+    compile_first([ROOT / "problems" / f"{name}.yaml" for name in args.problems], args.compile)
     record: list = []
     _instrument_nlp_solves(record)
     rows = []

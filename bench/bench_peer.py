@@ -52,6 +52,19 @@ ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_PEER_DIR = ROOT.parent / "shared" / "peers" / "crocoddyl_kick"
 
 
+def compile_first(problems, mode: str) -> None:
+    """With ``mode`` ``auto``: build each problem's NLP derivatives with ``PEDI_OPT_COMPILE=wait``,
+    so that its compiled sample and core libraries are in the user cache before any clock starts;
+    then set ``PEDI_OPT_COMPILE`` to ``mode`` for what follows (and the processes it starts)."""
+    if mode == "auto":
+        from pedi_opt import build_kick_nlp
+
+        os.environ["PEDI_OPT_COMPILE"] = "wait"
+        for problem in problems:
+            build_kick_nlp(problem)._derivative_options({})
+    os.environ["PEDI_OPT_COMPILE"] = mode
+
+
 # ------------------------------------------------------------------------------------------------
 # child: one pedi_opt solve in this process
 def _instrument_nlp_solves(record: list) -> None:

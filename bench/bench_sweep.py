@@ -18,13 +18,16 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import os
 import statistics
+import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_peer import compile_first  # noqa: E402
 
 from pedi_opt.problem import problem_from_dict
 from pedi_opt.pipeline.solve import solve_kick
@@ -88,12 +91,7 @@ def main() -> None:
                          "the clock, if not there); never = CasADi's VM (pedi_opt.kick.compiled)")
     args = ap.parse_args()
     sweep = load_sweep(args.sweep)
-    if args.compile == "auto":
-        from pedi_opt import build_kick_nlp
-
-        os.environ["PEDI_OPT_COMPILE"] = "wait"
-        build_kick_nlp(sweep.base)._derivative_options({})
-    os.environ["PEDI_OPT_COMPILE"] = args.compile  # the workers inherit it
+    compile_first([sweep.base], args.compile)  # the workers inherit PEDI_OPT_COMPILE
     n = len(sweep.cases)
     rows = []
     for label, workers, warm in (("cold, 1 worker (baseline)", 1, False), ("warm tree, 1 worker", 1, True),
