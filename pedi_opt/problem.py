@@ -187,6 +187,10 @@ class MotionSpec(_Strict):
         0.0, description="toe clearance from the ball before impact [m]")
     ground_clearance: Annotated[Num, Field(ge=0, le=1)] = Field(
         0.002, description="kicking sole height above the floor mid-phase, ramping to 0 as s^3 at the phase ends [m]")
+    kicking_foot_lift: Annotated[Num, Field(ge=0, le=0.2)] = Field(
+        0.0, description="height of the kicking sole above the floor at rest, at the start and the end of the "
+        "motion: the sole flat, raised from where the standing posture puts it (nlp; the sequential pipeline "
+        "starts from robot.kicking_toe_start) [m]; 0: the sole rests on the floor, unloaded, as in the paper")
     ground_friction: Annotated[Num, Field(gt=0)] = Field(
         0.7, description="friction coefficient support foot - floor [-]")
     friction_margin: Annotated[Num, Field(ge=0, lt=1)] = Field(
@@ -259,6 +263,9 @@ class KickProblem(_Strict):
         if horizontal < 1e-9:
             raise ValueError("goal.position: directly above or below the ball (horizontal distance 0); "
                              "no kick reaches it")
+        if self.motion.kicking_foot_lift > 0 and self.solver.method == "sequential":
+            raise ValueError("motion.kicking_foot_lift: the sequential pipeline starts the kick from "
+                             "robot.kicking_toe_start; raise that point instead, or use solver.method nlp")
         sight = math.atan2(d[2], horizontal)
         if not self.goal.approach_angle < sight:
             raise ValueError(

@@ -180,6 +180,11 @@ CASES = [
      "motion.zmp_margin: must be a finite number"),
     ("inf_ball_clearance", lambda t, c: ["validate", _problem(t, _set("motion.ball_clearance", float("inf")))],
      "motion.ball_clearance"),
+    ("kicking_foot_lift_negative", lambda t, c: ["validate", _problem(t, _set("motion.kicking_foot_lift", -0.01))],
+     "motion.kicking_foot_lift: Input should be greater than or equal to 0"),
+    ("kicking_foot_lift_with_sequential", lambda t, c: ["solve", _problem(t, lambda d: (
+        _set("motion.kicking_foot_lift", 0.01)(d), _set("solver.method", "sequential")(d))), "-o", str(t / "o")],
+     "motion.kicking_foot_lift: the sequential pipeline starts the kick from robot.kicking_toe_start"),
     ("zmp_margin_a_metre", lambda t, c: ["validate", _problem(t, _set("motion.zmp_margin", 2.0))],
      "motion.zmp_margin: Input should be less than or equal to 1"),
     ("goal_at_1e300", lambda t, c: ["validate", _problem(t, _set("goal.position", [1e300, 0, 0.0243]))],

@@ -471,3 +471,52 @@ def test_solve_and_the_planner_plan_with_the_constraints_given(nlp):
     assert "via_point" not in default.status.extra["nlp_violations"]
     pin.framesForwardKinematics(robot.model, robot.data, default.sample(s_mid * default.splines.kick_duration).q)
     assert robot.data.oMf[toe].translation[2] < height - 1e-3
+
+
+LIFT = 0.012  # m
+
+
+@pytest.fixture(scope="module")
+def lifted():
+    """The paper problem with the kicking sole 12 mm off the floor at rest (built, not solved)."""
+    from pedi_opt.problem import load_problem
+
+    return pedi_opt.build_kick_nlp(load_problem(PAPER).with_updates({"motion.kicking_foot_lift": LIFT}))
+
+
+def test_rest_rows_raise_the_kicking_sole_by_the_lift(lifted, nlp, point):
+    twin = Robot(lifted)
+    for name, var in (("rest_start", "q_start"), ("rest_end", "q_end")):
+        q_rest = value(lifted, point, lifted.var[var]).ravel()
+        twin.q(q_rest)
+        M = twin.data.oMf[twin.kicking].copy()
+        got = rows(lifted, point, name)[-6:]  # the sole pose rows follow the control-point rows
+        twin.q(lifted.qj_stand)
+        S = twin.data.oMf[twin.kicking]
+        ref = np.r_[M.translation - S.translation - [0.0, 0.0, LIFT], M.rotation[0, 2] - S.rotation[0, 2],
+                    M.rotation[1, 2] - S.rotation[1, 2], M.rotation[1, 0] - S.rotation[1, 0]]
+        np.testing.assert_allclose(got, ref, atol=1e-12)
+    # the same point in the unlifted NLP: the rows differ by the lift in z only
+    diff = rows(lifted, point, "rest_start") - rows(nlp, point, "rest_start")
+    np.testing.assert_allclose(diff[-4], -LIFT, atol=1e-12)
+    np.testing.assert_allclose(np.delete(diff, -4), 0.0, atol=1e-12)
+
+
+def test_ground_clearance_ramps_up_from_the_lift(lifted, point):
+    twin = Robot(lifted)
+    Q = _samples(lifted, point, "kick")[0]
+    z = np.zeros((4, Q.shape[1]))
+    for k in range(Q.shape[1]):
+        twin.q(Q[:, k])
+        M = twin.data.oMf[twin.kicking]
+        z[:, k] = [M.act(c)[2] for c in twin.robot.description.kicking_sole.corners()]
+    h = (rows(lifted, point, "ground_clearance")[:4 * (Q.shape[1] - 1)].reshape(-1, 4).T + z[:, 1:])[0]
+    gc = lifted.problem.motion.ground_clearance
+    # the lift (12 mm) is above the clearance (2 mm): the corners stay at least the clearance up
+    np.testing.assert_allclose(h, gc, atol=1e-15)
+    # a lift below the clearance: the required height starts at the lift and rises to the clearance
+    from pedi_opt.problem import load_problem
+
+    low = pedi_opt.build_kick_nlp(load_problem(PAPER).with_updates({"motion.kicking_foot_lift": 0.5 * gc}))
+    h = (rows(low, point, "ground_clearance")[:4 * (Q.shape[1] - 1)].reshape(-1, 4).T + z[:, 1:])[0]
+    assert h[0] > 0.5 * gc and np.all(np.diff(h) >= -1e-15) and h[-1] == pytest.approx(gc)

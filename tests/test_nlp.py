@@ -230,3 +230,28 @@ def test_violations_and_trajectory_equal_their_per_block_and_per_sample_forms(ro
     _, v_post, _ = nlp.numeric_state(*(nlp.basis.evaluate(v["C_rec"], [0.0], d)[0] / float(v["T_rec"])**d
                                        for d in range(3)))
     np.testing.assert_allclose(tr["v_post_impact"][nlp.full_v_index], v_post[6:], atol=1e-12)
+
+
+def test_a_kick_from_a_lifted_foot_starts_and_ends_with_the_sole_flat_at_the_lift():
+    """A real solve with ``motion.kicking_foot_lift``: Pinocchio's kinematics of the plan's first and
+    last states put every kicking-sole corner the lift above the floor, the sole never lower in
+    between, and the plan passes the re-check."""
+    import pedi_opt
+
+    lift = 0.01
+    sol = pedi_opt.solve(load_problem("problems/gr001_paper.yaml").with_updates({"motion.kicking_foot_lift": lift}))
+    assert sol.status.success, sol.status.message
+    robot = load_robot("gr001")
+    d, model = robot.description, robot.model
+    data = model.createData()
+    q = np.asarray(sol.trajectory["q"], float)
+    heights = []
+    for qk in q:
+        pin.framesForwardKinematics(model, data, qk)
+        S, K = data.oMf[model.getFrameId(d.support_foot_frame)], data.oMf[model.getFrameId(d.kicking_foot_frame)]
+        heights.append([(K.act(c) - S.translation)[2] for c in d.kicking_sole.corners()])
+    heights = np.array(heights)
+    np.testing.assert_allclose(heights[[0, -1]], lift, atol=2e-6)
+    assert heights.min() >= min(lift, load_problem("problems/gr001_paper.yaml").motion.ground_clearance) - 2e-6
+    row = next(r for r in sol.status.extra["validation"] if r["name"] == "kicking sole at rest")
+    assert row["ok"] and row["value"] < 2e-6

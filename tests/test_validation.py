@@ -99,6 +99,20 @@ def test_standing_still_all_ok_and_zmp_margin_is_com_distance(robot, problem):
     assert "all constraints OK" in text and "VIOLATED" not in text
 
 
+def test_rest_sole_row_measures_the_kicking_sole_against_the_lift(robot, problem):
+    """Both soles on the floor: the row holds for a lift of 0 and falls short by the lift asked for."""
+    traj = still_trajectory(robot, balanced_pose(robot, problem), n=3)
+    for lift in (0.0, 0.01):
+        rep = evaluate_trajectory(robot, traj, problem.with_updates({"motion.kicking_foot_lift": lift}), None)
+        row = next(r for r in rep["constraints"] if r["name"] == "kicking sole at rest")
+        assert row["value"] == pytest.approx(lift, abs=1e-6)
+        assert row["ok"] is (lift == 0.0)
+        assert rep["all_ok"] is (lift == 0.0)
+    # the sequential pipeline rests at robot.kicking_toe_start: no such row
+    seq = problem.with_updates({"solver.method": "sequential"})
+    assert all(r["name"] != "kicking sole at rest" for r in evaluate_trajectory(robot, traj, seq, None)["constraints"])
+
+
 def test_static_zmp_is_com_projection(robot, problem):
     rng = np.random.default_rng(0)
     model, data = robot.model, robot.model.createData()

@@ -75,6 +75,7 @@ DEFAULT_TOLERANCES: dict[str, float] = {
     "support_drift": 1e-6,  # m
     "support_drift_angle": 1e-6,  # rad
     "sole_height": -1e-6,  # m, lowest kicking-sole corner above the ground
+    "rest_sole_height": 2e-6,  # m, kicking-sole corners at rest vs motion.kicking_foot_lift (standing check 1e-6)
     "position_limit": 1e-9,  # rad
     "toe_position": 1e-4,  # m, toe vs impact point
     "toe_velocity": 0.02,  # relative error of the pre-impact toe velocity
@@ -533,6 +534,8 @@ def evaluate_trajectory(
     fric = np.zeros(n)
     lams, rots = np.zeros((n, 6)), np.zeros((n, 3, 3))  # support wrench and sole rotation of each sample
     sole_h = np.zeros(n)
+    rest_lift = float(getattr(motion, "kicking_foot_lift", 0.0) or 0.0)
+    rest_err = 0.0  # kicking-sole corners at the first and last states vs the rest height [m]
     drift = np.zeros(n)
     drift_ang = np.zeros(n)
     foot_vel = np.zeros(n)
@@ -572,6 +575,8 @@ def evaluate_trajectory(
         oMk = data.oMf[fid_k]
         world_corners = (oMk.rotation @ corners_k.T).T + oMk.translation
         sole_h[k] = min(world_corners[:, 2].min(), data.oMf[fid_toe].translation[2]) - ground
+        if k in (0, n - 1):
+            rest_err = max(rest_err, float(np.abs(world_corners[:, 2] - ground - rest_lift).max()))
         if imp_idx is not None and k <= imp_idx:
             # the foot's collision geometry (meshes by their convex hull) against the ball, signed
             near = ball_foot_distance(robot, d.kicking_foot_frame, oMk, ball_c, radius)
@@ -647,6 +652,10 @@ def evaluate_trajectory(
         "support_foot_max_acceleration": float(foot_acc.max()),
         "min_kicking_sole_height": float(sole_h.min()),
         "min_kicking_sole_height_swing": float(sole_h[1:-1].min()) if n > 2 else float(sole_h.min()),
+        "rest_kicking_sole_error": rest_err,
+        "rest_kicking_sole_lift": rest_lift,
+        # the sequential pipeline rests at robot.kicking_toe_start instead
+        "rest_kicking_sole_checked": getattr(getattr(problem, "solver", None), "method", "nlp") != "sequential",
         "position_limit_violation": float(viol[kp]),
         "position_limit_violation_joint": names[kp[1]] if viol[kp] > 0 else None,
         "toe_position_error_at_impact": None,
@@ -793,6 +802,10 @@ def _constraints(rep, vlim, tlim, names, tol, tau_j) -> list[dict]:
                                   "support_acceleration")):
         rows.append(_row(name, rep[key], unit, tol[lim], "<=", guaranteed=name in BY_CONSTRUCTION))
     rows.append(_row("kicking sole height", rep["min_kicking_sole_height"], "m", tol["sole_height"], ">="))
+    if rep["rest_kicking_sole_checked"]:
+        rows.append(_row("kicking sole at rest", rep["rest_kicking_sole_error"], "m", tol["rest_sole_height"], "<=",
+                         f"its corners at the first and last states vs {1000 * rep['rest_kicking_sole_lift']:.3g} "
+                         "mm above the floor (motion.kicking_foot_lift), flat"))
     rows.append(_row("position limits", rep["position_limit_violation"], "rad", tol["position_limit"], "<=",
                      rep["position_limit_violation_joint"] or "", guaranteed=True))
     rows.append(_row("toe position at impact", rep["toe_position_error_at_impact"], "m", tol["toe_position"], "<="))

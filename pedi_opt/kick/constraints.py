@@ -158,7 +158,8 @@ class KickContext:
         R_ws: Support sole orientation in the world. Shape (3, 3).
         ball_centre: Ball centre before the impact, :math:`P_B` [m]. Shape (3,).
         kicking_foot_pose: Function ``qj -> (p, R[0,2], R[1,2], R[1,0])`` of the kicking sole.
-        kicking_foot_pose_ref: Its value in the standing posture.
+        kicking_foot_pose_ref: Its value at rest: the standing posture's, the sole raised by
+            ``motion.kicking_foot_lift``.
         toe_local: The toe in the kicking sole frame [m]. Shape (3,).
         tangent_points, tangent_edges: Points of the kicking foot's hull that may touch the
             ball's tangent plane, and edges through the toe, kicking sole frame [m].
@@ -455,8 +456,8 @@ def _rest_parts(ctx: KickContext, C, q_rest, rows) -> list:
 @dataclass(repr=False)
 class RestStart(Constraint):
     """Rest at the start: the kick's first three control points at the free posture ``q_start``
-    (zero velocity and acceleration) with the kicking sole flat where the standing posture puts it
-    [rad; m, -]."""
+    (zero velocity and acceleration) with the kicking sole flat where the standing posture puts it,
+    raised by ``motion.kicking_foot_lift`` [rad; m, -]."""
 
     name: ClassVar[str] = "rest_start"
     kind: ClassVar[str] = "==0"
@@ -469,7 +470,8 @@ class RestStart(Constraint):
 @dataclass(repr=False)
 class RestEnd(Constraint):
     """Rest at the end: the recovery's last three control points at the free posture ``q_end``,
-    the kicking sole flat where the standing posture puts it [rad; m, -]."""
+    the kicking sole flat where the standing posture puts it, raised by ``motion.kicking_foot_lift``
+    [rad; m, -]."""
 
     name: ClassVar[str] = "rest_end"
     kind: ClassVar[str] = "==0"
@@ -620,9 +622,10 @@ class TorqueLimits(PhaseConstraint):
 
 @dataclass(repr=False)
 class GroundClearance(PhaseConstraint):
-    """The kicking sole's corners above the floor by ``motion.ground_clearance`` [m], ramped from 0
-    at the rest ends (cubed: from rest the sole can lift off only as s^3), held through the impact
-    (the heel must not scuff the floor just before the hit); the rest samples sit on the floor."""
+    """The kicking sole's corners above the floor by ``motion.ground_clearance`` [m], ramped from the
+    rest height ``motion.kicking_foot_lift`` at the rest ends (cubed: from rest the sole can rise
+    only as s^3), held through the impact (the heel must not scuff the floor just before the hit);
+    the rest samples sit at the rest height (:class:`RestStart`, :class:`RestEnd`)."""
 
     name: ClassVar[str] = "ground_clearance"
     unit: ClassVar[str] = "m"
@@ -634,8 +637,9 @@ class GroundClearance(PhaseConstraint):
         swing = slice(1, N) if kick else slice(0, N - 1)
         s = phase.grid.s
         s_rest = s[swing] if kick else 1.0 - s[swing]
-        ramp = ca.DM(mo.ground_clearance * np.minimum(1.0, 4 * s_rest * (1 - s_rest)) ** 3
-                     * np.where(s_rest < 0.5, 1.0, 0.0) + mo.ground_clearance * (s_rest >= 0.5)).T
+        rise = np.where(s_rest < 0.5, np.minimum(1.0, 4 * s_rest * (1 - s_rest)) ** 3, 1.0)
+        h_rest = min(mo.kicking_foot_lift, mo.ground_clearance)
+        ramp = ca.DM(h_rest + (mo.ground_clearance - h_rest) * rise).T
         return [ca.repmat(ramp, 4, 1) - phase.kicking_sole_z[:, swing]]
 
 

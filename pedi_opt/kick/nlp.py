@@ -309,6 +309,7 @@ class KickNLP:
         var["q_start"], var["q_end"] = opti.variable(nj), opti.variable(nj)
         foot_fn = self._kicking_foot_pose_function(d)
         foot_ref = np.array(foot_fn(self.q_stand_full[self.full_q_index])).ravel()
+        foot_ref[2] += problem.motion.kicking_foot_lift  # the rest sole raised off the floor
 
         # -- impact ---------------------------------------------------------------------------------
         qj_imp = Ck[n - 1, :].T

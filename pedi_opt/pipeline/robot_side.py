@@ -136,7 +136,9 @@ def solve_robot_side(problem: KickProblem, sol: KickSolution, warm_start: dict |
 
     t0 = time.perf_counter()
     rs = problem.robot
-    robot = load_problem_robot(problem).set_gravity(problem.gravity)  # one gravity for the ball and the robot
+    built = cache.get(problem, constraints) if cache is not None and problem.solver.method == "nlp" else None
+    # one gravity for the ball and the robot; a re-plan keeps the robot its built NLP was made of
+    robot = built.robot if built is not None else load_problem_robot(problem).set_gravity(problem.gravity)
     method = problem.solver.method
     sol.robot = {"name": robot.name, "total_mass": robot.total_mass, "impact_model": rs.impact_model}
     try:
