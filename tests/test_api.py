@@ -242,15 +242,21 @@ def test_solve_warm_start_from_a_file_or_a_solution(sol, tmp_path):
         pedi_opt.solve(PAPER, warm_start=3.0)
 
 
-def test_planner_replans_a_moved_goal_with_the_built_nlp():
+def test_planner_replans_a_moved_goal_with_the_built_nlp(monkeypatch):
     """KickPlanner: a goal moved 1 cm is re-planned by the NLP built for the first goal (no new
-    build), in fewer iterations than the cold plan, exactly at the new goal and re-checked."""
+    build, the robot not loaded again), in fewer iterations than the cold plan, exactly at the new
+    goal and re-checked."""
+    from pedi_opt.robot import model as robot_model
+
     planner = pedi_opt.KickPlanner(PAPER)
     first = planner.solve()
     assert first.status.success and first.status.extra["nlp_reused"] is False
     (built,) = planner._cache._items.values()
     goal = np.asarray(first.problem["goal"]["position"], float) + [0.01, 0.0, 0.0]
+    loads = []
+    monkeypatch.setattr(robot_model, "load_problem_robot", lambda problem: loads.append(problem))
     moved = planner.solve(goal=goal)
+    assert loads == []
     ex = moved.status.extra
     assert moved.status.success, moved.status.message
     assert ex["nlp_reused"] is True
