@@ -186,7 +186,8 @@ class MotionSpec(_Strict):
     ball_clearance: Annotated[Num, Field(ge=0, le=1)] = Field(
         0.0, description="toe clearance from the ball before impact [m]")
     ground_clearance: Annotated[Num, Field(ge=0, le=1)] = Field(
-        0.002, description="kicking sole height above the floor mid-phase, ramping to 0 as s^3 at the phase ends [m]")
+        0.002, description="kicking sole height above the floor mid-phase, ramping as s^3 at the phase ends to "
+        "min(kicking_foot_lift, ground_clearance) [m]")
     kicking_foot_lift: Annotated[Num, Field(ge=0, le=0.2)] = Field(
         0.0, description="height of the kicking sole above the floor at rest, at the start and the end of the "
         "motion: the sole flat, raised from where the standing posture puts it (nlp; the sequential pipeline "

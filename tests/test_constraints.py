@@ -502,21 +502,37 @@ def test_rest_rows_raise_the_kicking_sole_by_the_lift(lifted, nlp, point):
     np.testing.assert_allclose(np.delete(diff, -4), 0.0, atol=1e-12)
 
 
-def test_ground_clearance_ramps_up_from_the_lift(lifted, point):
-    twin = Robot(lifted)
-    Q = _samples(lifted, point, "kick")[0]
-    z = np.zeros((4, Q.shape[1]))
-    for k in range(Q.shape[1]):
-        twin.q(Q[:, k])
-        M = twin.data.oMf[twin.kicking]
-        z[:, k] = [M.act(c)[2] for c in twin.robot.description.kicking_sole.corners()]
-    h = (rows(lifted, point, "ground_clearance")[:4 * (Q.shape[1] - 1)].reshape(-1, 4).T + z[:, 1:])[0]
-    gc = lifted.problem.motion.ground_clearance
-    # the lift (12 mm) is above the clearance (2 mm): the corners stay at least the clearance up
-    np.testing.assert_allclose(h, gc, atol=1e-15)
-    # a lift below the clearance: the required height starts at the lift and rises to the clearance
+def _required_heights(nlp, point, twin):
+    """Each phase's swing samples: the height the ground-clearance rows require of every corner [m]
+    (rows + the corner heights by Pinocchio), shape (4, N - 1) per phase."""
+    out, corners = {}, twin.robot.description.kicking_sole.corners()
+    g, N = rows(nlp, point, "ground_clearance"), nlp.context.samples
+    for i, ph in enumerate(("kick", "rec")):
+        Q = _samples(nlp, point, ph)[0]
+        swing = range(1, N) if ph == "kick" else range(0, N - 1)
+        z = np.zeros((4, N - 1))
+        for j, k in enumerate(swing):
+            twin.q(Q[:, k])
+            M = twin.data.oMf[twin.kicking]
+            z[:, j] = [M.act(c)[2] for c in corners]
+        out[ph] = g[4 * (N - 1) * i:4 * (N - 1) * (i + 1)].reshape(-1, 4).T + z
+    return out
+
+
+@pytest.mark.parametrize("lift_over_clearance", [0.0, 0.5, 6.0])
+def test_ground_clearance_ramps_up_from_the_lift(nlp, point, twin, lift_over_clearance):
+    """The required corner height is h + (clearance - h) min(1, 4 s (1 - s))^3 before mid-phase and
+    the clearance after it (mirrored in the recovery), h = min(lift, clearance)."""
     from pedi_opt.problem import load_problem
 
-    low = pedi_opt.build_kick_nlp(load_problem(PAPER).with_updates({"motion.kicking_foot_lift": 0.5 * gc}))
-    h = (rows(low, point, "ground_clearance")[:4 * (Q.shape[1] - 1)].reshape(-1, 4).T + z[:, 1:])[0]
-    assert h[0] > 0.5 * gc and np.all(np.diff(h) >= -1e-15) and h[-1] == pytest.approx(gc)
+    gc = nlp.problem.motion.ground_clearance
+    lift = lift_over_clearance * gc
+    built = nlp if lift == 0 else pedi_opt.build_kick_nlp(
+        load_problem(PAPER).with_updates({"motion.kicking_foot_lift": lift}))
+    h = min(lift, gc)
+    for ph, req in _required_heights(built, point, twin).items():
+        s = np.asarray(built.context.phases[ph].grid.s, float)
+        s_rest = s[1:] if ph == "kick" else 1.0 - s[:-1]
+        rise = np.where(s_rest < 0.5, np.minimum(1.0, 4 * s_rest * (1 - s_rest)) ** 3, 1.0)
+        np.testing.assert_allclose(req, np.tile(h + (gc - h) * rise, (4, 1)), atol=1e-12)
+        assert req.min() >= h - 1e-12 and req.max() == pytest.approx(gc)

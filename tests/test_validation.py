@@ -100,17 +100,43 @@ def test_standing_still_all_ok_and_zmp_margin_is_com_distance(robot, problem):
 
 
 def test_rest_sole_row_measures_the_kicking_sole_against_the_lift(robot, problem):
-    """Both soles on the floor: the row holds for a lift of 0 and falls short by the lift asked for."""
-    traj = still_trajectory(robot, balanced_pose(robot, problem), n=3)
-    for lift in (0.0, 0.01):
+    """The row is the largest distance of a kicking-sole corner from the lift above the support
+    sole's floor, over the first and the last state (Pinocchio's kinematics here)."""
+    q0 = balanced_pose(robot, problem)
+    model, data = robot.model, robot.model.createData()
+    d = robot.description
+
+    def bent(joint, angle):
+        q = q0.copy()
+        q[model.joints[model.getJointId(joint)].idx_q] += angle
+        return q
+
+    # the kicking leg bent at the start (hip) and more at the end (knee): the sole off the floor, tilted
+    traj = still_trajectory(robot, q0, n=3)
+    traj["q"] = np.array([bent("r_hip_pitch_joint", 0.05), q0, bent("r_knee_joint", 0.12)])
+
+    def corner_heights(q):
+        pin.framesForwardKinematics(model, data, q)
+        S, K = data.oMf[model.getFrameId(d.support_foot_frame)], data.oMf[model.getFrameId(d.kicking_foot_frame)]
+        return np.array([(K.act(c) - S.translation)[2] for c in d.kicking_sole.corners()])
+
+    first, last = corner_heights(traj["q"][0]), corner_heights(traj["q"][2])
+    assert last.max() > first.max() > 1e-3  # the end state is the farther off
+    for lift in (0.0, 0.01, float(last.mean())):
         rep = evaluate_trajectory(robot, traj, problem.with_updates({"motion.kicking_foot_lift": lift}), None)
         row = next(r for r in rep["constraints"] if r["name"] == "kicking sole at rest")
-        assert row["value"] == pytest.approx(lift, abs=1e-6)
-        assert row["ok"] is (lift == 0.0)
-        assert rep["all_ok"] is (lift == 0.0)
+        expected = max(np.abs(first - lift).max(), np.abs(last - lift).max())
+        assert row["value"] == pytest.approx(expected, abs=1e-12)
+        assert row["ok"] is False  # tilted soles are never flat at any lift
+    # both soles on the floor: holds for a lift of 0, falls short by the lift asked for
+    still = still_trajectory(robot, q0, n=3)
+    for lift in (0.0, 0.01):
+        rep = evaluate_trajectory(robot, still, problem.with_updates({"motion.kicking_foot_lift": lift}), None)
+        row = next(r for r in rep["constraints"] if r["name"] == "kicking sole at rest")
+        assert row["value"] == pytest.approx(lift, abs=1e-6) and row["ok"] is (lift == 0.0)
     # the sequential pipeline rests at robot.kicking_toe_start: no such row
     seq = problem.with_updates({"solver.method": "sequential"})
-    assert all(r["name"] != "kicking sole at rest" for r in evaluate_trajectory(robot, traj, seq, None)["constraints"])
+    assert all(r["name"] != "kicking sole at rest" for r in evaluate_trajectory(robot, still, seq, None)["constraints"])
 
 
 def test_static_zmp_is_com_projection(robot, problem):

@@ -622,10 +622,11 @@ class TorqueLimits(PhaseConstraint):
 
 @dataclass(repr=False)
 class GroundClearance(PhaseConstraint):
-    """The kicking sole's corners above the floor by ``motion.ground_clearance`` [m], ramped from the
-    rest height ``motion.kicking_foot_lift`` at the rest ends (cubed: from rest the sole can rise
-    only as s^3), held through the impact (the heel must not scuff the floor just before the hit);
-    the rest samples sit at the rest height (:class:`RestStart`, :class:`RestEnd`)."""
+    """The kicking sole's corners above the floor by ``motion.ground_clearance`` [m], ramped from
+    ``h = min(motion.kicking_foot_lift, motion.ground_clearance)`` at the rest ends as
+    ``h + (clearance - h) min(1, 4 s (1 - s))^3`` (cubed: from rest the sole can rise only as s^3),
+    held through the impact (the heel must not scuff the floor just before the hit); the rest
+    samples sit at the rest height (:class:`RestStart`, :class:`RestEnd`)."""
 
     name: ClassVar[str] = "ground_clearance"
     unit: ClassVar[str] = "m"
