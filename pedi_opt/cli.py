@@ -167,20 +167,27 @@ def _parser() -> argparse.ArgumentParser:
                         "self-contained HTML page (MeshCat viewer embedded: opens from disk, no network, no server) "
                         "with play/pause and a time slider, and as an animated GIF. See docs/tutorial.md.")
     sh.add_argument("outdir", metavar="OUTDIR", help="a folder written by 'pedi-opt solve' (holds solution.json)")
-    sh.add_argument("--html", metavar="PATH", default=None, help="page to write (default: OUTDIR/replay.html)")
-    sh.add_argument("--gif", metavar="PATH", default=None, help="GIF to write (default: OUTDIR/replay.gif)")
+    sh.add_argument("--html", metavar="PATH", default=None,
+                    help="page to write (default: OUTDIR/replay.html; missing folders are made)")
+    sh.add_argument("--gif", metavar="PATH", default=None,
+                    help="GIF to write (default: OUTDIR/replay.gif; missing folders are made)")
     sh.add_argument("--no-gif", action="store_true", help="write the HTML page only")
+    sh.add_argument("--simulation", metavar="SIMULATION.json", default=None,
+                    help="the simulated run to draw beside the plan (default: OUTDIR/simulation.json when it "
+                    "exists; give this when 'pedi-opt simulate -o' wrote it elsewhere)")
     sh.add_argument("--geometry", choices=["visual", "collision"], default="visual",
                     help="draw the robot's visual meshes (default) or its collision shapes (a smaller page)")
     sh.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
 
-    v = sub.add_parser("validate", help="check a problem file and print what it asks for",
+    v = sub.add_parser("validate", help="check a problem or sweep file and print what it asks for",
                        description="Validate a kick problem file with every check 'solve' makes before solving: "
                        "the fields, the IPOPT options, the robot model and its frames, the ball side and whether "
                        "the toe can reach the impact point (inverse kinematics). Exit 0 and a summary when "
                        "valid; 1 when well-formed but without a solution (the reason printed); 2 with a "
-                       "one-line error naming the file and field otherwise.")
-    v.add_argument("problem", metavar="PROBLEM.yaml", help="kick problem file")
+                       "one-line error naming the file and field otherwise. A sweep file (one with "
+                       "'base_problem' and 'axes') gets the checks 'sweep' makes before its first case: its "
+                       "fields, its base problem and every case's problem (exit 0 or 2).")
+    v.add_argument("problem", metavar="FILE.yaml", help="kick problem file, or sweep file")
     return p
 
 
@@ -311,7 +318,8 @@ def _cmd_solve(args) -> int:
         raise PediOptError("--warm-start and --atlas: give one of them")
     problem = load_problem(args.problem)
     if args.method:
-        problem = problem.with_updates({"solver.method": args.method})
+        problem = problem.with_updates({"solver.method": args.method},
+                                       source=f"{args.problem} with --method {args.method}")
     if args.compile:
         problem = problem.with_updates({"solver.compile": args.compile})
     robot_motion = problem.robot is not None and not args.ball_only and problem.solver.method != "impact"
@@ -541,8 +549,17 @@ def _cmd_show(args) -> int:
 
 def _cmd_validate(args) -> int:
     from .pipeline.solve import check_problem
-    from .problem import load_problem
+    from .problem import load_problem, read_yaml
 
+    data = read_yaml(args.problem, "problem")
+    if isinstance(data, dict) and "base_problem" in data and "axes" in data and "ball" not in data:
+        from .sweep.spec import load_sweep
+
+        sw = load_sweep(args.problem)
+        axes = ", ".join(f"{a.field} ({len(a.points())})" for a in sw.spec.axes)
+        print(f"{args.problem}: valid sweep '{sw.spec.name}': {len(sw.cases)} cases ({sw.spec.combine} of {axes}) "
+              f"of base problem '{sw.base.name}'; run it with: pedi-opt sweep {args.problem}")
+        return EXIT_OK
     p = load_problem(args.problem)
     if p.robot is None:
         robot = "none (ball side only)"

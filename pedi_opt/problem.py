@@ -265,8 +265,8 @@ class KickProblem(_Strict):
             raise ValueError("goal.position: directly above or below the ball (horizontal distance 0); "
                              "no kick reaches it")
         if self.motion.kicking_foot_lift > 0 and self.solver.method == "sequential":
-            raise ValueError("motion.kicking_foot_lift: the sequential pipeline starts the kick from "
-                             "robot.kicking_toe_start; raise that point instead, or use solver.method nlp")
+            raise ValueError("motion.kicking_foot_lift: the sequential pipeline (solver.method sequential) starts "
+                             "the kick from robot.kicking_toe_start; raise that point instead, or solve with nlp")
         sight = math.atan2(d[2], horizontal)
         if not self.goal.approach_angle < sight:
             raise ValueError(
@@ -275,8 +275,9 @@ class KickProblem(_Strict):
             )
         return self
 
-    def with_updates(self, updates: dict[str, Any]) -> "KickProblem":
-        """A copy with dotted-path fields replaced, e.g. ``{"goal.position": [0.3, 0, 0.02]}``, re-validated."""
+    def with_updates(self, updates: dict[str, Any], source: str = "<updated problem>") -> "KickProblem":
+        """A copy with dotted-path fields replaced, e.g. ``{"goal.position": [0.3, 0, 0.02]}``, re-validated;
+        ``source`` is what an error names (the file and what changed it)."""
         data = self.model_dump()
         for path, value in updates.items():
             node = data
@@ -288,7 +289,7 @@ class KickProblem(_Strict):
             if keys[-1] not in node:
                 raise ProblemFileError(f"{path}: no such field")
             node[keys[-1]] = value
-        return problem_from_dict(data, source="<updated problem>")
+        return problem_from_dict(data, source=source)
 
     @property
     def folder_name(self) -> str:
@@ -469,6 +470,15 @@ class _BoundedLoader(yaml.SafeLoader):
     def _measure(self, node, mark) -> tuple[int, int]:
         if isinstance(node, yaml.ScalarNode):
             return 1, 1
+        if isinstance(node, yaml.MappingNode):  # a repeated field would silently replace the first
+            first: dict = {}
+            for key, _ in node.value:
+                if not isinstance(key, yaml.ScalarNode) or key.value == "<<":
+                    continue
+                if key.value in first:
+                    raise _YAMLLimit(f"field '{key.value}' given twice (first at line {first[key.value] + 1}); "
+                                     "each field may appear once in a mapping", key.start_mark)
+                first[key.value] = key.start_mark.line
         children = node.value if isinstance(node, yaml.SequenceNode) else [c for kv in node.value for c in kv]
         size, depth = 1, 1
         for c in children:

@@ -134,6 +134,10 @@ CASES = [
     ("alias_bomb_top_level", lambda t, c: ["validate", _problem(t, text=_alias_bomb("top"))], "expands to more than"),
     ("alias_recursive", lambda t, c: ["validate", _problem(t, text=_paper_text_with("loop: &a [*a]\n"))],
      "recursive"),
+    ("field_given_twice", lambda t, c: ["validate", _problem(t, text=_paper_text_with("solver: {method: nlp}\n"))],
+     "field 'solver' given twice (first at line"),
+    ("nested_field_given_twice", lambda t, c: ["validate", _problem(t, text=_paper_text_with("").replace(
+        "  zmp_margin: 0.002", "  zmp_margin: 0.002\n  zmp_margin: 0.02"))], "field 'zmp_margin' given twice"),
     ("file_too_large", lambda t, c: ["validate", _problem(t, text=_paper_text_with("#" + "x" * 1_100_000 + "\n"))],
      "bytes"),
     ("file_not_utf8", lambda t, c: ["validate", _problem(t, text=b"name: \xff\xfe\n")], "cannot be read"),
@@ -184,7 +188,11 @@ CASES = [
      "motion.kicking_foot_lift: Input should be greater than or equal to 0"),
     ("kicking_foot_lift_with_sequential", lambda t, c: ["solve", _problem(t, lambda d: (
         _set("motion.kicking_foot_lift", 0.01)(d), _set("solver.method", "sequential")(d))), "-o", str(t / "o")],
-     "motion.kicking_foot_lift: the sequential pipeline starts the kick from robot.kicking_toe_start"),
+     "motion.kicking_foot_lift: the sequential pipeline (solver.method sequential) starts the kick from "
+     "robot.kicking_toe_start"),
+    ("kicking_foot_lift_with_method_flag", lambda t, c: ["solve", _problem(t, _set("motion.kicking_foot_lift", 0.01)),
+                                                         "--method", "sequential", "-o", str(t / "o")],
+     "p.yaml with --method sequential: motion.kicking_foot_lift: the sequential pipeline"),
     ("zmp_margin_a_metre", lambda t, c: ["validate", _problem(t, _set("motion.zmp_margin", 2.0))],
      "motion.zmp_margin: Input should be less than or equal to 1"),
     ("goal_at_1e300", lambda t, c: ["validate", _problem(t, _set("goal.position", [1e300, 0, 0.0243]))],

@@ -21,6 +21,21 @@ def test_bundled_problems_validate(path):
     load_problem(path)
 
 
+@pytest.mark.parametrize("path", sorted((ROOT / "problems" / "sweeps").glob("*.yaml")), ids=lambda p: p.name)
+def test_validate_checks_a_sweep_file(path, capsys):
+    """``pedi-opt validate`` on a sweep file: its cases counted as the sweep expands them, exit 0."""
+    from pedi_opt.sweep.spec import load_sweep
+
+    assert main(["validate", str(path)]) == 0
+    out = capsys.readouterr().out
+    data = yaml.safe_load(path.read_text())
+    n = 1
+    for a in data["axes"]:
+        n *= len(a["values"]) if "values" in a else a["range"]["num"]
+    assert f"valid sweep '{data['name']}': {n} cases" in out and n == len(load_sweep(path).cases)
+    assert f"pedi-opt sweep {path}" in out
+
+
 def _set(d, path, value):
     d = copy.deepcopy(d)
     node = d

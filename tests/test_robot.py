@@ -275,9 +275,15 @@ def test_missing_yaml_and_invalid_yaml(tmp_path):
         load_robot(str(tmp_path / "none.yaml"))
     p = tmp_path / "broken.yaml"
     p.write_text("name: [unclosed\n")
-    with pytest.raises(RobotModelError, match="invalid YAML") as exc:
+    with pytest.raises(RobotModelError, match="not valid YAML at line 2") as exc:
         load_robot(str(p))
     assert "\n" not in str(exc.value)
+    # a field given twice would silently replace the first: refused, with both lines
+    twice = tmp_path / "twice.yaml"
+    twice.write_text(GR001_YAML.read_text() + "name: gr001_again\n")
+    with pytest.raises(RobotModelError, match=r"field 'name' given twice \(first at line \d+\)") as exc:
+        load_robot(str(twice))
+    assert str(exc.value).startswith(str(twice)) and "\n" not in str(exc.value)
 
 
 def test_models_are_independent_copies():

@@ -177,12 +177,33 @@ def test_bad_input_one_line_exit_2_nothing_written(kick_dir, tmp_path, case, nee
     assert (sorted(p.name for p in d.iterdir()) if d.exists() else []) == before
 
 
-def test_bad_output_path(kick_dir, tmp_path):
-    """An output path in a missing folder, or contradictory GIF options, are refused with exit 2."""
-    r = _cli("show", str(kick_dir), "--html", str(tmp_path / "no" / "such" / "x.html"))
-    assert r.returncode == 2 and "no such folder" in r.stderr
+def test_output_paths(kick_dir, tmp_path):
+    """A page in a missing folder gets its folders made; a path under a file, or contradictory GIF
+    options, are refused with exit 2 and nothing written."""
+    page = tmp_path / "no" / "such" / "x.html"
+    r = _cli("show", str(kick_dir), "--html", str(page), "--no-gif")
+    assert r.returncode == 0, r.stderr
+    assert page.is_file() and "pediReplay" in page.read_text()
+    (tmp_path / "f").write_text("")
+    r = _cli("show", str(kick_dir), "--html", str(tmp_path / "f" / "x.html"), "--no-gif")
+    assert r.returncode == 2 and "is a file" in r.stderr and len(r.stderr.strip().splitlines()) == 1
     r = _cli("show", str(kick_dir), "--gif", str(tmp_path / "x.gif"), "--no-gif")
     assert r.returncode == 2 and "--no-gif" in r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f", "no"]
+
+
+def test_simulation_from_another_folder(kick_dir, tmp_path):
+    """--simulation draws a simulation.json kept elsewhere (pedi-opt simulate -o OTHER); a missing one is refused."""
+    d = tmp_path / "plan"
+    d.mkdir()
+    (d / "solution.json").write_text((kick_dir / "solution.json").read_text())
+    sim = tmp_path / "sim" / "simulation.json"
+    sim.parent.mkdir()
+    sim.write_text((kick_dir / "simulation.json").read_text())
+    assert not load_replay(d)[0].has_simulation
+    assert load_replay(d, simulation=sim)[0].has_simulation
+    r = _cli("show", str(d), "--simulation", str(tmp_path / "nope.json"), "--no-gif")
+    assert r.returncode == 2 and "--simulation" in r.stderr and not (d / "replay.html").exists()
 
 
 # ----------------------------------------------------------------------------- the page

@@ -259,7 +259,7 @@ def _robot_motion(sol: Mapping, source: str, robot) -> tuple[np.ndarray, np.ndar
     return np.zeros(0), np.zeros((0, 0))
 
 
-def load_replay(outdir: str | Path, robot=None) -> tuple[Replay, object]:
+def load_replay(outdir: str | Path, robot=None, simulation: str | Path | None = None) -> tuple[Replay, object]:
     """Read an output folder into a :class:`Replay` (and the robot model, or ``None``).
 
     Args:
@@ -267,6 +267,8 @@ def load_replay(outdir: str | Path, robot=None) -> tuple[Replay, object]:
             is used when present).
         robot: The robot model (:class:`pedi_opt.robot.model.RobotModel`); loaded from the
             solution's robot name when ``None``.
+        simulation: The ``simulation.json`` to draw (``pedi-opt simulate -o`` elsewhere); default
+            ``OUTDIR/simulation.json`` when it exists.
 
     Returns:
         The replay and the robot model (``None`` for a ball-only solution).
@@ -279,6 +281,9 @@ def load_replay(outdir: str | Path, robot=None) -> tuple[Replay, object]:
     if not outdir.is_dir():
         raise ShowInputError(f"{outdir}: no such output folder (write one with 'pedi-opt solve PROBLEM.yaml -o "
                              f"{outdir}')")
+    if simulation is not None and not Path(simulation).is_file():
+        raise ShowInputError(f"{simulation}: no such file (--simulation: a simulation.json written by "
+                             "'pedi-opt simulate')")
     src = outdir / "solution.json"
     if not src.is_file():
         raise ShowInputError(f"{src}: no such file (write it with 'pedi-opt solve PROBLEM.yaml -o {outdir}')")
@@ -326,7 +331,7 @@ def load_replay(outdir: str | Path, robot=None) -> tuple[Replay, object]:
         err_mm = 1e3 * float(st["landing_error"])
         notes.append(("planned landing error " + (f"{err_mm:.3g} mm" if err_mm >= 1e-3 else "< 0.001 mm"), False))
     sim_t, sim_p, sim_flight = np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3))
-    sim_src = outdir / "simulation.json"
+    sim_src = Path(simulation) if simulation is not None else outdir / "simulation.json"
     if sim_src.is_file():
         sim = _read_json(sim_src)
         try:
@@ -875,15 +880,16 @@ def write_replay_gif(replay: Replay, robot, path: str | Path, fps: float = 12.0,
 
 
 def show(outdir: str | Path, html_path: str | Path | None = None, gif_path: str | Path | None = None,
-         gif: bool = True, geometry: str = "visual") -> list[Path]:
+         gif: bool = True, geometry: str = "visual", simulation: str | Path | None = None) -> list[Path]:
     """Write the replay page (and GIF) of an output folder.
 
     Args:
         outdir: Folder with ``solution.json`` (and optionally ``simulation.json``).
-        html_path: Page to write (default ``OUTDIR/replay.html``).
-        gif_path: GIF to write (default ``OUTDIR/replay.gif``).
+        html_path: Page to write (default ``OUTDIR/replay.html``); missing folders are made.
+        gif_path: GIF to write (default ``OUTDIR/replay.gif``); missing folders are made.
         gif: Whether to write the GIF.
         geometry: ``"visual"`` meshes or ``"collision"`` shapes for the robot.
+        simulation: A ``simulation.json`` to draw instead of ``OUTDIR/simulation.json``.
 
     Returns:
         The written paths.
@@ -895,14 +901,20 @@ def show(outdir: str | Path, html_path: str | Path | None = None, gif_path: str 
     if geometry not in ("visual", "collision"):
         raise ShowInputError(f"--geometry: must be 'visual' or 'collision' (got {geometry!r})")
     outdir = Path(outdir)
-    replay, robot = load_replay(outdir)
+    replay, robot = load_replay(outdir, simulation=simulation)
     html_path = Path(html_path) if html_path is not None else outdir / "replay.html"
     gif_path = Path(gif_path) if gif_path is not None else outdir / "replay.gif"
-    for p in [html_path] + ([gif_path] if gif else []):
+    targets = [html_path] + ([gif_path] if gif else [])
+    for p in targets:
         if p.is_dir():
             raise ShowInputError(f"{p}: is a folder, expected a file path")
-        if not p.parent.is_dir():
-            raise ShowInputError(f"{p.parent}: no such folder for {p.name}")
+        for up in p.parents:  # the nearest existing folder above must be a folder
+            if up.exists():
+                if not up.is_dir():
+                    raise ShowInputError(f"{up}: is a file, cannot hold {p}")
+                break
+    for p in targets:
+        p.parent.mkdir(parents=True, exist_ok=True)
     tracks = geometry_tracks(robot, replay.q, geometry) if robot is not None else []
     written = [write_replay_html(replay, tracks, html_path)]
     if gif:
@@ -918,7 +930,8 @@ def show_command(args) -> int:
     """
     if args.no_gif and args.gif:
         raise ShowInputError("--gif and --no-gif: give one of them")
-    for f in show(args.outdir, html_path=args.html, gif_path=args.gif, gif=not args.no_gif, geometry=args.geometry):
+    for f in show(args.outdir, html_path=args.html, gif_path=args.gif, gif=not args.no_gif, geometry=args.geometry,
+                  simulation=args.simulation):
         if not args.quiet:
             print(f"wrote {f}")
     return 0

@@ -18,7 +18,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from ..exceptions import RobotModelError
 
@@ -217,11 +216,13 @@ class RobotDescription:
         path = Path(path).resolve()
         if not path.is_file():
             raise RobotModelError(f"{path}: robot description file not found")
+        from ..exceptions import ProblemFileError
+        from ..problem import read_yaml  # bounded, and a field given twice is refused
+
         try:
-            raw = yaml.safe_load(path.read_text())
-        except yaml.YAMLError as exc:
-            msg = " ".join(str(exc).split())
-            raise RobotModelError(f"{path}: invalid YAML: {msg}") from None
+            raw = read_yaml(path, "robot description")
+        except ProblemFileError as exc:
+            raise RobotModelError(str(exc)) from None
         if not isinstance(raw, dict):
             raise RobotModelError(f"{path}: expected a mapping of fields at top level, got {type(raw).__name__}")
 

@@ -117,7 +117,7 @@ def _limits_comments(rep: dict) -> list[str]:
     zmp = rep.get("min_zmp_margin")
     if zmp is not None and math.isfinite(zmp) and zmp < 5e-4:
         out.append(
-            f"centre of pressure at the sole edge (min margin {zmp * 1e3:.1f} mm): the support foot "
+            f"centre of pressure at the sole edge (min margin {round(zmp * 1e3, 1) + 0.0:.1f} mm): the support foot "
             "can tip or spin there; the planner's zmp_margin is used up"
         )
     yaw = rep.get("support_sole_yaw_before_impact_deg")
@@ -240,7 +240,8 @@ def format_simulation_report(report: dict) -> str:
             f"max {r.get('max_base_rotation_error_deg', float('nan')):.1f} deg from plan",
             "upright" if r.get("upright") else "FELL",
         ),
-        ("min ZMP margin [mm]", "", f"{1e3 * r.get('min_zmp_margin', float('nan')):.1f}", ""),
+        # + 0.0: a margin of -1e-17 m prints as 0.0, not -0.0
+        ("min ZMP margin [mm]", "", f"{round(1e3 * r.get('min_zmp_margin', float('nan')), 1) + 0.0:.1f}", ""),
         ("peak joint speed [rad/s]", "",
          f"{format_number(r.get('peak_joint_speed'))} ({r.get('peak_joint_speed_joint')})", ""),
         ("peak torque [N m]", "", f"{format_number(r.get('peak_torque'))} ({r.get('peak_torque_joint')})", ""),
