@@ -7,7 +7,7 @@ radians everywhere: metres, kilograms, seconds, newtons, rad, rad/s.
 Validation is strict: unknown keys, missing fields, wrong types and physically
 impossible values are each reported as a one-line :class:`ProblemFileError` that
 names the file and the field (``problems/x.yaml: ball.mass: must be > 0 (got -1)``).
-One layer, :func:`read_yaml` then :func:`problem_from_dict`, checks every input before any
+One layer, :func:`read_yaml` (:mod:`pedi_opt.yaml_input`) then :func:`problem_from_dict`, checks every input before any
 work starts: the file's size, its YAML nesting depth and the size of the document once its
 aliases are expanded (:data:`MAX_FILE_BYTES`, :data:`MAX_DEPTH`, :data:`MAX_NODES`); every
 number finite and within :data:`MAX_MAGNITUDE` (booleans are not numbers); every text free of
@@ -23,20 +23,14 @@ from pathlib import Path
 from typing import Annotated, Any, Literal, Optional
 
 import numpy as np
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator, model_validator
 
 from .exceptions import ProblemFileError
+from .yaml_input import MAX_DEPTH, MAX_FILE_BYTES, MAX_NODES, read_yaml  # noqa: F401 (re-exported)
 
 __all__ = ["KickProblem", "load_problem", "problem_from_dict", "format_validation_error", "read_yaml",
            "check_plain_data", "safe_folder_name", "MAX_FILE_BYTES", "MAX_DEPTH", "MAX_NODES", "MAX_MAGNITUDE"]
 
-MAX_FILE_BYTES = 1_000_000
-"""Largest problem or sweep file read [bytes]."""
-MAX_DEPTH = 32
-"""Deepest nesting of mappings and lists in a problem or sweep file, aliases expanded."""
-MAX_NODES = 100_000
-"""Most values (scalars, lists, mappings) a file may hold once its aliases are expanded."""
 MAX_MAGNITUDE = 1e6
 """Largest absolute value of any number in a problem (SI units)."""
 MAX_POSITION = 1e3
@@ -425,106 +419,3 @@ def load_problem(path: str | Path) -> KickProblem:
     """
     path = Path(path)
     return problem_from_dict(read_yaml(path, "problem"), source=str(path), base_dir=path.parent)
-
-
-class _YAMLLimit(Exception):
-    def __init__(self, message: str, mark=None):
-        super().__init__(message)
-        self.mark = mark
-
-
-class _BoundedLoader(yaml.SafeLoader):
-    """PyYAML's safe loader with the nesting depth and the alias-expanded size bounded while composing.
-
-    Every composed node gets its expanded size and depth (an alias counts as its anchor's whole
-    subtree), so a "billion laughs" document is refused before it is ever constructed or dumped.
-    Numbers like ``1e-3`` (no dot) are floats, as in YAML 1.2.
-    """
-
-    def __init__(self, stream):
-        super().__init__(stream)
-        self._depth = 0
-        self._stats: dict[int, tuple[int, int]] = {}
-
-    def compose_node(self, parent, index):
-        self._depth += 1
-        try:
-            if self._depth > MAX_DEPTH:
-                raise _YAMLLimit(f"nested deeper than {MAX_DEPTH} levels", self.peek_event().start_mark)
-            is_alias = self.check_event(yaml.AliasEvent)
-            mark = self.peek_event().start_mark
-            node = super().compose_node(parent, index)
-            st = self._stats.get(id(node))
-            if st is None:
-                if is_alias:
-                    raise _YAMLLimit("an alias refers to the node that holds it (recursive)", mark)
-                st = self._measure(node, mark)
-                self._stats[id(node)] = st
-            size, depth = st
-            if depth + self._depth - 1 > MAX_DEPTH:
-                raise _YAMLLimit(f"nested deeper than {MAX_DEPTH} levels once its aliases are expanded", mark)
-            return node
-        finally:
-            self._depth -= 1
-
-    def _measure(self, node, mark) -> tuple[int, int]:
-        if isinstance(node, yaml.ScalarNode):
-            return 1, 1
-        if isinstance(node, yaml.MappingNode):  # a repeated field would silently replace the first
-            first: dict = {}
-            for key, _ in node.value:
-                if not isinstance(key, yaml.ScalarNode) or key.value == "<<":
-                    continue
-                if key.value in first:
-                    raise _YAMLLimit(f"field '{key.value}' given twice (first at line {first[key.value] + 1}); "
-                                     "each field may appear once in a mapping", key.start_mark)
-                first[key.value] = key.start_mark.line
-        children = node.value if isinstance(node, yaml.SequenceNode) else [c for kv in node.value for c in kv]
-        size, depth = 1, 1
-        for c in children:
-            st = self._stats.get(id(c))
-            if st is None:
-                raise _YAMLLimit("an alias refers to the node that holds it (recursive)", mark)
-            size += st[0]
-            depth = max(depth, st[1] + 1)
-        if size > MAX_NODES:
-            raise _YAMLLimit(f"expands to more than {MAX_NODES} values (aliases included)", mark)
-        return size, depth
-
-
-_BoundedLoader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
-    list("-+0123456789"),
-)
-
-
-def read_yaml(path: str | Path, kind: str = "problem") -> Any:
-    """The parsed YAML of a ``kind`` file (problem, sweep ...), within the bounds of :class:`_BoundedLoader`.
-
-    Raises:
-        ProblemFileError: one line: missing, unreadable or too large file, a YAML syntax error
-            with its line, nesting too deep or aliases expanding too far.
-    """
-    path = Path(path)
-    try:
-        if not path.is_file():
-            raise ProblemFileError(f"{path}: no such {kind} file")
-        size = path.stat().st_size
-        if size > MAX_FILE_BYTES:
-            raise ProblemFileError(f"{path}: {size} bytes; a {kind} file is at most {MAX_FILE_BYTES} bytes")
-        text = path.read_bytes().decode("utf-8")
-    except (OSError, ValueError) as err:
-        raise ProblemFileError(f"{path}: cannot be read: {' '.join(str(err).split())}") from None
-    try:
-        return yaml.load(text, Loader=_BoundedLoader)  # - a SafeLoader subclass
-    except _YAMLLimit as err:
-        where = f" at line {err.mark.line + 1}" if err.mark is not None else ""
-        raise ProblemFileError(f"{path}: refused{where}: {err}") from None
-    except yaml.YAMLError as err:
-        mark = getattr(err, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        what = " ".join(str(getattr(err, "problem", None) or err).split())
-        raise ProblemFileError(f"{path}: not valid YAML{where}: {what}") from None
-    except RecursionError:
-        raise ProblemFileError(f"{path}: refused: nested too deeply") from None

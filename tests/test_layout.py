@@ -1,9 +1,10 @@
 """The package's imports follow the data flow: no module imports from a later stage.
 
-Stages, in the order of the data flow (docs/architecture.md): the error family; the ball side;
-the robot; the problem schema (it checks robot names against the robot descriptions); the
-kick motion and its NLP; the solution; the dense re-check; the pipeline that runs them in
-order; the figures; the simulator; the sweeps; the entry points. Every import, at the top of a
+Stages, in the order of the data flow (docs/architecture.md): the error family and the bounded
+YAML reader of every input file; the ball side; the robot; the problem schema (it checks robot
+names against the robot descriptions); the kick motion and its NLP; the solution; the dense
+re-check; the pipeline that runs them in order; the figures; the simulator; the sweeps; the
+entry points. Every import, at the top of a
 file or inside a function, is read off the source with ``ast``.
 """
 
@@ -22,7 +23,7 @@ STAGES = ("exceptions", "ball", "robot", "problem", "kick", "solution", "check",
 INDEPENDENT = {("check", "kick"), ("sim", "kick.nlp"), ("sim", "pipeline"), ("sim", "check"), ("plots", "pipeline"),
                ("plots", "kick.nlp")}
 #: Top-level modules that belong to a stage other than their own name.
-TOP_LEVEL = {"ipopt_options": "problem", "_version": "exceptions", "__init__": "api"}
+TOP_LEVEL = {"ipopt_options": "problem", "_version": "exceptions", "yaml_input": "exceptions", "__init__": "api"}
 
 
 def module_name(path: Path) -> str:

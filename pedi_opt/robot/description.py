@@ -217,7 +217,7 @@ class RobotDescription:
         if not path.is_file():
             raise RobotModelError(f"{path}: robot description file not found")
         from ..exceptions import ProblemFileError
-        from ..problem import read_yaml  # bounded, and a field given twice is refused
+        from ..yaml_input import read_yaml  # bounded, and a field given twice is refused
 
         try:
             raw = read_yaml(path, "robot description")
