@@ -24,7 +24,8 @@ is here one NLP:
   friction, yaw moment) and a positive normal force at every sample; the support impulse of the
   impact in the same cone; no ground penetration of the kicking sole; the kicking foot's
   collision geometry out of the ball before the impact and behind its tangent plane at the toe
-  (:mod:`pedi_opt.robot.foot_geometry`); rest in the standing posture at both ends; the
+  (:mod:`pedi_opt.robot.foot_geometry`); rest at both ends, the kicking sole flat where the
+  standing posture puts it, raised by ``motion.kicking_foot_lift``; the
   recovery starts from the post-impact velocity (eq 28).
 
 Why joint-space splines (not foot and waist splines tied to the joints by IK
