@@ -7,12 +7,13 @@ radians everywhere: metres, kilograms, seconds, newtons, rad, rad/s.
 Validation is strict: unknown keys, missing fields, wrong types and physically
 impossible values are each reported as a one-line :class:`ProblemFileError` that
 names the file and the field (``problems/x.yaml: ball.mass: must be > 0 (got -1)``).
-One layer, :func:`read_yaml` (:mod:`pedi_opt.yaml_input`) then :func:`problem_from_dict`, checks every input before any
-work starts: the file's size, its YAML nesting depth and the size of the document once its
-aliases are expanded (:data:`MAX_FILE_BYTES`, :data:`MAX_DEPTH`, :data:`MAX_NODES`); every
-number finite and within :data:`MAX_MAGNITUDE` (booleans are not numbers); every text free of
-control characters; the IPOPT options against what IPOPT accepts
-(:mod:`pedi_opt.ipopt_options`); the robot among ``models/robots/*.yaml``.
+One layer, :func:`read_yaml` (:mod:`pedi_opt.yaml_input`) then :func:`problem_from_dict`,
+checks every input before any work starts: the file's size, its YAML nesting depth, a field
+given twice, and the size of the document once its aliases are expanded
+(:data:`MAX_FILE_BYTES`, :data:`MAX_DEPTH`, :data:`MAX_NODES`); every number finite and within
+:data:`MAX_MAGNITUDE` (booleans are not numbers); every text free of control characters; the
+IPOPT options against what IPOPT accepts (:mod:`pedi_opt.ipopt_options`); the robot among
+``models/robots/*.yaml``.
 """
 
 from __future__ import annotations
