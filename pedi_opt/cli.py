@@ -185,7 +185,7 @@ def _parser() -> argparse.ArgumentParser:
                        "the toe can reach the impact point (inverse kinematics). Exit 0 and a summary when "
                        "valid; 1 when well-formed but without a solution (the reason printed); 2 with a "
                        "one-line error naming the file and field otherwise. A sweep file (one with "
-                       "'base_problem' and 'axes') gets the checks 'sweep' makes before its first case: its "
+                       "'base_problem' or 'axes') gets the checks 'sweep' makes before its first case: its "
                        "fields, its base problem and every case's problem (exit 0 or 2).")
     v.add_argument("problem", metavar="FILE.yaml", help="kick problem file, or sweep file")
     return p
@@ -321,7 +321,8 @@ def _cmd_solve(args) -> int:
         problem = problem.with_updates({"solver.method": args.method},
                                        source=f"{args.problem} with --method {args.method}")
     if args.compile:
-        problem = problem.with_updates({"solver.compile": args.compile})
+        problem = problem.with_updates({"solver.compile": args.compile},
+                                       source=f"{args.problem} with --compile {args.compile}")
     robot_motion = problem.robot is not None and not args.ball_only and problem.solver.method != "impact"
     if (args.warm_start or args.atlas) and not (robot_motion and problem.solver.method == "nlp"):
         raise PediOptError(f"{'--warm-start' if args.warm_start else '--atlas'}: only the whole-kick NLP starts "
@@ -552,7 +553,7 @@ def _cmd_validate(args) -> int:
     from .problem import load_problem, read_yaml
 
     data = read_yaml(args.problem, "problem")
-    if isinstance(data, dict) and "base_problem" in data and "axes" in data and "ball" not in data:
+    if isinstance(data, dict) and ("base_problem" in data or "axes" in data):  # no problem field has either name
         from .sweep.spec import load_sweep
 
         sw = load_sweep(args.problem)

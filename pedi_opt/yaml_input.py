@@ -20,9 +20,9 @@ from .exceptions import ProblemFileError
 __all__ = ["MAX_DEPTH", "MAX_FILE_BYTES", "MAX_NODES", "read_yaml"]
 
 MAX_FILE_BYTES = 1_000_000
-"""Largest problem or sweep file read [bytes]."""
+"""Largest input file read (problem, sweep, robot description) [bytes]."""
 MAX_DEPTH = 32
-"""Deepest nesting of mappings and lists in a problem or sweep file, aliases expanded."""
+"""Deepest nesting of mappings and lists in an input file, aliases expanded."""
 MAX_NODES = 100_000
 """Most values (scalars, lists, mappings) a file may hold once its aliases are expanded."""
 
@@ -73,12 +73,13 @@ class _BoundedLoader(yaml.SafeLoader):
         if isinstance(node, yaml.MappingNode):  # a repeated field would silently replace the first
             first: dict = {}
             for key, _ in node.value:
-                if not isinstance(key, yaml.ScalarNode) or key.value == "<<":
+                if not isinstance(key, yaml.ScalarNode):
                     continue
-                if key.value in first:
-                    raise _YAMLLimit(f"field '{key.value}' given twice (first at line {first[key.value] + 1}); "
+                ident = _key_identity(self, key)
+                if ident in first:
+                    raise _YAMLLimit(f"field '{key.value}' given twice (first at line {first[ident] + 1}); "
                                      "each field may appear once in a mapping", key.start_mark)
-                first[key.value] = key.start_mark.line
+                first[ident] = key.start_mark.line
         children = node.value if isinstance(node, yaml.SequenceNode) else [c for kv in node.value for c in kv]
         size, depth = 1, 1
         for c in children:
@@ -97,6 +98,19 @@ _BoundedLoader.add_implicit_resolver(
     re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
     list("-+0123456789"),
 )
+
+
+def _key_identity(loader: yaml.SafeLoader, key: yaml.ScalarNode):
+    """What a mapping key stands for once constructed: ``1``, ``1.0`` and ``0x1`` are one key,
+    ``1`` and ``"1"`` two; a merge key (``<<``) is one key too (a second one would drop the first)."""
+    if key.tag == "tag:yaml.org,2002:merge":
+        return ("merge",)
+    try:
+        value = loader.construct_object(key)
+        hash(value)
+    except (yaml.YAMLError, TypeError, ValueError):
+        return (key.tag, key.value)
+    return ("value", value)
 
 
 def read_yaml(path: str | Path, kind: str = "problem") -> Any:

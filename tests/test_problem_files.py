@@ -108,3 +108,42 @@ def test_missing_file_no_traceback(tmp_path):
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
     assert proc.stderr.strip() == f"pedi-opt: error: {tmp_path / 'nope.yaml'}: no such problem file"
+
+
+@pytest.mark.parametrize("text, twice", [
+    ('a: 1\n"a": 2\n', "a"),                              # plain and quoted: one key
+    ("1: a\n1.0: b\n", "1.0"),                            # the same number written twice
+    ("on: 1\nyes: 2\n", "yes"),                           # the same boolean (YAML 1.1)
+    ("b: &b {x: 1}\nc:\n  <<: *b\n  <<: *b\n", "<<"),     # a second merge would drop the first
+    ("l:\n  - {a: 1}\n  - {a: 1, a: 2}\n", "a"),          # inside a list
+])
+def test_a_field_given_twice_is_refused(tmp_path, text, twice):
+    from pedi_opt.exceptions import ProblemFileError
+    from pedi_opt.yaml_input import read_yaml
+
+    p = tmp_path / "t.yaml"
+    p.write_text(text)
+    with pytest.raises(ProblemFileError, match=f"field '{twice}' given twice") as err:
+        read_yaml(p)
+    assert "\n" not in str(err.value) and str(err.value).startswith(str(p))
+
+
+@pytest.mark.parametrize("text, value", [
+    ('1: a\n"1": b\n', {1: "a", "1": "b"}),               # a number and a text: two keys
+    ("b: &b {x: 1}\nc:\n  <<: *b\n  x: 2\n", {"b": {"x": 1}, "c": {"x": 2}}),  # a merge, then an override
+])
+def test_distinct_keys_and_merges_are_read(tmp_path, text, value):
+    from pedi_opt.yaml_input import read_yaml
+
+    p = tmp_path / "t.yaml"
+    p.write_text(text)
+    assert read_yaml(p) == value
+
+
+def test_validate_takes_a_broken_sweep_file_for_a_sweep(tmp_path, capsys):
+    """A sweep file without its axes is reported as a sweep file, not as a problem missing its ball."""
+    p = tmp_path / "s.yaml"
+    p.write_text(f"name: s\nbase_problem: {PAPER}\n")
+    assert main(["validate", str(p)]) == 2
+    err = capsys.readouterr().err
+    assert "axes" in err and "ball" not in err and len(err.strip().splitlines()) == 1

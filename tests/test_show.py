@@ -204,6 +204,12 @@ def test_simulation_from_another_folder(kick_dir, tmp_path):
     assert load_replay(d, simulation=sim)[0].has_simulation
     r = _cli("show", str(d), "--simulation", str(tmp_path / "nope.json"), "--no-gif")
     assert r.returncode == 2 and "--simulation" in r.stderr and not (d / "replay.html").exists()
+    bad = json.loads(sim.read_text())
+    bad["landing_error_pct"] = "abc"
+    sim.write_text(json.dumps(bad))
+    r = _cli("show", str(d), "--simulation", str(sim), "--html", str(tmp_path / "new" / "r.html"), "--no-gif")
+    assert r.returncode == 2 and "landing_error_pct: must be a number" in r.stderr and "Traceback" not in r.stderr
+    assert not (tmp_path / "new").exists() and not (d / "replay.html").exists()
 
 
 # ----------------------------------------------------------------------------- the page

@@ -29,6 +29,7 @@ import base64
 import html
 import json
 import math
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -341,7 +342,11 @@ def load_replay(outdir: str | Path, robot=None, simulation: str | Path | None = 
         inside = (sim_t >= 0.0) & (sim_t <= end)
         sim_t, sim_p = sim_t[inside], sim_p[inside]
         if sim.get("landing_error_pct") is not None:
-            pct = float(sim["landing_error_pct"])
+            try:
+                pct = float(sim["landing_error_pct"])
+            except (TypeError, ValueError):
+                raise ShowInputError(f"{sim_src}: landing_error_pct: must be a number (got "
+                                     f"{sim['landing_error_pct']!r:.40})") from None
             notes.append((f"simulated (MuJoCo) landing error {pct:.3g} % of the distance", pct > SIM_WARN_PCT))
     name = sol.get("problem_name") or (sol.get("problem") or {}).get("name") or outdir.name
     replay = Replay(
@@ -908,16 +913,18 @@ def show(outdir: str | Path, html_path: str | Path | None = None, gif_path: str 
     for p in targets:
         if p.is_dir():
             raise ShowInputError(f"{p}: is a folder, expected a file path")
-        for up in p.parents:  # the nearest existing folder above must be a folder
+        for up in p.parents:  # the nearest existing folder above must be a folder we may write in
             if up.exists():
                 if not up.is_dir():
                     raise ShowInputError(f"{up}: is a file, cannot hold {p}")
+                if not os.access(up, os.W_OK | os.X_OK):
+                    raise ShowInputError(f"{up}: not writable, cannot hold {p}")
                 break
-    for p in targets:
-        p.parent.mkdir(parents=True, exist_ok=True)
     tracks = geometry_tracks(robot, replay.q, geometry) if robot is not None else []
+    html_path.parent.mkdir(parents=True, exist_ok=True)  # folders made just before their file
     written = [write_replay_html(replay, tracks, html_path)]
     if gif:
+        gif_path.parent.mkdir(parents=True, exist_ok=True)
         written.append(write_replay_gif(replay, robot, gif_path))
     return written
 
