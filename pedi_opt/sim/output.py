@@ -178,8 +178,8 @@ def format_simulation_report(report: dict) -> str:
         f"feed-forward {'on' if r.get('feedforward') else 'off'}, {servos} servos",
         f"floor friction {format_number(r.get('floor_friction'))} (the problem's), ball e {e_target}: "
         f"floor drop test {format_number(r.get('measured_restitution'), 4)}, foot drop test {e_foot}",
-        f"the run starts {settle:.2f} s before the plan's t = 0, holding its first state while the feet settle "
-        "on the floor",
+        f"the run starts {settle:.2f} s before the plan's t = 0, holding its first state while the robot "
+        "settles on the floor",
         "",
     ]
     land_err = r.get("landing_error")

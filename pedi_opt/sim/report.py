@@ -65,7 +65,8 @@ class KickRecord:
         ball: Ball samples (``t``, ``p``, ``v``, ``omega``).
         robot: Robot samples (``t``, ``dq``, ``tau``, ``zmp_margin``, ``tilt``, ``base_pos``,
             optionally ``support_sole``).
-        sole_height: Initial height of the kicking sole above the floor [m].
+        sole_height: Initial height of the lowest sole corner (either foot) above the floor, before the
+            soles are aligned onto it [m].
         max_penetration_before: Largest ball-floor or ball-robot penetration before the kick [m].
     """
 
