@@ -26,6 +26,10 @@ EXIT_OK, EXIT_UNSUCCESSFUL, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 MAX_WORKERS = 512
 MAX_TIMESTEP = 1e-3
 """Largest ``simulate --timestep`` [s]: the ball contact lasts about 1e-4 s."""
+MAX_TRIALS = 10_000
+"""Most robustness trials of one ``simulate`` (each is a whole MuJoCo run, about a minute)."""
+MAX_DELAY_TICKS = 100
+"""Longest servo delay of the trials [control ticks]."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -105,8 +109,8 @@ def _parser() -> argparse.ArgumentParser:
                    "exit 1 when the landing misses it or the robot falls")
     m.add_argument("--trials", type=int, default=0, metavar="N",
                    help="robustness trials: N more runs with perturbed physics; prints the landing mean and 95 %% "
-                   "ellipse and writes sim_landing_spread.png (default 0)")
-    m.add_argument("--seed", type=int, default=0, help="random seed of the trials (default 0)")
+                   "ellipse and writes sim_landing_spread.png (0-10000; default 0)")
+    m.add_argument("--seed", type=int, default=0, help="random seed of the trials, >= 0 (default 0)")
     m.add_argument("--jobs", type=int, default=1, metavar="J",
                    help="run the trials in J processes, >= 1 (the same trials and figures for any J; default 1)")
     m.add_argument("--sigma-e", type=float, default=0.02, metavar="S",
@@ -119,7 +123,7 @@ def _parser() -> argparse.ArgumentParser:
     m.add_argument("--sigma-gain", type=float, default=0.1, metavar="S",
                    help="trials: log-standard deviation of each joint's servo gains kp, kd (default 0.1)")
     m.add_argument("--delay-ticks", type=int, default=1, metavar="K",
-                   help="trials: servo delay drawn from 0..K control ticks, >= 0 (default 1)")
+                   help="trials: servo delay drawn from 0..K control ticks, 0-100 (default 1)")
     m.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
 
     w = sub.add_parser(
@@ -498,6 +502,12 @@ def _cmd_simulate(args) -> int:
             raise PediOptError(f"--{flag.replace('_', '-')}: must be a finite number >= 0 (got {val})")
     if args.jobs < 1 or args.jobs > 64:
         raise PediOptError(f"--jobs: must be an integer from 1 to 64 (got {args.jobs})")
+    if args.trials > MAX_TRIALS:
+        raise PediOptError(f"--trials: at most {MAX_TRIALS} (got {args.trials}; each trial is a whole simulation)")
+    if args.delay_ticks > MAX_DELAY_TICKS:
+        raise PediOptError(f"--delay-ticks: at most {MAX_DELAY_TICKS} control ticks (got {args.delay_ticks})")
+    if not 0 <= args.seed < 2**63:
+        raise PediOptError(f"--seed: must be an integer from 0 to 2^63 - 1 (got {args.seed})")
     src = Path(args.solution)
     if not src.exists():
         raise PediOptError(f"{src}: no such solution file")

@@ -357,9 +357,11 @@ def read_solution_json(path: str | Path) -> dict:
     if not path.is_file():
         raise ProblemFileError(f"{path}: no such solution file")
     try:
-        data = json.loads(path.read_text())
+        data = json.loads(path.read_bytes().decode("utf-8"))
     except (json.JSONDecodeError, UnicodeDecodeError) as err:
         raise ProblemFileError(f"{path}: not a valid solution file (JSON error: {err})") from None
+    except RecursionError:
+        raise ProblemFileError(f"{path}: not a valid solution file (nested too deeply)") from None
     if not isinstance(data, dict) or "status" not in data or "ball" not in data:
         raise ProblemFileError(f"{path}: not a pedi_opt solution file (no 'status'/'ball' fields)")
     return data

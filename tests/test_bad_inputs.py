@@ -555,3 +555,55 @@ def test_lock_is_dropped_when_its_holder_dies(tmp_path):
     info = json.loads((tmp_path / "sweep.lock").read_text())
     assert info["pid"] == os.getpid()
     store.release()
+
+
+def _corrupt(d: dict, path: str, value) -> None:
+    keys = path.split(".")
+    for k in keys[:-1]:
+        d = d[k]
+    d[keys[-1]] = value
+
+
+@pytest.mark.parametrize("path, value, needle", [
+    ("problem.ball.radius", 0, "problem: ball.radius: Input should be greater than 0"),
+    ("problem.ball.position", [0.0, 0.0], "problem: ball.position"),
+    ("problem.gravity", "x", "problem: gravity"),
+    ("problem.motion.ground_friction", -1, "problem: motion.ground_friction"),
+    ("impact", "x", "impact: must be a mapping"),
+    ("impact.normal", "x", "impact.normal: must be 3 finite numbers"),
+    ("ball.v0", [1.0, "x", 0.0], "ball.v0: must be 3 finite numbers"),
+    ("trajectory.impact_index", 10**9, "trajectory 'impact_index' must be a sample index"),
+    ("trajectory.impact_time", 100.0, "trajectory 'impact_time' must be a time of the trajectory"),
+    ("trajectory.v_post_impact", "x", "trajectory 'v_post_impact' is not a numeric array"),
+])
+def test_simulate_refuses_a_corrupted_solution(gr001_paper_solution, tmp_path, capsys, path, value, needle):
+    """A solution.json edited by hand: one line naming the file and the field, exit 2, nothing written
+    (each used to reach MuJoCo or the report and end in an internal error, exit 3)."""
+    import json
+
+    d = json.loads(json.dumps(gr001_paper_solution.to_dict()))
+    _corrupt(d, path, value)
+    src = tmp_path / "solution.json"
+    src.write_text(json.dumps(d))
+    out = tmp_path / "sim"
+    assert main(["simulate", str(src), "-o", str(out), "-q"]) == 2
+    err = capsys.readouterr().err
+    assert needle in err and str(src) in err and len(err.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+def test_simulate_refuses_huge_trajectory_values_and_trial_options(gr001_paper_solution, tmp_path, capsys):
+    import json
+
+    d = json.loads(json.dumps(gr001_paper_solution.to_dict()))
+    d["trajectory"]["q"][3][8] = 1e300
+    src = tmp_path / "solution.json"
+    src.write_text(json.dumps(d))
+    assert main(["simulate", str(src), "-o", str(tmp_path / "a"), "-q"]) == 2
+    assert "trajectory 'q': a value of 1e+300 is beyond 1e+06" in capsys.readouterr().err
+    for args, needle in ((["--seed", "-1"], "--seed: must be an integer from 0"),
+                         (["--trials", "1000000000"], "--trials: at most 10000"),
+                         (["--delay-ticks", "1000"], "--delay-ticks: at most 100")):
+        assert main(["simulate", str(src), "-o", str(tmp_path / "b"), "-q", *args]) == 2
+        assert needle in capsys.readouterr().err
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()

@@ -60,6 +60,11 @@ BASE = f"base_problem: {ROOT / 'problems' / 'gr001_paper.yaml'}\n"
     ("axes:\n  - {field: ball.mass, values: [.nan]}\n", "finite"),
     ("axes:\n  - {field: solver.method, values: [nlp, sequential]}\n", "cannot vary"),
     ("set: {solver.method: sequential}\naxes:\n  - {field: ball.mass, values: [0.01]}\n", "whole-kick NLP"),
+    ("axes:\n  - {field: ball.mass, values: [true]}\n", "true/false are not values of an axis"),
+    ("axes:\n  - {field: goal.x, values: [0.3]}\n  - {field: goal.ahead, values: [0.1]}\n",
+     "goal.ahead and goal.position[0] both set the goal's x"),
+    ("axes:\n  - {field: goal.side, values: [0.0]}\n  - {field: goal.y, values: [0.1]}\n",
+     "goal.side and goal.position[1] both set the goal's y"),
 ])
 def test_bad_sweep_files_give_one_line_errors(tmp_path, body, needle):
     p = _write(tmp_path, BASE + body)
@@ -67,6 +72,58 @@ def test_bad_sweep_files_give_one_line_errors(tmp_path, body, needle):
         load_sweep(p)
     msg = str(err.value)
     assert needle in msg and "\n" not in msg and str(p) in msg
+
+
+def test_integer_fields_take_integer_axis_values(tmp_path):
+    """control_points and samples_per_phase swept by a list and by a range: every case a valid problem."""
+    from pedi_opt.sweep.spec import case_problem
+
+    p = _write(tmp_path, BASE + "axes:\n  - {field: motion.control_points, values: [10, 12]}\n"
+               "  - {field: motion.samples_per_phase, range: {start: 12, stop: 16, num: 2}}\n")
+    sw = load_sweep(p)
+    got = [(case_problem(sw, c)["motion"]["control_points"], case_problem(sw, c)["motion"]["samples_per_phase"])
+           for c in sw.cases]
+    assert sorted(got) == [(10, 12), (10, 16), (12, 12), (12, 16)]
+    assert all(isinstance(x, int) for pair in got for x in pair)
+    bad = _write(tmp_path, BASE + "axes:\n  - {field: motion.control_points, values: [10.5]}\n", "bad.yaml")
+    with pytest.raises(ProblemFileError, match="control_points"):
+        load_sweep(bad)
+
+
+def test_a_sweep_file_as_base_problem_is_named(tmp_path):
+    p = _write(tmp_path, f"base_problem: {ROOT / 'problems' / 'sweeps' / 'gr001_goal_map.yaml'}\n"
+               "axes:\n  - {field: goal.ahead, values: [0.1]}\n")
+    with pytest.raises(ProblemFileError, match="base_problem: .*gr001_goal_map.yaml is a sweep file"):
+        load_sweep(p)
+
+
+def test_resume_refuses_records_it_cannot_report_before_solving(tmp_path):
+    """A resumed table with a record the summary and plots cannot read (edited by hand) is refused
+    with one line before any case is solved, and the folder is left as it was."""
+    sw = load_sweep(TINY)
+    first = run_sweep(sw, tmp_path / "s", limit=1, progress=False)
+    assert len(first.records) == 1
+    res = tmp_path / "s" / "results.jsonl"
+    rec = json.loads(res.read_text().splitlines()[0])
+    for field, value, needle in (("limiting_constraint", ["a"], "limiting_constraint: must be text or null"),
+                                 ("goal", None, "goal: must be 3 finite numbers"),
+                                 ("index", 10**6, "index: not a case of this sweep")):
+        bad = dict(rec, **{field: value})
+        res.write_text(json.dumps(bad) + "\n")
+        before = sorted(p.name for p in (tmp_path / "s").iterdir())
+        with pytest.raises(ProblemFileError, match=needle):
+            run_sweep(sw, tmp_path / "s", resume=True, progress=False)
+        assert sorted(p.name for p in (tmp_path / "s").iterdir()) == before
+        assert res.read_text() == json.dumps(bad) + "\n"  # nothing solved or appended
+
+
+def test_a_refused_resume_of_a_bare_results_file_leaves_nothing(tmp_path):
+    d = tmp_path / "o"
+    d.mkdir()
+    (d / "results.jsonl").write_text('{"index": 0, "status": "success"}\n')
+    with pytest.raises(ProblemFileError, match="results.jsonl without sweep.json"):
+        SweepStore(d).create({"spec": {}, "base_problem": {}, "cases": [{"index": 0}]}, resume=True)
+    assert sorted(p.name for p in d.iterdir()) == ["results.jsonl"]
 
 
 def test_yaml_exponent_strings_are_numbers(tmp_path):

@@ -28,6 +28,10 @@ __all__ = [
 
 
 # --------------------------------------------------------------------------- loading
+TRAJECTORY_MAGNITUDE = 1e6
+"""Largest absolute value of a trajectory entry a solution may hold (s, m, rad and their rates)."""
+
+
 def load_solution(solution) -> tuple[dict, str]:
     """The solution dict and a name for messages, from a path, a folder, a dict or a KickSolution."""
     from ..solution import read_solution_json
@@ -51,6 +55,9 @@ def _arr(traj, key, src, ndim):
         raise ProblemFileError(f"{src}: trajectory '{key}' is not a numeric array") from None
     if a.ndim != ndim or not np.all(np.isfinite(a)):
         raise ProblemFileError(f"{src}: trajectory '{key}' must be a finite {ndim}-D array (got shape {a.shape})")
+    if a.size and np.abs(a).max() > TRAJECTORY_MAGNITUDE:
+        raise ProblemFileError(f"{src}: trajectory '{key}': a value of {np.abs(a).max():.3g} is beyond "
+                               f"{TRAJECTORY_MAGNITUDE:g} (SI units)")
     return a
 
 
@@ -59,6 +66,21 @@ def plan_from_solution(sol: dict, src: str):
     from ..exceptions import RobotModelError
     from ..robot.model import load_robot
 
+    for key in ("ball", "impact", "status", "robot", "impact_robot"):
+        if sol.get(key) is not None and not isinstance(sol[key], dict):
+            raise ProblemFileError(f"{src}: {key}: must be a mapping (got {type(sol[key]).__name__})")
+    # the planned figures the report compares with (when given): 3 finite numbers each
+    for sec, key in (("ball", "v0"), ("ball", "omega0"), ("impact", "toe_velocity"), ("impact", "point"),
+                     ("impact", "normal"), ("impact_robot", "toe_velocity")):
+        val = (sol.get(sec) or {}).get(key)
+        if val is None:
+            continue
+        try:
+            arr = np.asarray(val, dtype=float)
+        except (TypeError, ValueError):
+            arr = None
+        if arr is None or arr.shape != (3,) or not np.all(np.isfinite(arr)):
+            raise ProblemFileError(f"{src}: {sec}.{key}: must be 3 finite numbers (got {val!r:.60})")
     traj = sol.get("trajectory")
     if not isinstance(traj, dict) or not traj:
         raise ProblemFileError(
@@ -72,6 +94,10 @@ def plan_from_solution(sol: dict, src: str):
         or not isinstance(problem.get("goal"), dict)
     ):
         raise ProblemFileError(f"{src}: the solution has no 'problem' with 'ball' and 'goal'")
+    from ..problem import problem_from_dict
+
+    # every field the simulator reads from it (ball, goal, motion, impact, gravity) as a problem file's
+    problem_from_dict(problem, source=f"{src}: problem", base_dir=Path(src).parent)
     names = []
     for where in (sol.get("robot"), problem.get("robot")):
         if isinstance(where, dict) and where.get("name"):
@@ -116,12 +142,22 @@ def plan_from_solution(sol: dict, src: str):
     if a is not None:
         a = np.hstack([a[:, :6], a[:, 6:][:, perm]])
     k_imp = traj.get("impact_index")
-    t_imp = traj.get("impact_time", sol.get("impact", {}).get("time"))
+    impact = sol.get("impact") if isinstance(sol.get("impact"), dict) else {}
+    t_imp = traj.get("impact_time", impact.get("time"))
+    if k_imp is not None and (isinstance(k_imp, bool) or not isinstance(k_imp, int) or not 0 <= k_imp < n):
+        raise ProblemFileError(f"{src}: trajectory 'impact_index' must be a sample index 0-{n - 1} (got {k_imp!r:.40})")
+    if t_imp is not None and (isinstance(t_imp, bool) or not isinstance(t_imp, (int, float))
+                              or not t[0] <= t_imp <= t[-1]):
+        raise ProblemFileError(f"{src}: trajectory 'impact_time' must be a time of the trajectory, "
+                               f"{t[0]:.6g}-{t[-1]:.6g} s (got {t_imp!r:.40})")
     v_post = traj.get("v_post_impact")
     if v_post is not None:
-        v_post = np.asarray(v_post, float).reshape(-1)
-        if v_post.shape != (6 + nj,):
-            raise ProblemFileError(f"{src}: trajectory 'v_post_impact' must have {6 + nj} entries")
+        try:
+            v_post = np.asarray(v_post, float).reshape(-1)
+        except (TypeError, ValueError):
+            raise ProblemFileError(f"{src}: trajectory 'v_post_impact' is not a numeric array") from None
+        if v_post.shape != (6 + nj,) or not np.all(np.isfinite(v_post)):
+            raise ProblemFileError(f"{src}: trajectory 'v_post_impact' must have {6 + nj} finite entries")
         v_post = np.concatenate([v_post[:6], v_post[6:][perm]])
     plan = {
         "t": t,

@@ -13,10 +13,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Optional
 
+from ..exceptions import ProblemFileError
 from .cases import CORE_FIELDS, one_line
 from .executors import make_executor
 from .spec import Case, LoadedSweep, case_problem, inputs_str, manifest
-from .store import SweepStore
+from .store import SweepStore, check_records_for_plot
 
 __all__ = [
     "format_summary",
@@ -73,6 +74,11 @@ def run_sweep(sweep: LoadedSweep, outdir: str | Path, executor=None, resume: boo
     t_start = time.perf_counter()
     store = SweepStore(outdir)
     done = {r["index"]: r for r in store.create(manifest(sweep), resume)}
+    try:  # the finished cases must be records the summary and the plots can read, before any solve
+        check_records_for_plot(list(done.values()), store.results_path)
+    except ProblemFileError:
+        store.undo_create()
+        raise
     simulate = sweep.spec.simulate if simulate is None else simulate
     by_index = {c.index: c for c in sweep.cases}
     todo = sorted((c for c in sweep.cases if c.index not in done), key=lambda c: c.order)

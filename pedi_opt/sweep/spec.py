@@ -31,7 +31,7 @@ from pathlib import Path
 from typing import Any, Literal, Optional, Union
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from ..exceptions import ProblemFileError
 from ..problem import KickProblem, check_plain_data, format_validation_error, load_problem, problem_from_dict, read_yaml
@@ -99,6 +99,13 @@ class AxisSpec(_Strict):
     field: str = Field(description="dotted path into the problem, or a goal shorthand (see module docstring)")
     values: Optional[list[Union[float, str]]] = Field(None, min_length=1)
     range: Optional[RangeSpec] = None
+
+    @field_validator("values", mode="before")
+    @classmethod
+    def _no_booleans(cls, v):
+        if isinstance(v, list) and any(isinstance(x, bool) for x in v):
+            raise ValueError("true/false are not values of an axis (write numbers or names)")
+        return v
 
     @model_validator(mode="after")
     def _one_of(self):
@@ -192,6 +199,9 @@ def load_sweep(path: str | Path) -> LoadedSweep:
         spec.base_problem)
     if not base_path.is_file():
         raise ProblemFileError(f"{path}: base_problem: no such problem file {base_path}")
+    head = read_yaml(base_path, "problem")
+    if isinstance(head, dict) and ("base_problem" in head or "axes" in head):
+        raise ProblemFileError(f"{path}: base_problem: {base_path} is a sweep file; name a problem file")
     base = load_problem(base_path)
     if spec.set:
         try:
@@ -206,6 +216,10 @@ def load_sweep(path: str | Path) -> LoadedSweep:
         raise ProblemFileError(f"{path}: axes: solver.method cannot vary: a sweep uses the whole-kick NLP")
     cart = fields & {"goal.ahead", "goal.side", "goal.position[0]", "goal.position[1]"}
     polar = fields & {"goal.distance", "goal.direction"}
+    for a, b in (("goal.ahead", "goal.position[0]"), ("goal.side", "goal.position[1]")):
+        if a in fields and b in fields:
+            raise ProblemFileError(f"{path}: axes: {a} and {b} both set the goal's "
+                                   f"{'x' if a == 'goal.ahead' else 'y'}; give one of them")
     if cart and polar:
         raise ProblemFileError(f"{path}: axes: {sorted(cart)[0]} and {sorted(polar)[0]} both move the goal in the "
                                "ground plane; use offsets (ahead/side) or polar (distance/direction), not both")
@@ -315,7 +329,10 @@ def apply_inputs(problem: dict, inputs: dict[str, Any]) -> dict:
     out = copy.deepcopy(problem)
     plain = {k: v for k, v in inputs.items() if _alias(k) not in GOAL_SHORTHANDS or k in ("goal.x", "goal.y", "goal.z")}
     for k, v in plain.items():
-        field_value(out, k)  # raises KeyError on a bad path
+        current = field_value(out, k)  # raises KeyError on a bad path
+        if (isinstance(current, int) and not isinstance(current, bool) and isinstance(v, float)
+                and v.is_integer()):
+            v = int(v)  # an integer field (control points, samples) swept by a range or a list
         _set(out, _alias(k), v)
     pb = np.asarray(out["ball"]["position"], float)
     g = list(out["goal"]["position"])

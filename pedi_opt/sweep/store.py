@@ -60,9 +60,9 @@ def _iter_lines(path: Path) -> Iterator[tuple[int, dict]]:
             end = offset + len(raw)
             if raw.endswith(b"\n"):
                 try:
-                    rec = json.loads(raw)
-                except json.JSONDecodeError:
-                    rec = None
+                    rec = json.loads(raw.decode("utf-8"))
+                except (json.JSONDecodeError, UnicodeDecodeError, RecursionError):
+                    rec = None  # not a record of ours (refused by the checks of the records' fields)
                 if isinstance(rec, dict) and "index" in rec:
                     yield end, rec
             offset = end
@@ -115,6 +115,13 @@ def check_records_for_plot(records: list[dict], source: str | Path) -> None:
             raise ProblemFileError(f"{where}: approach_angle: must be a finite number (got {a!r})")
         if not isinstance(r.get("inputs", {}), dict):
             raise ProblemFileError(f"{where}: inputs: must be a mapping of axis values")
+        for key in ("limiting_constraint", "code", "reason", "peak_speed_joint"):
+            v = r.get(key)
+            if v is not None and not isinstance(v, str):
+                raise ProblemFileError(f"{where}: {key}: must be text or null (got {v!r:.60})")
+        at = r.get("at_limit") or []
+        if not isinstance(at, list) or not all(isinstance(x, str) for x in at):
+            raise ProblemFileError(f"{where}: at_limit: must be a list of names (got {r.get('at_limit')!r:.60})")
         for key in ("solve_time_s", "peak_speed_ratio", "min_zmp_margin"):
             v = r.get(key)
             if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float))):
@@ -174,6 +181,7 @@ class SweepStore:
             raise ProblemFileError(f"{self.outdir}: output path exists and is not a directory")
         self._created = [p for p in (self.outdir, self.states_dir, self.lock_path, self.manifest_path)
                          if not p.exists()]
+        self._results_size = self.results_path.stat().st_size if self.results_path.is_file() else None
         self.outdir.mkdir(parents=True, exist_ok=True)
         self.acquire()
         try:
@@ -190,6 +198,11 @@ class SweepStore:
             elif done:
                 raise ProblemFileError(f"{self.outdir}: results.jsonl without sweep.json; not a pedi_opt sweep "
                                        "folder")
+            n_cases = len(manifest.get("cases") or [])
+            for r in done:  # a resumed table holds only cases of this sweep
+                if n_cases and r["index"] >= n_cases:
+                    raise ProblemFileError(f"{self.results_path}: case {r['index']}: index: not a case of this "
+                                           f"sweep (it has {n_cases}, 0-{n_cases - 1})")
             write_json_atomic(self.manifest_path, manifest)
         except BaseException:
             self.undo_create()
@@ -201,8 +214,9 @@ class SweepStore:
     def undo_create(self) -> None:
         """Release the lock and remove what :meth:`create` made, when no case has been stored since."""
         self.release()
-        if self.results_path.exists():
-            return
+        size = self.results_path.stat().st_size if self.results_path.is_file() else None
+        if size is not None and size != getattr(self, "_results_size", None):
+            return  # cases were stored since create(): keep the folder
         for p in reversed(self._created):
             try:
                 p.rmdir() if p.is_dir() else p.unlink()
