@@ -94,10 +94,6 @@ def plan_from_solution(sol: dict, src: str):
         or not isinstance(problem.get("goal"), dict)
     ):
         raise ProblemFileError(f"{src}: the solution has no 'problem' with 'ball' and 'goal'")
-    from ..problem import problem_from_dict
-
-    # every field the simulator reads from it (ball, goal, motion, impact, gravity) as a problem file's
-    problem_from_dict(problem, source=f"{src}: problem", base_dir=Path(src).parent)
     names = []
     for where in (sol.get("robot"), problem.get("robot")):
         if isinstance(where, dict) and where.get("name"):
@@ -159,6 +155,10 @@ def plan_from_solution(sol: dict, src: str):
         if v_post.shape != (6 + nj,) or not np.all(np.isfinite(v_post)):
             raise ProblemFileError(f"{src}: trajectory 'v_post_impact' must have {6 + nj} finite entries")
         v_post = np.concatenate([v_post[:6], v_post[6:][perm]])
+    from ..problem import problem_from_dict
+
+    # every field the simulator reads from it (ball, goal, motion, impact, gravity) as a problem file's
+    problem_from_dict(problem, source=f"{src}: problem", base_dir=Path(src).parent)
     plan = {
         "t": t,
         "q": q,
