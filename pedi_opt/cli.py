@@ -560,7 +560,7 @@ def _cmd_show(args) -> int:
 
 def _cmd_validate(args) -> int:
     from .pipeline.solve import check_problem
-    from .problem import load_problem, read_yaml
+    from .problem import problem_from_dict, read_yaml
 
     data = read_yaml(args.problem, "problem")
     if isinstance(data, dict) and ("base_problem" in data or "axes" in data):  # no problem field has either name
@@ -571,7 +571,7 @@ def _cmd_validate(args) -> int:
         print(f"{args.problem}: valid sweep '{sw.spec.name}': {len(sw.cases)} cases ({sw.spec.combine} of {axes}) "
               f"of base problem '{sw.base.name}'; run it with: pedi-opt sweep {args.problem}")
         return EXIT_OK
-    p = load_problem(args.problem)
+    p = problem_from_dict(data, source=str(args.problem), base_dir=Path(args.problem).parent)  # read once
     if p.robot is None:
         robot = "none (ball side only)"
     else:

@@ -34,7 +34,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from ..exceptions import ProblemFileError
-from ..problem import KickProblem, check_plain_data, format_validation_error, load_problem, problem_from_dict, read_yaml
+from ..problem import KickProblem, check_plain_data, format_validation_error, problem_from_dict, read_yaml
 
 __all__ = [
     "METRICS",
@@ -202,7 +202,7 @@ def load_sweep(path: str | Path) -> LoadedSweep:
     head = read_yaml(base_path, "problem")
     if isinstance(head, dict) and ("base_problem" in head or "axes" in head):
         raise ProblemFileError(f"{path}: base_problem: {base_path} is a sweep file; name a problem file")
-    base = load_problem(base_path)
+    base = problem_from_dict(head, source=str(base_path), base_dir=base_path.parent)  # read once, as load_problem
     if spec.set:
         try:
             base = problem_from_dict(apply_inputs(base.model_dump(), spec.set), source=f"{path}: set")
