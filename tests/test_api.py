@@ -17,7 +17,7 @@ import pedi_opt
 from pedi_opt.cli import main as cli_main
 from pedi_opt.exceptions import PediOptError, ProblemFileError
 from pedi_opt.robot.model import load_robot
-from pedi_opt.pipeline.robot_side import impact_state
+from pedi_opt.check.validation import resolve_impact_forward
 
 PAPER = "problems/gr001_paper.yaml"
 
@@ -198,7 +198,7 @@ def test_sample_derivatives_are_consistent(sol, robot):
 
 
 def test_sample_at_the_impact_and_the_ball(sol, robot):
-    """At t = T_kick the toe is at the impact point, moving as the impact law asks.
+    """At t = T_kick the toe is at the impact point, moving so that the collision launches the ball.
 
     The ball rests before and flies by eq (1) after, with the launch velocity written in the file.
     """
@@ -206,10 +206,15 @@ def test_sample_at_the_impact_and_the_ball(sol, robot):
     imp = sol.sample(T1)
     np.testing.assert_allclose(imp.toe, sol.impact.point, atol=1e-6)
     problem = pedi_opt.load_problem(sol.problem)
-    required = impact_state(robot, imp.q, problem, sol.impact)["toe_velocity"]
-    assert np.linalg.norm(imp.toe_velocity - required) <= 1e-6 * np.linalg.norm(required)
     p0, g = np.array(problem.ball.position), problem.gravity
     v0 = np.array(sol.to_dict()["ball"]["v0"])
+    # the sampled pre-impact state, its collision with the ball resolved forward (Pinocchio's
+    # impulsive dynamics, Newton's restitution, sticking), launches the ball written in the file
+    b, d = problem.ball, robot.description
+    fwd = resolve_impact_forward(robot.model, imp.q, imp.v, d.toe_frame, d.support_foot_frame, b.position, b.mass,
+                                 b.radius, b.rho, b.restitution)
+    assert fwd["gap"] < 1e-6
+    np.testing.assert_allclose(fwd["v_ball"], v0, rtol=0, atol=1e-6 * np.linalg.norm(v0))
     before = sol.sample(0.5 * T1)
     np.testing.assert_array_equal(before.ball_position, p0)
     assert not before.ball_velocity.any() and not before.ball_angular_velocity.any()

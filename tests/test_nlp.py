@@ -8,7 +8,7 @@ from scipy.integrate import solve_ivp
 
 from pedi_opt.problem import load_problem
 from pedi_opt.robot.model import load_robot
-from pedi_opt.pipeline.robot_side import impact_state
+from pedi_opt.check.validation import resolve_impact_forward
 from pedi_opt.pipeline.solve import solve_kick
 
 PAPER = load_problem("problems/gr001_paper.yaml")
@@ -65,9 +65,14 @@ def test_toe_at_impact_point_with_required_velocity(paper, robot):
     fid = robot.frame_id(robot.description.toe_frame)
     toe = data.oMf[fid].translation
     assert np.linalg.norm(toe - np.array(d["impact"]["point"])) < 1e-4  # 0.1 mm
-    toe_vel = pin.getFrameVelocity(model, data, fid, pin.LOCAL_WORLD_ALIGNED).linear
-    required = impact_state(robot, q, PAPER, sol.impact)["toe_velocity"]
-    assert np.linalg.norm(toe_vel - required) <= 0.005 * np.linalg.norm(required)  # 0.5 %
+    # the collision resolved forward from the planned pre-impact state (Pinocchio's impulsive
+    # dynamics with the support sole held, Newton's restitution, sticking at the toe) launches
+    # the ball the plan reports
+    b, desc = PAPER.ball, robot.description
+    fwd = resolve_impact_forward(model, q, v, desc.toe_frame, desc.support_foot_frame, b.position, b.mass, b.radius,
+                                 b.rho, b.restitution)
+    assert fwd["gap"] < 1e-6
+    np.testing.assert_allclose(fwd["v_ball"], sol.ball.v0, rtol=0, atol=1e-6 * np.linalg.norm(sol.ball.v0))
     # the support foot stays where the problem puts it, over the whole motion
     for qk in np.array(tr["q"])[::10]:
         pin.framesForwardKinematics(model, data, qk)
@@ -92,16 +97,24 @@ def test_zmp_inside_support_sole(paper, robot):
         assert sole.x_min <= x <= sole.x_max and sole.y_min <= y <= sole.y_max
 
 
-def test_ball_lands_on_goal(paper):
+def test_ball_lands_on_goal(paper, robot):
+    """The ball the robot's planned pre-impact motion launches (the collision resolved forward)
+    lands on the goal when its flight is integrated."""
     _, d = paper
-    v0, p0 = np.array(d["ball"]["v0"]), np.array(PAPER.ball.position)
+    tr, b = d["trajectory"], PAPER.ball
+    k = tr["impact_index"]
+    fwd = resolve_impact_forward(robot.model, np.array(tr["q"][k]), np.array(tr["v"][k]),
+                                 robot.description.toe_frame, robot.description.support_foot_frame, b.position,
+                                 b.mass, b.radius, b.rho, b.restitution)
+    p0 = np.array(b.position)
     hit = lambda t, y: y[2] - PAPER.goal.position[2] if t > 1e-3 else 1.0
     hit.terminal, hit.direction = True, -1
-    out = solve_ivp(lambda t, y: np.r_[y[3:], 0, 0, -PAPER.gravity], (0, 2), np.r_[p0, v0], events=hit,
+    out = solve_ivp(lambda t, y: np.r_[y[3:], 0, 0, -PAPER.gravity], (0, 2), np.r_[p0, fwd["v_ball"]], events=hit,
                     rtol=1e-12, atol=1e-14)
     landing = out.y_events[0][0][:3]
-    assert np.linalg.norm(landing - PAPER.goal.position) < 1e-4
-    assert d["status"]["landing_error"] < 0.005 * 0.201  # from the toe velocity, via the impact law
+    assert np.linalg.norm(landing - PAPER.goal.position) < 1e-6
+    travel = np.hypot(*(np.array(PAPER.goal.position) - p0)[:2])
+    assert d["status"]["landing_error"] < 1e-6 * travel  # the re-check's own figure
 
 
 def test_warm_start_from_solution_converges_fast(paper):
