@@ -55,6 +55,27 @@ def _forward_collision(robot, q, v_toe, P_B, mass, radius, rho, e, normal):
     return f / mass, np.cross(r_PB, f) / (rho * mass * radius**2)
 
 
+def _toe_inverse_inertia(robot, q):
+    """J M_c^-1 J^T at the toe, by one KKT solve of Pinocchio's CRBA and frame Jacobians with the
+    support sole held (J_c dv = 0): the toe's velocity jump per unit impulse [1/kg]."""
+    model, data, d = robot.model, robot.model.createData(), robot.description
+    M = pin.crba(model, data, q)
+    M = np.triu(M) + np.triu(M, 1).T
+    J = pin.computeFrameJacobian(model, data, q, model.getFrameId(d.toe_frame), pin.LOCAL_WORLD_ALIGNED)[:3]
+    Jc = pin.computeFrameJacobian(model, data, q, model.getFrameId(d.support_foot_frame), pin.LOCAL_WORLD_ALIGNED)
+    K = np.block([[M, Jc.T], [Jc, np.zeros((6, 6))]])
+    dv = np.linalg.solve(K, np.r_[J.T, np.zeros((6, 3))])[:model.nv]
+    return J @ dv
+
+
+def _ball_inverse_inertia(mass, radius, rho, normal):
+    """The ball's contact-point velocity per unit impulse at -r n from its centre [1/kg]:
+    translation 1/m plus the rotation of a solid of inertia rho m r^2."""
+    r = -radius * np.asarray(normal, float)
+    skew = np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
+    return np.eye(3) / mass - skew @ skew / (rho * mass * radius**2)
+
+
 def test_fixed_and_floating_support_agree(gr001, paper_config):
     _, q = paper_config
     M, J, Jc = gr001.impact_matrices(q)
@@ -93,16 +114,29 @@ def test_forward_collision_recovers_launch(gr001, paper_config, spin):
                                 b.restitution, imp.normal)
     np.testing.assert_allclose(v0, launch.v0, rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(om, w0, atol=1e-9 * max(1, np.linalg.norm(w0)))
-    # effective mass along n: 1 / n^T N_R n, and the toe's velocity after the impact
-    assert st["effective_mass"] == pytest.approx(1 / (imp.normal @ st["N_R"] @ imp.normal), rel=1e-12)
+    # effective mass along n: the inverse of the toe's normal velocity jump per unit normal impulse
+    n = imp.normal
+    assert st["effective_mass"] == pytest.approx(1 / (n @ _toe_inverse_inertia(gr001, q) @ n), rel=1e-9)
     assert 0.01 < st["effective_mass"] < 0.3
 
 
-def test_paper_form_of_eq33_agrees_on_the_normal(gr001, paper_config):
+def test_normal_toe_speed_is_eq32(gr001, paper_config):
+    """The toe's normal speed is eq (32), n.(N_R + N_B) f / (1 + e), with N_R and N_B built here
+    (a KKT solve of Pinocchio's CRBA, the ball's rigid-body inertia); the paper's eq (33), whose
+    tangential part omits N_R, launches the ball off the planned velocity when the collision is
+    resolved forward, while the sticking form lands it."""
     sol, q = paper_config
+    b = PAPER.ball
     st = impact_state(gr001, q, PAPER, sol.impact)
-    n = sol.impact.normal
-    assert st["toe_velocity"] @ n == pytest.approx(st["toe_velocity_paper_eq33"] @ n, rel=1e-12)
+    n, f = sol.impact.normal, sol.impact.impulse
+    N = _toe_inverse_inertia(gr001, q) + _ball_inverse_inertia(b.mass, b.radius, b.rho, n)
+    for form in ("toe_velocity", "toe_velocity_paper_eq33"):
+        assert st[form] @ n == pytest.approx(n @ N @ f / (1 + b.restitution), rel=1e-9)
+    v0 = b.mass ** -1 * np.asarray(f, float)
+    launched = {form: _forward_collision(gr001, q, st[form], np.array(b.position), b.mass, b.radius, b.rho,
+                                         b.restitution, n)[0] for form in ("toe_velocity", "toe_velocity_paper_eq33")}
+    np.testing.assert_allclose(launched["toe_velocity"], v0, rtol=1e-9, atol=1e-9)
+    assert np.linalg.norm(launched["toe_velocity_paper_eq33"] - v0) > 1e-2 * np.linalg.norm(v0)  # 4 % on the paper kick
 
 
 def test_robot_side_impact_fields(gr001):
