@@ -21,7 +21,15 @@ STAGES = ("exceptions", "ball", "robot", "problem", "kick", "solution", "check",
 #: independent of the planner it checks, and the simulator and the figures read a solution,
 #: never the planner or the re-check (the judge does not re-plan).
 INDEPENDENT = {("check", "kick"), ("sim", "kick.nlp"), ("sim", "pipeline"), ("sim", "check"), ("plots", "pipeline"),
-               ("plots", "kick.nlp")}
+               ("plots", "kick.nlp"),
+               # the planner's physics outside kick/: the impact law, the contact wrench cone, the
+               # landing sensitivities, the impact IK, the ball's contact model and impact point
+               ("check", "robot.impact"), ("check", "robot.contact_wrench"), ("check", "robot.sensitivity"),
+               ("check", "robot.impact_pose"), ("check", "ball.contact"), ("check", "ball.impact_point"),
+               ("check", "robot.impact_law")}
+#: Names an independent stage may still import from a module it is kept from: the re-check reads
+#: the plan's claimed impact through ``impact_data`` (it normalises the stored fields, no physics).
+INDEPENDENT_NAMES = {("check", "robot.impact_law"): {"impact_data"}}
 #: Top-level modules that belong to a stage other than their own name.
 TOP_LEVEL = {"ipopt_options": "problem", "_version": "exceptions", "yaml_input": "exceptions", "__init__": "api"}
 
@@ -66,6 +74,10 @@ def violations(source: str, module: str, is_package: bool = False) -> list[str]:
     """The imports of ``source`` (the text of ``module``) that reach a later stage."""
     own = STAGES.index(stage(module))
     bad = []
+    names = {}  # line -> the names a ``from X import a, b`` brings in
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.ImportFrom):
+            names[node.lineno] = {a.name for a in node.names}
     for line, target in imports(source, module, is_package):
         if target.startswith("pedi_opt.") and target.split(".")[1] == "__version__":
             continue
@@ -73,6 +85,9 @@ def violations(source: str, module: str, is_package: bool = False) -> list[str]:
             bad.append(f"{module}:{line} imports {target} ({stage(module)} -> later stage {stage(target)})")
         for src, dst in INDEPENDENT:
             if stage(module) == src and (target == f"pedi_opt.{dst}" or target.startswith(f"pedi_opt.{dst}.")):
+                allowed = INDEPENDENT_NAMES.get((src, dst))
+                if allowed and target == f"pedi_opt.{dst}" and names.get(line, {None}) <= allowed:
+                    continue
                 bad.append(f"{module}:{line} imports {target} ({src} is independent of {dst})")
     return bad
 
@@ -93,13 +108,21 @@ def test_no_module_imports_a_later_stage(path):
 
 def test_the_check_catches_an_import_against_the_flow():
     """The check itself: a robot module importing the simulator, the NLP importing the re-check,
-    the simulator importing the pipeline (a re-plan) and the re-check importing the planner are
-    flagged; imports down the flow are not."""
+    the simulator importing the pipeline (a re-plan) and the re-check importing the planner (its
+    NLP, or its physics in the robot and ball stages) are flagged; imports down the flow are not."""
     assert violations("from ..sim.kick import simulate_kick\n", "pedi_opt.robot.model")
     assert violations("def f():\n    from ..check.validation import evaluate_trajectory\n", "pedi_opt.kick.nlp")
     assert violations("import pedi_opt.pipeline.solve\n", "pedi_opt.sim.judge")
     assert violations("from ..solution import KickSolution\n", "pedi_opt.ball.launch")
     assert violations("from ..kick.splines import BSplineBasis\n", "pedi_opt.check.validation")
+    for line in ("from ..robot.impact import toe_velocity\n",
+                 "from ..robot.contact_wrench import contact_wrench_cone\n",
+                 "from ..ball.impact_point import solve_impact_point\n",
+                 "import pedi_opt.robot.sensitivity\n",
+                 "from ..robot.impact_law import required_toe_velocity\n",
+                 "from ..robot.impact_law import impact_data, required_toe_velocity\n"):
+        assert violations(line, "pedi_opt.check.validation"), line
+    assert not violations("def f():\n    from ..robot.impact_law import impact_data\n", "pedi_opt.check.validation")
     assert not violations("from ..robot.model import RobotModel\n", "pedi_opt.sim.judge")
     assert not violations("from .nlp import KickNLP\n", "pedi_opt.kick.sampling")
     assert not violations("from . import __version__\n", "pedi_opt.solution")
