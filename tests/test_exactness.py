@@ -12,7 +12,7 @@ import pytest
 
 from pedi_opt.robot.contact_wrench import contact_wrench_cone, inscribed_pyramid_friction, sole_wrench
 from pedi_opt.robot.impact_law import required_toe_velocity
-from pedi_opt.kick.nlp import KickNLP
+from pedi_opt.kick.nlp import GAMMA_SUCCESS, KickNLP
 from pedi_opt.problem import load_problem
 from pedi_opt.robot.description import SoleRectangle
 from pedi_opt.robot.model import load_robot
@@ -49,18 +49,23 @@ def test_paper_plan_is_exact(paper_plan):
     assert [_round_sig(x) for x in v0] == pytest.approx(PAPER_V0.tolist(), rel=0, abs=1e-12)
     ex = st.extra
     assert ex["landing_error"] <= 1e-7
-    assert ex["gamma"] >= 0.0
+    assert ex["gamma"] <= GAMMA_SUCCESS  # every ball goal attained
     # the margin the problem asks for holds on the dense re-check grid
     assert ex["min_zmp_margin"] >= problem.motion.zmp_margin
     assert ex["max_support_yaw_ratio"] <= 1.0 + 1e-5
-    # the support impulse pushes, inside its friction cone, centre of pressure inside the sole
-    si = sol.impact_robot["support_impulse"]
-    assert len(si["force"]) == 3 and len(si["moment"]) == 3
-    assert si["normal"] >= 0.0
-    assert si["friction_ratio"] <= problem.motion.ground_friction
-    assert si["cop_margin"] >= 0.0
-    # post-impact speeds are bounded like every other servo reference
-    assert ex["post_impact_max_joint_velocity"] <= 9.52 * problem.motion.velocity_limit_scale
+    # the support sole's impulse, from the collision resolved forward here, is one that four corner
+    # forces inside their friction pyramids can give (an LP written in this file), to the NLP's tolerance
+    robot, tr, b, mo = load_robot(problem.robot.name), _traj(sol), problem.ball, problem.motion
+    k, d = tr["impact_index"], robot.description
+    fwd = resolve_impact_forward(robot.model, tr["q"][k], tr["v"][k], d.toe_frame, d.support_foot_frame, b.position,
+                                 b.mass, b.radius, b.rho, b.restitution)
+    assert b.contact_time == 0.0 and problem.robot.support_foot_yaw == 0.0  # the impulse alone, sole axes = world
+    mu_sole = mo.ground_friction * (1.0 - mo.friction_margin)
+    assert _transmittable(np.asarray(fwd["support_impulse"]), d.sole, mu_sole * (1.0 + 1e-6))
+    np.testing.assert_allclose(sol.impact_robot["support_impulse"]["force"], fwd["support_impulse"][:3], atol=1e-9)
+    # post-impact speeds are bounded like every other servo reference, joint by joint
+    v_post = np.asarray(tr["v_post_impact"])[6:]
+    assert np.all(np.abs(v_post) <= robot.model.velocityLimit[6:] * mo.velocity_limit_scale)
 
 
 def test_forward_collision_recovers_the_launch(paper_plan):

@@ -38,7 +38,7 @@ def test_balance_between_samples_is_tightened_until_it_holds_on_the_dense_grid()
     d = robot.description
     margin = _zmp_margin_pinocchio(robot, sol.trajectory, d.support_foot_frame, d.sole)
     assert margin >= prob.motion.zmp_margin
-    assert np.isclose(margin, ex["min_zmp_margin"], atol=2e-4)
+    assert margin == pytest.approx(ex["min_zmp_margin"], rel=0, abs=1e-12)  # the same trajectory, two routes
 
 
 def _zmp_margin_pinocchio(robot, traj, support_frame, sole) -> float:
