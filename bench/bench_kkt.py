@@ -81,9 +81,11 @@ def time_factorisation(K: sp.csc_matrix, plugin: str, repeat: int) -> tuple[floa
 def main() -> None:
     """Command line (see the module docstring)."""
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("problem", nargs="?", default=str(ROOT / "problems" / "gr001_paper.yaml"))
-    ap.add_argument("--repeat", type=int, default=20, help="factorisations per solver (median reported)")
-    ap.add_argument("--plugins", nargs="+", default=["mumps", "ldl", "qr"], help="CasADi Linsol plugins")
+    ap.add_argument("problem", nargs="?", default=str(ROOT / "problems" / "gr001_paper.yaml"),
+                    help="problem file (YAML; default problems/gr001_paper.yaml)")
+    ap.add_argument("--repeat", type=int, default=20, help="factorisations per solver (median reported; default 20)")
+    ap.add_argument("--plugins", nargs="+", default=["mumps", "ldl", "qr"],
+                    help="CasADi Linsol plugins (default: mumps ldl qr)")
     args = ap.parse_args()
     from pedi_opt import build_kick_nlp
 

@@ -110,18 +110,19 @@ def _parser() -> argparse.ArgumentParser:
     m.add_argument("--trials", type=int, default=0, metavar="N",
                    help="robustness trials: N more runs with perturbed physics; prints the landing mean and 95 %% "
                    "ellipse and writes sim_landing_spread.png (0-10000; default 0)")
-    m.add_argument("--seed", type=int, default=0, help="random seed of the trials, >= 0 (default 0)")
+    m.add_argument("--seed", type=int, default=0, help="random seed of the trials, 0 to 2^63 - 1 (default 0)")
     m.add_argument("--jobs", type=int, default=1, metavar="J",
-                   help="run the trials in J processes, >= 1 (the same trials and figures for any J; default 1)")
+                   help="run the trials in J processes, 1-64 (the same trials and figures for any J; default 1)")
     m.add_argument("--sigma-e", type=float, default=0.02, metavar="S",
                    help="trials: standard deviation of the restitution e, >= 0 (default 0.02)")
     m.add_argument("--sigma-mu", type=float, default=0.1, metavar="S",
-                   help="trials: log-standard deviation of the ball and floor friction coefficients (default 0.1)")
+                   help="trials: log-standard deviation of the ball and floor friction coefficients, >= 0 "
+                   "(default 0.1)")
     m.add_argument("--sigma-mass", type=float, default=0.05, metavar="S",
-                   help="trials: log-standard deviation of the ball mass and of each robot link's mass and inertia "
-                   "(default 0.05)")
+                   help="trials: log-standard deviation of the ball mass and of each robot link's mass and inertia, "
+                   ">= 0 (default 0.05)")
     m.add_argument("--sigma-gain", type=float, default=0.1, metavar="S",
-                   help="trials: log-standard deviation of each joint's servo gains kp, kd (default 0.1)")
+                   help="trials: log-standard deviation of each joint's servo gains kp, kd, >= 0 (default 0.1)")
     m.add_argument("--delay-ticks", type=int, default=1, metavar="K",
                    help="trials: servo delay drawn from 0..K control ticks, 0-100 (default 1)")
     m.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")

@@ -6,7 +6,7 @@ radians everywhere: metres, kilograms, seconds, newtons, rad, rad/s.
 
 Validation is strict: unknown keys, missing fields, wrong types and physically
 impossible values are each reported as a one-line :class:`ProblemFileError` that
-names the file and the field (``problems/x.yaml: ball.mass: must be > 0 (got -1)``).
+names the file and the field (``problems/x.yaml: ball.mass: Input should be greater than 0 (got -1)``).
 One layer, :func:`read_yaml` (:mod:`pedi_opt.yaml_input`) then :func:`problem_from_dict`,
 checks every input before any work starts: the file's size, its YAML nesting depth, a field
 given twice, and the size of the document once its aliases are expanded
@@ -181,8 +181,9 @@ class MotionSpec(_Strict):
     ball_clearance: Annotated[Num, Field(ge=0, le=1)] = Field(
         0.0, description="toe clearance from the ball before impact [m]")
     ground_clearance: Annotated[Num, Field(ge=0, le=1)] = Field(
-        0.002, description="kicking sole height above the floor mid-phase, ramping as s^3 at the phase ends to "
-        "min(kicking_foot_lift, ground_clearance) [m]")
+        0.002, description="least height of the kicking sole's corners above the floor [m], from mid-kick "
+        "through the impact to mid-recovery; over the half-phase next to each rest end it ramps as "
+        "h + (ground_clearance - h) (4 s (1 - s))^3 down to h = min(kicking_foot_lift, ground_clearance)")
     kicking_foot_lift: Annotated[Num, Field(ge=0, le=0.2)] = Field(
         0.0, description="height of the kicking sole above the floor at rest, at the start and the end of the "
         "motion: the sole flat, raised from where the standing posture puts it (nlp; the sequential pipeline "
