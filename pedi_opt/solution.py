@@ -198,8 +198,10 @@ class KickSolution:
         return _solution_from_dict(read_solution_json(path), str(path))
 
     def to_json(self, path: str | Path) -> Path:
-        """Write solution.json (atomically: a crash never leaves half a file) and return its path."""
+        """Write solution.json (atomically: a crash never leaves half a file), making its folder if
+        needed, and return its path."""
         path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
         write_json_atomic(path, self.to_dict())
         return path
 

@@ -128,6 +128,9 @@ def test_from_json_round_trip(sol, tmp_path):
 def test_from_json_ball_only_round_trip(tmp_path):
     s = pedi_opt.solve(PAPER, method="ball_only")
     _assert_same(s, pedi_opt.KickSolution.from_json(s.to_json(tmp_path / "s.json")))
+    # to_json makes the folder it writes into, as the documented snippets expect
+    path = s.to_json(tmp_path / "out" / "gr001" / "solution.json")
+    assert path.is_file() and not [p for p in path.parent.iterdir() if p != path]  # no temporary left
 
 
 def test_from_json_bad_files_name_the_field(sol, tmp_path):
