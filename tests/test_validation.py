@@ -324,4 +324,28 @@ def test_dynamic_zmp_matches_the_support_wrench(robot, problem):
         # torques: the support wrench balances the unactuated rows
         tau_j = tau[6:] - Jc[:, 6:].T @ lam
         peak = max(peak, float(np.abs(tau_j).max()))
+        # ... and, checked forward, these joint torques with the support sole held (M a + h = S^T tau_j
+        # + J_c^T lam, J_c a + dJ_c v = 0) give back the trajectory's accelerations and that wrench
+        a_fd, lam_fd = _held_sole_forward_dynamics(model, q, v, tau_j, fid)
+        np.testing.assert_allclose(a_fd, a, rtol=0, atol=1e-8 * max(1.0, np.abs(a).max()))
+        np.testing.assert_allclose(lam_fd, lam, rtol=0, atol=1e-8 * max(1.0, np.abs(lam).max()))
     assert rep["max_joint_torque"] == pytest.approx(peak, rel=1e-9)  # the report's peak is the trajectory's
+
+
+def _held_sole_forward_dynamics(model, q, v, tau_j, frame_id):
+    """Accelerations [rad/s^2] and the support wrench [N; N m] (at the sole origin, world axes) of
+    the floating-base robot driven by joint torques ``tau_j`` with the sole frame held still: one KKT
+    solve of CRBA, the nonlinear effects and the sole's Jacobian and velocity-product acceleration."""
+    data = model.createData()
+    M = pin.crba(model, data, q)
+    M = np.triu(M) + np.triu(M, 1).T
+    h = pin.nonLinearEffects(model, data, q, v)
+    J = pin.computeFrameJacobian(model, data, q, frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+    pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
+    drift = pin.getFrameClassicalAcceleration(model, data, frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+    # LOCAL_WORLD_ALIGNED: d/dt of the sole's (linear, angular) velocity in world axes at zero a
+    gamma = np.r_[drift.linear, drift.angular]
+    nv = model.nv
+    K = np.block([[M, -J.T], [J, np.zeros((6, 6))]])
+    sol = np.linalg.solve(K, np.r_[np.r_[np.zeros(6), tau_j] - h, -gamma])
+    return sol[:nv], sol[nv:]
