@@ -125,13 +125,17 @@ def test_feedforward_static_balances_gravity():
     q = robot.standing_configuration((0.0, 0.0196, 0.0))
     zero = np.zeros(robot.nv)
     tau = solution_feedforward(robot, q[None], zero[None], zero[None])[0]
-    # check: g(q) = S^T tau + Jc^T lambda has a solution with these tau
-    g = pin.computeGeneralizedGravity(robot.model, robot.model.createData(), q)
-    jc = pin.computeFrameJacobian(robot.model, robot.model.createData(), q, robot.support_foot_frame_id,
-                                  pin.LOCAL_WORLD_ALIGNED)
-    lam = np.linalg.solve(jc[:, :6].T, g[:6])
-    np.testing.assert_allclose(tau, g[6:] - jc[:, 6:].T @ lam, atol=1e-12)
-    assert abs(lam[2] - robot.total_mass * 9.81) < 1e-9  # the support carries the weight
+    # statics: the floor pushes up the weight through the centre of mass, at the sole origin a
+    # wrench (f, (c - p_s) x f) in world axes; with it, g(q) = S^T tau + J_c^T w row by row
+    model, data = robot.model, robot.model.createData()
+    g = pin.computeGeneralizedGravity(model, data, q)
+    jc = pin.computeFrameJacobian(model, data, q, robot.support_foot_frame_id, pin.LOCAL_WORLD_ALIGNED)
+    c = pin.centerOfMass(model, data, q)
+    pin.framesForwardKinematics(model, data, q)
+    f = np.array([0.0, 0.0, robot.total_mass * -model.gravity.linear[2]])
+    w = np.r_[f, np.cross(c - data.oMf[robot.support_foot_frame_id].translation, f)]
+    np.testing.assert_allclose(jc[:, :6].T @ w, g[:6], rtol=0, atol=1e-9 * np.abs(g).max())  # the base balances
+    np.testing.assert_allclose(tau, g[6:] - jc[:, 6:].T @ w, rtol=0, atol=1e-9 * np.abs(g).max())
 
 
 # --------------------------------------------------------------------------- closed loop
