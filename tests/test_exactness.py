@@ -417,6 +417,49 @@ def test_planner_foot_points_lie_on_the_collision_geometry(name):
     assert max(abs(x + 1e-6) for x in d) < 1e-6
 
 
+def _binary_stl_vertices(path) -> np.ndarray:
+    """The vertices of a binary STL file [file units]: 80-byte header, triangle count, 50 bytes a triangle."""
+    import struct
+
+    raw = Path(path).read_bytes()
+    n = struct.unpack("<I", raw[80:84])[0]
+    assert len(raw) == 84 + 50 * n, "not a binary STL"
+    tri = np.frombuffer(raw[84:], dtype=np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")]))
+    return tri["v"].reshape(-1, 3).astype(float)
+
+
+@pytest.mark.parametrize("name", ["gr001", "talos", "g1"])
+def test_foot_geometry_sits_where_pinocchio_places_it(name):
+    """The kicking foot's collision objects as the planner and the re-check place them (in the foot
+    frame) are where Pinocchio's own geometry placement puts them at a random configuration, and
+    Talos' planner points are vertices of the mesh file read here with its meshScale (its right
+    foot is the left one mirrored, meshScale [1, -1, 1]; unmirrored they would be up to 32 mm off)."""
+    from pedi_opt.robot.foot_geometry import foot_collision_objects, foot_hull_points
+
+    robot = load_robot(name)
+    model, geom, frame = robot.model, robot.collision_model, robot.description.kicking_foot_frame
+    data, gdata = model.createData(), pin.GeometryData(geom)
+    rng = np.random.default_rng(7)
+    lo, hi = model.lowerPositionLimit[7:], model.upperPositionLimit[7:]
+    q = np.r_[rng.normal(size=3), pin.Quaternion(pin.exp3(rng.normal(size=3))).coeffs(), rng.uniform(lo, hi)]
+    pin.framesForwardKinematics(model, data, q)
+    pin.updateGeometryPlacements(model, data, geom, gdata, q)
+    oMf = data.oMf[model.getFrameId(frame)]
+    objs = foot_collision_objects(robot, frame)
+    assert objs
+    for _g, M, obj in objs:
+        np.testing.assert_allclose((oMf * M).homogeneous, gdata.oMg[geom.getGeometryId(obj.name)].homogeneous,
+                                   rtol=0, atol=1e-12)
+    if name == "talos":
+        (_g, _M, obj), = objs
+        fMg = oMf.inverse() * gdata.oMg[geom.getGeometryId(obj.name)]
+        verts = _binary_stl_vertices(obj.meshPath) * np.asarray(obj.meshScale, float)
+        pts = verts @ fMg.rotation.T + fMg.translation
+        hull = foot_hull_points(robot, frame, spheres=False)
+        gap = np.min(np.linalg.norm(hull[:, None, :] - pts[None, :, :], axis=2), axis=1)
+        assert gap.max() < 1e-9, gap.max()
+
+
 def test_snap_moves_a_point_onto_the_nearest_edge_of_a_box():
     """A point 1e-8 m off an edge of a box (its hull given by 8 corners plus face points) goes onto
     the edge's line, a point 1e-8 m inside a face onto the face, and a far point stays."""
