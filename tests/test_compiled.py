@@ -14,7 +14,8 @@ import pytest
 
 from pedi_opt.kick import compiled
 
-pytestmark = pytest.mark.skipif(compiled.compiler() is None, reason="no C compiler")
+needs_gcc = pytest.mark.skipif(compiled.compiler() is None, reason="no C compiler")
+"""On the tests that compile; the others (keys, modes, the path without a compiler) run anywhere."""
 
 
 @pytest.fixture
@@ -49,6 +50,7 @@ def _same_outputs(funcs: dict, lib: compiled.SampleLibrary, seed: int = 0) -> No
             np.testing.assert_allclose(got, ref, rtol=1e-14, atol=1e-14)
 
 
+@needs_gcc
 def test_compiled_library_computes_what_the_vm_computes_and_is_found_again(cache):
     funcs, meta = _small_functions()
     key = compiled.sample_key(funcs["sample"])
@@ -71,6 +73,7 @@ def test_the_key_names_the_function():
     assert compiled.sample_key(a["sample"]) != compiled.sample_key(c["sample"])
 
 
+@needs_gcc
 def test_two_libraries_in_one_process_keep_their_own_functions(cache):
     """Each library's C symbols carry its key: loading a second one does not rebind the first."""
     libs = []
@@ -81,6 +84,7 @@ def test_two_libraries_in_one_process_keep_their_own_functions(cache):
         _same_outputs(funcs, lib)
 
 
+@needs_gcc
 def test_background_compilation_lands_in_the_cache_once(cache):
     funcs, meta = _small_functions(5.0)
     key = compiled.sample_key(funcs["sample"])
@@ -101,6 +105,7 @@ def test_background_compilation_lands_in_the_cache_once(cache):
     assert not list(cache.glob("build-*")), "the build folder is removed"
 
 
+@needs_gcc
 def test_a_failed_compilation_is_said_and_not_retried_in_the_background(cache, monkeypatch):
     """A failing gcc (here: an unknown linker flag) leaves no library; the background path marks it
     and does not start gcc again; ``wait`` tries again and names gcc's output."""
@@ -129,6 +134,19 @@ def test_mode_never_and_the_environment(cache, monkeypatch):
         compiled.compile_mode("sometimes")
 
 
+def test_without_a_compiler_the_vm_is_used(cache, monkeypatch):
+    """No gcc on the machine: every mode leaves the functions on CasADi's VM and says why, and
+    nothing is written to the cache."""
+    monkeypatch.setattr(compiled, "compiler", lambda: None)
+    funcs, meta = _small_functions(11.0)
+    key = compiled.sample_key(funcs["sample"])
+    for lib in (compiled.compile_now(key, funcs, meta), compiled.compile_in_background(key, funcs, meta),
+                compiled.build(None, funcs, meta, "auto")):
+        assert lib.status == "unavailable: no C compiler (gcc) found" and not lib.usable
+    assert compiled.build(None, funcs, meta, "never").status == "vm"
+    assert not any(cache.iterdir())
+
+
 def test_problem_field_rejects_an_unknown_mode():
     from pedi_opt.exceptions import ProblemFileError
     from pedi_opt.problem import load_problem
@@ -137,6 +155,7 @@ def test_problem_field_rejects_an_unknown_mode():
         load_problem("problems/gr001_paper.yaml").with_updates({"solver.compile": "sometimes"})
 
 
+@needs_gcc
 @pytest.mark.slow
 def test_nlp_adopts_the_background_compiled_samples_with_the_same_derivatives(cache):
     """GR-001's whole-kick NLP, in an empty cache with the default ``auto``: its first solve runs on
@@ -193,6 +212,7 @@ def _toy_nlp(offset: float = 0.3):
     return opti, sample_fn, [((Q, dQ), out)]
 
 
+@needs_gcc
 def test_core_library_kind_is_its_own_library(cache):
     """A ``core`` library computes what the VM computes, is found again under its own kind, and is
     no sample library of the same key."""
@@ -211,6 +231,7 @@ def test_core_library_kind_is_its_own_library(cache):
     _same_outputs(funcs, as_samples, seed=2)
 
 
+@needs_gcc
 def test_compiled_core_gives_the_derivatives_of_casadi_ad_and_is_loaded_by_the_next_nlp(cache):
     """The sampled Jacobian and Lagrangian Hessian of a small NLP with its ``core`` compiled (mode
     ``wait``) equal CasADi's own AD of the MX graph; a second derivation of the same NLP loads the
@@ -248,6 +269,7 @@ def test_compiled_core_gives_the_derivatives_of_casadi_ad_and_is_loaded_by_the_n
     assert moved.core_library.status == "compiled" and moved.core_library.key != sd.core_library.key
 
 
+@needs_gcc
 def test_core_libraries_compile_one_at_a_time_and_the_least_used_go(cache, monkeypatch):
     """While one ``core`` library compiles in the background another is deferred, not started; a
     compilation beyond :data:`~pedi_opt.kick.compiled.CORE_KEEP` libraries removes the least
