@@ -82,7 +82,9 @@ class GoalSpec(_Strict):
 class ImpactSpec(_Strict):
     """Goal-attain weights of the impact-coordinate problem (eq 20)."""
 
-    weights: Annotated[list[PositiveFloat], Field(min_length=3, max_length=3)] = [1.0, 1.0, 1.0]
+    weights: Annotated[list[PositiveFloat], Field(min_length=3, max_length=3)] = Field(
+        [1.0, 1.0, 1.0], description="goal-attain weights of the three spin residuals of eq 20 (a larger weight "
+        "allows more of that residual per unit gamma)")
 
 
 class RobotSpec(_Strict):
@@ -141,9 +143,10 @@ class RobotSpec(_Strict):
 class Interval(_Strict):
     """A duration free between ``min`` and ``max`` [s], with an initial guess."""
 
-    min: PositiveFloat
-    max: PositiveFloat
-    initial: Optional[PositiveFloat] = None
+    min: PositiveFloat = Field(description="shortest duration [s]")
+    max: PositiveFloat = Field(description="longest duration [s]")
+    initial: Optional[PositiveFloat] = Field(
+        None, description="initial guess [s] (the sequential pipeline's fixed duration); null: midway")
 
     @model_validator(mode="after")
     def _ordered(self):
@@ -174,7 +177,8 @@ class MotionSpec(_Strict):
     control_points: Annotated[Int, Field(ge=4, le=200)] = Field(10, description="B-spline control points per phase")
     samples_per_phase: Annotated[Int, Field(ge=4, le=1000)] = Field(12, description="constraint samples per phase")
     zmp_margin: Annotated[Num, Field(ge=0, le=1)] = Field(0.002, description="ZMP margin inside the support sole [m]")
-    velocity_limit_scale: Annotated[Num, Field(gt=0, le=1)] = Field(1.0, description="fraction of joint speed limits")
+    velocity_limit_scale: Annotated[Num, Field(gt=0, le=1)] = Field(
+        1.0, description="fraction of the joint speed limits the plan uses [-]")
     torque_limit_scale: Annotated[Num, Field(gt=0, le=1)] = Field(
         1.0, description="fraction of joint torque limits the plan may use (the rest is headroom for the servos' "
         "feedback) [-]")
@@ -212,7 +216,8 @@ class SolverSpec(_Strict):
         "impact: robot configuration and toe velocity at the impact only (no motion)")
     ipopt: dict[str, Any] = Field(default_factory=dict, description="IPOPT options, e.g. {max_iter: 500, tol: 1e-8}")
     sequential_tolerance: PositiveFloat = Field(1e-4, description="waist convergence of the sequential loop [m]")
-    sequential_max_iterations: Annotated[Int, Field(ge=1, le=100)] = 10
+    sequential_max_iterations: Annotated[Int, Field(ge=1, le=100)] = Field(
+        10, description="iterations of the sequential pipeline's waist loop")
     compile: Literal["auto", "wait", "never"] = Field(
         "auto", description="the multibody sample function and its derivatives as C code compiled once per robot "
         "into the user cache (about 8x faster to evaluate than CasADi's VM, the same numbers): auto = use it when "
@@ -239,7 +244,7 @@ class KickProblem(_Strict):
 
     name: Annotated[str, Field(min_length=1, max_length=MAX_NAME)] = Field(
         "kick", description="the problem's name; the default output folder is out/NAME, sanitised (safe_folder_name)")
-    description: str = ""
+    description: str = Field("", description="free text about the problem, copied into solution.json")
     gravity: Annotated[PositiveFloat, Field(le=100)] = Field(
         9.81, description="gravity's acceleration g [m/s^2], acting along -Z")
     ball: BallSpec

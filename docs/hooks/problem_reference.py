@@ -44,6 +44,28 @@ def _type_name(tp) -> str:
     return getattr(tp, "__name__", str(tp))
 
 
+def _item_bounds(tp) -> list[str]:
+    """Bounds on the entries of a list field (``list[Annotated[float, Field(ge=..)]]``), through
+    ``Annotated`` and ``Optional`` wrappers."""
+    origin = typing.get_origin(tp)
+    if origin is typing.Annotated:
+        return _item_bounds(typing.get_args(tp)[0])
+    if origin in (typing.Union, getattr(__import__("types"), "UnionType", None)):
+        return [b for a in typing.get_args(tp) if a is not type(None) for b in _item_bounds(a)]
+    if origin is list and typing.get_args(tp):
+        item = typing.get_args(tp)[0]
+        if typing.get_origin(item) is typing.Annotated:
+            out = []
+            for a in typing.get_args(item)[1:]:
+                for m in list(getattr(a, "metadata", [])) if hasattr(a, "metadata") else [a]:
+                    for cls, sym, attr in ((at.Gt, ">", "gt"), (at.Ge, ">=", "ge"), (at.Lt, "<", "lt"),
+                                           (at.Le, "<=", "le")):
+                        if isinstance(m, cls):
+                            out.append(f"{sym} {getattr(m, attr):.6g}")
+            return out
+    return []
+
+
 def _bounds(info, tp) -> str:
     parts = []
     metas = list(info.metadata)
@@ -58,6 +80,7 @@ def _bounds(info, tp) -> str:
             parts.append(f"length >= {m.min_length}")
         if isinstance(m, at.MaxLen) and isinstance(getattr(m, "max_length", None), int):
             parts.append(f"length <= {m.max_length}")
+    parts += [f"each {p}" for p in _item_bounds(tp)]
     out = []
     for p in parts:  # keep order, drop duplicates
         if p not in out:
