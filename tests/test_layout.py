@@ -48,47 +48,56 @@ def stage(module: str) -> str:
     return TOP_LEVEL.get(top, top)
 
 
-def imports(source: str, module: str, is_package: bool) -> list[tuple[int, str]]:
-    """(line, imported pedi_opt module) of every import in ``source``, resolved to absolute names."""
+def import_statements(source: str, module: str, is_package: bool) -> list[tuple[int, str, tuple[str, ...]]]:
+    """(line, imported pedi_opt module, names) of every import in ``source``, the module resolved to
+    its absolute name; ``names`` are those of ``from MODULE import a, b`` (empty for ``import X``)."""
     here = module.split(".") if is_package else module.split(".")[:-1]
     out = []
     for node in ast.walk(ast.parse(source)):
         if isinstance(node, ast.Import):
-            out += [(node.lineno, a.name) for a in node.names if a.name.split(".")[0] == "pedi_opt"]
+            out += [(node.lineno, a.name, ()) for a in node.names if a.name.split(".")[0] == "pedi_opt"]
         elif isinstance(node, ast.ImportFrom):
             if node.level:
                 base = here[: len(here) - node.level + 1]
                 target = ".".join(base + ([node.module] if node.module else []))
             else:
                 target = node.module or ""
-            if target.split(".")[0] != "pedi_opt":
-                continue
-            if node.module is None or target == "pedi_opt":  # from . import x: x may be a module
-                out += [(node.lineno, f"{target}.{a.name}") for a in node.names]
-            else:
-                out.append((node.lineno, target))
+            if target.split(".")[0] == "pedi_opt":
+                out.append((node.lineno, target, tuple(a.name for a in node.names)))
+    return out
+
+
+def imports(source: str, module: str, is_package: bool) -> list[tuple[int, str]]:
+    """(line, imported pedi_opt module) of every import in ``source``, resolved to absolute names
+    (``from . import x`` imports ``x``, which may be a module)."""
+    out = []
+    for line, target, names in import_statements(source, module, is_package):
+        if names and target == "pedi_opt":
+            out += [(line, f"{target}.{n}") for n in names]
+        else:
+            out.append((line, target))
     return out
 
 
 def violations(source: str, module: str, is_package: bool = False) -> list[str]:
-    """The imports of ``source`` (the text of ``module``) that reach a later stage."""
+    """The imports of ``source`` (the text of ``module``) that reach a later stage, or a stage the
+    module must stay independent of (``from PACKAGE import module`` counts as that module)."""
     own = STAGES.index(stage(module))
     bad = []
-    names = {}  # line -> the names a ``from X import a, b`` brings in
-    for node in ast.walk(ast.parse(source)):
-        if isinstance(node, ast.ImportFrom):
-            names[node.lineno] = {a.name for a in node.names}
     for line, target in imports(source, module, is_package):
         if target.startswith("pedi_opt.") and target.split(".")[1] == "__version__":
             continue
         if STAGES.index(stage(target)) > own:
             bad.append(f"{module}:{line} imports {target} ({stage(module)} -> later stage {stage(target)})")
+    for line, target, names in import_statements(source, module, is_package):
+        reached = {target} | {f"{target}.{n}" for n in names}
         for src, dst in INDEPENDENT:
-            if stage(module) == src and (target == f"pedi_opt.{dst}" or target.startswith(f"pedi_opt.{dst}.")):
-                allowed = INDEPENDENT_NAMES.get((src, dst))
-                if allowed and target == f"pedi_opt.{dst}" and names.get(line, {None}) <= allowed:
-                    continue
-                bad.append(f"{module}:{line} imports {target} ({src} is independent of {dst})")
+            if stage(module) != src:
+                continue
+            hits = sorted(t for t in reached if t == f"pedi_opt.{dst}" or t.startswith(f"pedi_opt.{dst}."))
+            allowed = INDEPENDENT_NAMES.get((src, dst), set())
+            if hits and not (target == f"pedi_opt.{dst}" and names and set(names) <= allowed):
+                bad.append(f"{module}:{line} imports {hits[0]} ({src} is independent of {dst})")
     return bad
 
 
@@ -120,7 +129,9 @@ def test_the_check_catches_an_import_against_the_flow():
                  "from ..ball.impact_point import solve_impact_point\n",
                  "import pedi_opt.robot.sensitivity\n",
                  "from ..robot.impact_law import required_toe_velocity\n",
-                 "from ..robot.impact_law import impact_data, required_toe_velocity\n"):
+                 "from ..robot.impact_law import impact_data, required_toe_velocity\n",
+                 "from ..robot import impact_law\n", "from pedi_opt.robot import contact_wrench\n",
+                 "from ..ball import contact, impact_point\n", "from .. import kick\n"):
         assert violations(line, "pedi_opt.check.validation"), line
     assert not violations("def f():\n    from ..robot.impact_law import impact_data\n", "pedi_opt.check.validation")
     assert not violations("from ..robot.model import RobotModel\n", "pedi_opt.sim.judge")
