@@ -324,28 +324,34 @@ def test_dynamic_zmp_matches_the_support_wrench(robot, problem):
         # torques: the support wrench balances the unactuated rows
         tau_j = tau[6:] - Jc[:, 6:].T @ lam
         peak = max(peak, float(np.abs(tau_j).max()))
-        # ... and, checked forward, these joint torques with the support sole held (M a + h = S^T tau_j
-        # + J_c^T lam, J_c a + dJ_c v = 0) give back the trajectory's accelerations and that wrench
-        a_fd, lam_fd = _held_sole_forward_dynamics(model, q, v, tau_j, fid)
-        np.testing.assert_allclose(a_fd, a, rtol=0, atol=1e-8 * max(1.0, np.abs(a).max()))
-        np.testing.assert_allclose(lam_fd, lam, rtol=0, atol=1e-8 * max(1.0, np.abs(lam).max()))
+        # ... and by another route: the support wrench from the centroidal momentum's rate (Newton-Euler
+        # of the whole robot), applied as an external force in RNEA, leaves the base rows at zero and
+        # gives joint torques whose ratio to the limits is the report's, sample by sample
+        lam_c = _support_wrench_from_momentum(model, q, v, a, ps)
+        np.testing.assert_allclose(lam_c, lam, rtol=0, atol=1e-9 * max(1.0, np.abs(lam).max()))
+        tau_ext = _rnea_with_support_wrench(model, q, v, a, fid, ps, lam_c)
+        np.testing.assert_allclose(tau_ext[:6], 0.0, rtol=0, atol=1e-9 * max(1.0, np.abs(tau).max()))
+        ratio = np.abs(tau_ext[6:]) / (model.effortLimit[6:] * problem.motion.torque_limit_scale)
+        assert rep["joint_torque_ratio"][k] == pytest.approx(ratio.max(), rel=1e-8)
     assert rep["max_joint_torque"] == pytest.approx(peak, rel=1e-9)  # the report's peak is the trajectory's
 
 
-def _held_sole_forward_dynamics(model, q, v, tau_j, frame_id):
-    """Accelerations [rad/s^2] and the support wrench [N; N m] (at the sole origin, world axes) of
-    the floating-base robot driven by joint torques ``tau_j`` with the sole frame held still: one KKT
-    solve of CRBA, the nonlinear effects and the sole's Jacobian and velocity-product acceleration."""
+def _support_wrench_from_momentum(model, q, v, a, p_sole):
+    """The floor's wrench on the robot [N; N m] at ``p_sole``, world axes: the rate of the centroidal
+    momentum less gravity (Newton-Euler of the whole robot), its moment carried from the CoM."""
     data = model.createData()
-    M = pin.crba(model, data, q)
-    M = np.triu(M) + np.triu(M, 1).T
-    h = pin.nonLinearEffects(model, data, q, v)
-    J = pin.computeFrameJacobian(model, data, q, frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-    pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
-    drift = pin.getFrameClassicalAcceleration(model, data, frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-    # LOCAL_WORLD_ALIGNED: d/dt of the sole's (linear, angular) velocity in world axes at zero a
-    gamma = np.r_[drift.linear, drift.angular]
-    nv = model.nv
-    K = np.block([[M, -J.T], [J, np.zeros((6, 6))]])
-    sol = np.linalg.solve(K, np.r_[np.r_[np.zeros(6), tau_j] - h, -gamma])
-    return sol[:nv], sol[nv:]
+    pin.computeCentroidalMomentumTimeVariation(model, data, q, v, a)
+    mass = pin.computeTotalMass(model)
+    f = data.dhg.linear - mass * model.gravity.linear
+    return np.r_[f, data.dhg.angular + np.cross(data.com[0] - p_sole, f)]
+
+
+def _rnea_with_support_wrench(model, q, v, a, frame_id, p_sole, wrench):
+    """RNEA with ``wrench`` (at ``p_sole``, world axes) acting on the support sole's joint."""
+    data = model.createData()
+    pin.forwardKinematics(model, data, q)
+    joint = model.frames[frame_id].parentJoint
+    w0 = pin.Force(wrench[:3], wrench[3:] + np.cross(p_sole, wrench[:3]))  # about the world origin
+    fext = [pin.Force.Zero() for _ in range(model.njoints)]
+    fext[joint] = data.oMi[joint].actInv(w0)
+    return pin.rnea(model, data, q, v, a, fext)
