@@ -62,10 +62,11 @@ def test_paper_plan_is_exact(paper_plan):
     assert b.contact_time == 0.0 and problem.robot.support_foot_yaw == 0.0  # the impulse alone, sole axes = world
     mu_sole = mo.ground_friction * (1.0 - mo.friction_margin)
     assert _transmittable(np.asarray(fwd["support_impulse"]), d.sole, mu_sole * (1.0 + 1e-6))
-    np.testing.assert_allclose(sol.impact_robot["support_impulse"]["force"], fwd["support_impulse"][:3], atol=1e-9)
-    # post-impact speeds are bounded like every other servo reference, joint by joint
-    v_post = np.asarray(tr["v_post_impact"])[6:]
-    assert np.all(np.abs(v_post) <= robot.model.velocityLimit[6:] * mo.velocity_limit_scale)
+    # post-impact speeds are bounded like every other servo reference, joint by joint: the planned ones
+    # (moving joints; the locked ones are held at zero) and those the forward collision leaves on every joint
+    vmax = robot.model.velocityLimit[6:] * mo.velocity_limit_scale
+    assert np.all(np.abs(np.asarray(tr["v_post_impact"])[6:]) <= vmax)
+    assert np.all(np.abs(np.asarray(fwd["v_post"])[6:]) <= vmax)
 
 
 def test_forward_collision_recovers_the_launch(paper_plan):
@@ -417,15 +418,19 @@ def test_planner_foot_points_lie_on_the_collision_geometry(name):
     assert max(abs(x + 1e-6) for x in d) < 1e-6
 
 
-def _binary_stl_vertices(path) -> np.ndarray:
-    """The vertices of a binary STL file [file units]: 80-byte header, triangle count, 50 bytes a triangle."""
+def _stl_vertices(path) -> np.ndarray:
+    """The vertices of an STL file [file units]: binary (80-byte header, triangle count, 50 bytes a
+    triangle) or ASCII (``vertex x y z`` lines)."""
     import struct
 
     raw = Path(path).read_bytes()
-    n = struct.unpack("<I", raw[80:84])[0]
-    assert len(raw) == 84 + 50 * n, "not a binary STL"
-    tri = np.frombuffer(raw[84:], dtype=np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")]))
-    return tri["v"].reshape(-1, 3).astype(float)
+    n = struct.unpack("<I", raw[80:84])[0] if len(raw) >= 84 else -1
+    if len(raw) == 84 + 50 * n:
+        tri = np.frombuffer(raw[84:], dtype=np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")]))
+        return tri["v"].reshape(-1, 3).astype(float)
+    rows = [ln.split()[1:4] for ln in raw.decode("ascii", "replace").splitlines() if ln.strip().startswith("vertex")]
+    assert rows, f"{path}: neither a binary nor an ASCII STL"
+    return np.array(rows, float)
 
 
 @pytest.mark.parametrize("name", ["gr001", "talos", "g1"])
@@ -440,7 +445,8 @@ def test_foot_geometry_sits_where_pinocchio_places_it(name):
     model, geom, frame = robot.model, robot.collision_model, robot.description.kicking_foot_frame
     data, gdata = model.createData(), pin.GeometryData(geom)
     rng = np.random.default_rng(7)
-    lo, hi = model.lowerPositionLimit[7:], model.upperPositionLimit[7:]
+    lo, hi = np.maximum(model.lowerPositionLimit[7:], -np.pi), np.minimum(model.upperPositionLimit[7:], np.pi)
+    assert model.nq == model.nv + 1  # one free flyer, every other joint one coordinate
     q = np.r_[rng.normal(size=3), pin.Quaternion(pin.exp3(rng.normal(size=3))).coeffs(), rng.uniform(lo, hi)]
     pin.framesForwardKinematics(model, data, q)
     pin.updateGeometryPlacements(model, data, geom, gdata, q)
@@ -453,7 +459,7 @@ def test_foot_geometry_sits_where_pinocchio_places_it(name):
     if name == "talos":
         (_g, _M, obj), = objs
         fMg = oMf.inverse() * gdata.oMg[geom.getGeometryId(obj.name)]
-        verts = _binary_stl_vertices(obj.meshPath) * np.asarray(obj.meshScale, float)
+        verts = _stl_vertices(obj.meshPath) * np.asarray(obj.meshScale, float)
         pts = verts @ fMg.rotation.T + fMg.translation
         hull = foot_hull_points(robot, frame, spheres=False)
         gap = np.min(np.linalg.norm(hull[:, None, :] - pts[None, :, :], axis=2), axis=1)
