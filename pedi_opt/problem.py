@@ -146,7 +146,8 @@ class Interval(_Strict):
     min: PositiveFloat = Field(description="shortest duration [s]")
     max: PositiveFloat = Field(description="longest duration [s]")
     initial: Optional[PositiveFloat] = Field(
-        None, description="initial guess [s] (the sequential pipeline's fixed duration); null: midway")
+        None, description="initial guess [s], within [min, max] (the sequential pipeline's fixed duration); "
+        "null: midway")
 
     @model_validator(mode="after")
     def _ordered(self):

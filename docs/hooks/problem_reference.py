@@ -44,6 +44,13 @@ def _type_name(tp) -> str:
     return getattr(tp, "__name__", str(tp))
 
 
+def _optional_args(tp) -> list:
+    """``tp`` itself, or the non-None members of an ``Optional``/``Union`` annotation."""
+    if typing.get_origin(tp) in (typing.Union, getattr(__import__("types"), "UnionType", None)):
+        return [a for a in typing.get_args(tp) if a is not type(None)]
+    return [tp]
+
+
 def _item_bounds(tp) -> list[str]:
     """Bounds on the entries of a list field (``list[Annotated[float, Field(ge=..)]]``), through
     ``Annotated`` and ``Optional`` wrappers."""
@@ -69,9 +76,10 @@ def _item_bounds(tp) -> list[str]:
 def _bounds(info, tp) -> str:
     parts = []
     metas = list(info.metadata)
-    if typing.get_origin(tp) is typing.Annotated:
-        for a in typing.get_args(tp)[1:]:
-            metas += list(getattr(a, "metadata", [])) if hasattr(a, "metadata") else [a]
+    for t in _optional_args(tp):  # Optional[Annotated[...]] keeps its bounds inside the Union
+        if typing.get_origin(t) is typing.Annotated:
+            for a in typing.get_args(t)[1:]:
+                metas += list(getattr(a, "metadata", [])) if hasattr(a, "metadata") else [a]
     for m in metas:
         for cls, sym, attr in ((at.Gt, ">", "gt"), (at.Ge, ">=", "ge"), (at.Lt, "<", "lt"), (at.Le, "<=", "le")):
             if isinstance(m, cls):

@@ -678,10 +678,11 @@ class KickNLP:
         return np.concatenate([T[ph][0] + T[ph][1] * np.asarray(gb.s, float) for *_, gb, _C, _T, ph in self._lifts])
 
     def attained_gamma(self, values: dict) -> float:
-        """The goal-attain factor the plan achieves [-]: the largest goal error over its weight.
-
-        The slack variable ``gamma`` bounds every goal error; this is the tightest such bound at
-        the plan (>= 0; the variable itself may sit a bound-relaxation below it).
+        """The goal-attain factor the plan achieves [-]: the largest goal error over its weight
+        (landing over ``goal_weights.landing``, approach angle over ``goal_weights.approach_angle``,
+        spin residuals over ``impact.weights``), the paper's gamma. The NLP does not carry it as a
+        variable: its elastic slacks ``goal_over - goal_under`` equal these weighted errors, and a
+        plan attains its goals when this is at most :data:`GAMMA_SUCCESS`.
         """
         mo, wts = self.problem.motion, np.asarray(self.problem.impact.weights, float)
         ratios = [np.abs(np.ravel(values["landing_error"])) / mo.goal_weights.landing,
