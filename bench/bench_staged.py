@@ -129,6 +129,7 @@ def stage_kick_nlp(nlp, condensed: bool = False) -> StagedNLP:
                 sub_to.append(ca.vec((ca.DM(B) @ Cs).T / scale))
         controls = set(np.concatenate([idx["C_kick"], idx["C_rec"]]).tolist())
         keep = [r for r, vs in enumerate(_row_variables(g_sx, xs)) if not (vs & lifted and vs & controls)]
+        assert g_sx.numel() - len(keep) == 2 * 3 * Ns * nj, "only the lifting rows mix samples and control points"
         g_sx, lbg, ubg = g_sx[keep], lbg[keep], ubg[keep]
         g_sx = ca.substitute(g_sx, ca.vertcat(*sub_from), ca.vertcat(*sub_to))
         sample_vars = {ph: [idx[f"lam_{ph}"].reshape(Ns, 6)[i] for i in range(Ns)] for ph in ("kick", "rec")}
