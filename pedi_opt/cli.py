@@ -562,11 +562,10 @@ def _cmd_show(args) -> int:
 def _cmd_validate(args) -> int:
     from .pipeline.solve import check_problem
     from .problem import problem_from_dict, read_yaml
+    from .sweep.spec import is_sweep_file, load_sweep
 
     data = read_yaml(args.problem, "problem")
-    if isinstance(data, dict) and ("base_problem" in data or "axes" in data):  # no problem field has either name
-        from .sweep.spec import load_sweep
-
+    if is_sweep_file(data):
         sw = load_sweep(args.problem)
         axes = ", ".join(f"{a.field} ({len(a.points())})" for a in sw.spec.axes)
         print(f"{args.problem}: valid sweep '{sw.spec.name}': {len(sw.cases)} cases ({sw.spec.combine} of {axes}) "

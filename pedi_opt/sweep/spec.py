@@ -44,6 +44,7 @@ __all__ = [
     "apply_inputs",
     "expand_cases",
     "field_value",
+    "is_sweep_file",
     "load_sweep",
     "manifest",
     "warm_start_parents",
@@ -180,6 +181,12 @@ class LoadedSweep:
     cases: list[Case] = field(default_factory=list)
 
 
+def is_sweep_file(data) -> bool:
+    """Whether read YAML ``data`` is a sweep file: one with ``base_problem`` or ``axes`` (no field of a
+    problem file has either name)."""
+    return isinstance(data, dict) and ("base_problem" in data or "axes" in data)
+
+
 def load_sweep(path: str | Path) -> LoadedSweep:
     """Read and check a sweep file, its base problem and every axis path; expand the cases.
 
@@ -200,7 +207,7 @@ def load_sweep(path: str | Path) -> LoadedSweep:
     if not base_path.is_file():
         raise ProblemFileError(f"{path}: base_problem: no such problem file {base_path}")
     head = read_yaml(base_path, "problem")
-    if isinstance(head, dict) and ("base_problem" in head or "axes" in head):
+    if is_sweep_file(head):
         raise ProblemFileError(f"{path}: base_problem: {base_path} is a sweep file; name a problem file")
     base = problem_from_dict(head, source=str(base_path), base_dir=base_path.parent)  # read once, as load_problem
     if spec.set:
