@@ -46,7 +46,7 @@ import casadi as ca
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from profile_solve import captured_stdout_fd, parse_ipopt_output  # noqa: E402
+from profile_solve import _option, captured_stdout_fd, parse_ipopt_output  # noqa: E402
 
 
 @dataclass
@@ -71,11 +71,6 @@ class StagedNLP:
         return len(self.nx) - 1
 
 
-def _x_indices(x: ca.MX, expr: ca.MX) -> np.ndarray:
-    sel = ca.Function("select", [x], [ca.vec(expr)])
-    return np.array(sel(np.arange(x.numel(), dtype=float)), float).ravel().astype(int)
-
-
 def _row_variables(g: ca.SX, x: ca.SX) -> list[set]:
     sp = ca.jacobian_sparsity(g, x)
     out = [set() for _ in range(g.numel())]
@@ -86,7 +81,7 @@ def _row_variables(g: ca.SX, x: ca.SX) -> list[set]:
 
 def stage_kick_nlp(nlp, condensed: bool = False) -> StagedNLP:
     """The built ``KickNLP`` ``nlp`` (default constraints, ``landing_robustness`` 0) in stages (module doc)."""
-    from pedi_opt.kick.nlp import GAMMA_COST
+    from pedi_opt.kick.nlp import GAMMA_COST, _x_indices
 
     o, mo = nlp.opti, nlp.problem.motion
     if mo.landing_robustness > 0:
@@ -260,16 +255,6 @@ def baseline(nlp, ipopt_options: dict) -> dict:
             "wall_s": r.solve_time_s, "linear_s": lin, "violation": viol}
 
 
-def _option(text: str):
-    k, _, v = text.partition("=")
-    for cast in (int, float):
-        try:
-            return k, cast(v)
-        except ValueError:
-            pass
-    return k, v
-
-
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -281,7 +266,7 @@ def main() -> int:
     ap.add_argument("--max-iter", type=int, default=500, help="iteration limit of every solve (default 500)")
     ap.add_argument("--convexify", choices=("regularize", "eigen-reflect", "eigen-clip"), default=None,
                     help="CasADi's convexification of the Lagrangian Hessian's stage blocks for fatrop (default: none)")
-    ap.add_argument("--fatrop", action="append", default=[], metavar="KEY=VALUE",
+    ap.add_argument("--fatrop", type=_option, action="append", default=[], metavar="KEY=VALUE",
                     help="a fatrop option (e.g. mu_init=0.001); repeatable")
     args = ap.parse_args()
 
@@ -291,7 +276,7 @@ def main() -> int:
     ipopt = {k.split(".", 1)[1]: v for k, v in IPOPT_OPTIONS.items() if k.startswith("ipopt.")}
     ipopt["max_iter"] = args.max_iter
     fatrop = {"tol": ipopt.get("tol", 1e-8), "max_iter": args.max_iter, "print_level": 5,
-              **dict(_option(o) for o in args.fatrop)}
+              **dict(args.fatrop)}
     nlp = pedi_opt.build_kick_nlp(args.problem)
     t = time.perf_counter()
     st = stage_kick_nlp(nlp, condensed=args.condensed)

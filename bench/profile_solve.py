@@ -215,9 +215,10 @@ def report(res: dict) -> str:
 
 
 def _option(text: str) -> tuple[str, object]:
+    """``KEY=VALUE`` of an option flag (an argparse ``type``): the value as an int, a float or text."""
     key, sep, val = text.partition("=")
     if not sep or not key:
-        raise argparse.ArgumentTypeError(f"--ipopt {text!r}: give KEY=VALUE")
+        raise argparse.ArgumentTypeError(f"{text!r}: give KEY=VALUE")  # argparse names the option
     for conv in (int, float):
         try:
             return key, conv(val)
