@@ -26,6 +26,16 @@ def paper(robot):
     return sol, sol.to_dict()
 
 
+@pytest.fixture(scope="module")
+def forward(paper, robot):
+    """The toe-ball collision resolved forward from the plan's pre-impact state (Pinocchio's
+    impulsive dynamics with the support sole held, Newton's restitution, sticking at the toe)."""
+    tr, b, desc = paper[1]["trajectory"], PAPER.ball, robot.description
+    k = tr["impact_index"]
+    return resolve_impact_forward(robot.model, np.array(tr["q"][k]), np.array(tr["v"][k]), desc.toe_frame,
+                                  desc.support_foot_frame, b.position, b.mass, b.radius, b.rho, b.restitution)
+
+
 def test_success_and_status_fields(paper):
     sol, d = paper
     assert d["status"]["success"], d["status"]["message"]
@@ -54,25 +64,18 @@ def test_joint_speeds_within_servo_limits(paper, robot):
     assert np.all(np.abs(np.array(tr["v"])[:, 6:]) <= vmax + 1e-6)
 
 
-def test_toe_at_impact_point_with_required_velocity(paper, robot):
+def test_toe_at_impact_point_with_required_velocity(paper, robot, forward):
     sol, d = paper
     tr = d["trajectory"]
     k = tr["impact_index"]
-    q, v = np.array(tr["q"][k]), np.array(tr["v"][k])
     model, data = robot.model, robot.data
-    pin.forwardKinematics(model, data, q, v)
-    pin.updateFramePlacements(model, data)
+    pin.framesForwardKinematics(model, data, np.array(tr["q"][k]))
     fid = robot.frame_id(robot.description.toe_frame)
     toe = data.oMf[fid].translation
     assert np.linalg.norm(toe - np.array(d["impact"]["point"])) < 1e-4  # 0.1 mm
-    # the collision resolved forward from the planned pre-impact state (Pinocchio's impulsive
-    # dynamics with the support sole held, Newton's restitution, sticking at the toe) launches
-    # the ball the plan reports
-    b, desc = PAPER.ball, robot.description
-    fwd = resolve_impact_forward(model, q, v, desc.toe_frame, desc.support_foot_frame, b.position, b.mass, b.radius,
-                                 b.rho, b.restitution)
-    assert fwd["gap"] < 1e-6
-    np.testing.assert_allclose(fwd["v_ball"], sol.ball.v0, rtol=0, atol=1e-6 * np.linalg.norm(sol.ball.v0))
+    # the collision resolved forward from the planned pre-impact state launches the ball the plan reports
+    assert forward["gap"] < 1e-6
+    np.testing.assert_allclose(forward["v_ball"], sol.ball.v0, rtol=0, atol=1e-6 * np.linalg.norm(sol.ball.v0))
     # the support foot stays where the problem puts it, over the whole motion
     for qk in np.array(tr["q"])[::10]:
         pin.framesForwardKinematics(model, data, qk)
@@ -97,19 +100,14 @@ def test_zmp_inside_support_sole(paper, robot):
         assert sole.x_min <= x <= sole.x_max and sole.y_min <= y <= sole.y_max
 
 
-def test_ball_lands_on_goal(paper, robot):
+def test_ball_lands_on_goal(paper, forward):
     """The ball the robot's planned pre-impact motion launches (the collision resolved forward)
     lands on the goal when its flight is integrated."""
     _, d = paper
-    tr, b = d["trajectory"], PAPER.ball
-    k = tr["impact_index"]
-    fwd = resolve_impact_forward(robot.model, np.array(tr["q"][k]), np.array(tr["v"][k]),
-                                 robot.description.toe_frame, robot.description.support_foot_frame, b.position,
-                                 b.mass, b.radius, b.rho, b.restitution)
-    p0 = np.array(b.position)
+    p0 = np.array(PAPER.ball.position)
     hit = lambda t, y: y[2] - PAPER.goal.position[2] if t > 1e-3 else 1.0
     hit.terminal, hit.direction = True, -1
-    out = solve_ivp(lambda t, y: np.r_[y[3:], 0, 0, -PAPER.gravity], (0, 2), np.r_[p0, fwd["v_ball"]], events=hit,
+    out = solve_ivp(lambda t, y: np.r_[y[3:], 0, 0, -PAPER.gravity], (0, 2), np.r_[p0, forward["v_ball"]], events=hit,
                     rtol=1e-12, atol=1e-14)
     landing = out.y_events[0][0][:3]
     assert np.linalg.norm(landing - PAPER.goal.position) < 1e-6
